@@ -3,12 +3,19 @@
 //! skinning, the diffused skinning field and motions.
 
 pub mod error;
+pub mod forward;
+pub mod kinematics;
+pub mod lbs;
+pub mod npz;
+pub mod smplx;
 pub mod joints;
 pub mod builtin;
 pub mod model;
+pub mod pose;
 
 pub use error::BodyError;
 pub use model::{
     BlendShapes, BodyModel, JointRegressor, MacroSliders, MeshPart, ShapeKind, ShapeParams,
     SkinWeights,
 };
+pub use pose::Pose;

@@ -1,0 +1,159 @@
+//! Reading numeric arrays from `.npz` archives with errors that name the file,
+//! the key and the expected shape. Accepts float32/float64 and integer arrays.
+
+use crate::error::BodyError;
+use npyz::npz::NpzArchive;
+use std::io::BufReader;
+use std::path::{Path, PathBuf};
+
+/// An open `.npz` archive remembering its path for error messages.
+pub struct Npz {
+    path: PathBuf,
+    archive: NpzArchive<BufReader<std::fs::File>>,
+}
+
+/// A numeric array read as f64 with its shape.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Array {
+    /// Shape as stored.
+    pub shape: Vec<u64>,
+    /// Values in row-major order.
+    pub data: Vec<f64>,
+}
+
+impl Npz {
+    /// Opens `path`.
+    pub fn open(path: &Path) -> Result<Self, BodyError> {
+        let archive = NpzArchive::open(path).map_err(|e| {
+            if e.kind() == std::io::ErrorKind::NotFound {
+                BodyError::io(path, e)
+            } else {
+                BodyError::format(path, format!("not a readable .npz archive ({e})"))
+            }
+        })?;
+        Ok(Npz {
+            path: path.to_path_buf(),
+            archive,
+        })
+    }
+
+    /// The file's path.
+    pub fn path(&self) -> &Path {
+        &self.path
+    }
+
+    /// Names of the arrays in the archive, sorted.
+    pub fn keys(&self) -> Vec<String> {
+        let mut k: Vec<String> = self.archive.array_names().map(str::to_string).collect();
+        k.sort();
+        k
+    }
+
+    /// Whether the archive has `key`.
+    pub fn has(&self, key: &str) -> bool {
+        self.archive.array_names().any(|k| k == key)
+    }
+
+    /// Reads `key` as f64, or `None` if absent.
+    pub fn get(&mut self, key: &str) -> Result<Option<Array>, BodyError> {
+        let path = self.path.clone();
+        let err = |m: String| BodyError::format(&path, format!("key '{key}': {m}"));
+        let Some(npy) = self
+            .archive
+            .by_name(key)
+            .map_err(|e| err(format!("unreadable ({e})")))?
+        else {
+            return Ok(None);
+        };
+        let shape = npy.shape().to_vec();
+        let descr = match npy.dtype() {
+            npyz::DType::Plain(ts) => ts.to_string(),
+            other => return Err(err(format!("unsupported dtype {:?}", other))),
+        };
+        let data: Vec<f64> = match descr.trim_start_matches(['<', '|', '=']) {
+            "f8" => npy.into_vec::<f64>().map_err(|e| err(format!("truncated or corrupt ({e})")))?,
+            "f4" => npy
+                .into_vec::<f32>()
+                .map_err(|e| err(format!("truncated or corrupt ({e})")))?
+                .into_iter()
+                .map(f64::from)
+                .collect(),
+            "i8" => npy
+                .into_vec::<i64>()
+                .map_err(|e| err(format!("truncated or corrupt ({e})")))?
+                .into_iter()
+                .map(|x| x as f64)
+                .collect(),
+            "i4" => npy
+                .into_vec::<i32>()
+                .map_err(|e| err(format!("truncated or corrupt ({e})")))?
+                .into_iter()
+                .map(f64::from)
+                .collect(),
+            "u4" => npy
+                .into_vec::<u32>()
+                .map_err(|e| err(format!("truncated or corrupt ({e})")))?
+                .into_iter()
+                .map(f64::from)
+                .collect(),
+            "u8" => npy
+                .into_vec::<u64>()
+                .map_err(|e| err(format!("truncated or corrupt ({e})")))?
+                .into_iter()
+                .map(|x| x as f64)
+                .collect(),
+            other => {
+                return Err(err(format!(
+                    "dtype {other} is not supported (expected float32/float64 or integers)"
+                )))
+            }
+        };
+        let expected: u64 = shape.iter().product();
+        if data.len() as u64 != expected {
+            return Err(err(format!(
+                "holds {} values for shape {:?}",
+                data.len(),
+                shape
+            )));
+        }
+        Ok(Some(Array { shape, data }))
+    }
+
+    /// Reads `key`, which must exist and have `shape` (`None` entries match any size).
+    pub fn require(&mut self, key: &str, shape: &[Option<u64>]) -> Result<Array, BodyError> {
+        let a = self.get(key)?.ok_or_else(|| {
+            BodyError::format(
+                &self.path,
+                format!("missing key '{key}' (expected shape {})", fmt_shape(shape)),
+            )
+        })?;
+        let ok = a.shape.len() == shape.len()
+            && a.shape.iter().zip(shape).all(|(s, e)| e.is_none_or(|e| e == *s));
+        if !ok {
+            return Err(BodyError::format(
+                &self.path,
+                format!(
+                    "key '{key}' has shape {:?}, expected {}",
+                    a.shape,
+                    fmt_shape(shape)
+                ),
+            ));
+        }
+        if a.data.iter().any(|x| !x.is_finite()) {
+            return Err(BodyError::format(
+                &self.path,
+                format!("key '{key}' contains NaN or Inf"),
+            ));
+        }
+        Ok(a)
+    }
+}
+
+/// Formats an expected shape, `None` as `N`.
+pub fn fmt_shape(shape: &[Option<u64>]) -> String {
+    let parts: Vec<String> = shape
+        .iter()
+        .map(|s| s.map_or("N".to_string(), |v| v.to_string()))
+        .collect();
+    format!("[{}]", parts.join(", "))
+}
