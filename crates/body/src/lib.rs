@@ -2,15 +2,19 @@
 //! body and users' own SMPL-X `.npz` files, forward kinematics, linear blend
 //! skinning, the diffused skinning field and motions.
 
+pub mod atomic;
 pub mod error;
 pub mod forward;
 pub mod kinematics;
 pub mod lbs;
 pub mod npz;
+pub mod skinning_field;
 pub mod smplx;
+pub mod surface;
 pub mod joints;
 pub mod builtin;
 pub mod model;
+pub mod motion;
 pub mod pose;
 
 pub use error::BodyError;
