@@ -109,7 +109,7 @@ pub fn forward_kinematics(
     parents: &[i32],
     pose: &Pose,
 ) -> Result<Kinematics, BodyError> {
-    pose.check_finite()?;
+    pose.check_values()?;
     let n = parents.len();
     if rest_joints.len() != n || pose.axis_angle.len() != n {
         return Err(BodyError::Invalid(format!(

@@ -70,7 +70,7 @@ impl Pose {
         Ok(())
     }
 
-    /// Errors on NaN/Inf or a wrong joint count.
+    /// Errors on NaN/Inf or a joint count other than the SMPL-X 55.
     pub fn check_finite(&self) -> Result<(), BodyError> {
         if self.axis_angle.len() != NUM_JOINTS {
             return Err(BodyError::Invalid(format!(
@@ -78,6 +78,11 @@ impl Pose {
                 self.axis_angle.len()
             )));
         }
+        self.check_values()
+    }
+
+    /// Errors on NaN/Inf in any rotation or the translation (any joint count).
+    pub fn check_values(&self) -> Result<(), BodyError> {
         if let Some(j) = self
             .axis_angle
             .iter()
@@ -85,7 +90,7 @@ impl Pose {
         {
             return Err(BodyError::Invalid(format!(
                 "pose rotation of joint {j} ({}) is not finite",
-                crate::joints::JOINT_NAMES[j]
+                crate::joints::JOINT_NAMES.get(j).unwrap_or(&"?")
             )));
         }
         if self.translation.iter().any(|x| !x.is_finite()) {
