@@ -40,16 +40,18 @@ fn blend_into(shapes: &BlendShapes, coeffs: &[f32], out: &mut [[f32; 3]]) {
         .enumerate()
         .filter(|(_, c)| *c != 0.0)
         .collect();
-    out.par_chunks_mut(CHUNK).enumerate().for_each(|(ci, chunk)| {
-        let start = ci * CHUNK * 3;
-        let flat = chunk.as_flattened_mut();
-        for &(k, c) in &active {
-            let d = &shapes.deltas[k * n3 + start..k * n3 + start + flat.len()];
-            for (x, dx) in flat.iter_mut().zip(d) {
-                *x += c * dx;
+    out.par_chunks_mut(CHUNK)
+        .enumerate()
+        .for_each(|(ci, chunk)| {
+            let start = ci * CHUNK * 3;
+            let flat = chunk.as_flattened_mut();
+            for &(k, c) in &active {
+                let d = &shapes.deltas[k * n3 + start..k * n3 + start + flat.len()];
+                for (x, dx) in flat.iter_mut().zip(d) {
+                    *x += c * dx;
+                }
             }
-        }
-    });
+        });
 }
 
 /// The 486-number pose feature of SMPL-X: `(R_j - I)` row-major for joints 1..54.

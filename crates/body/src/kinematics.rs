@@ -141,7 +141,11 @@ pub fn forward_kinematics(
             let jp = to64(rest_joints[p]);
             let off = mat_vec(&grot[p], [jr[0] - jp[0], jr[1] - jp[1], jr[2] - jp[2]]);
             grot[j] = mat_mul(&grot[p], &r);
-            gpos[j] = [gpos[p][0] + off[0], gpos[p][1] + off[1], gpos[p][2] + off[2]];
+            gpos[j] = [
+                gpos[p][0] + off[0],
+                gpos[p][1] + off[1],
+                gpos[p][2] + off[2],
+            ];
         }
     }
     let mut global = Vec::with_capacity(n);
@@ -241,7 +245,9 @@ mod tests {
         let k = forward_kinematics(&joints, &parents, &pose).unwrap();
         // A point 0.4 below the knee swings to -z (backward) for +x flexion.
         let p = k.skinning[1].apply([0.0, -0.9, 0.0]);
-        assert!((p[0] - 1.0).abs() < 1e-6 && (p[1] + 0.5).abs() < 1e-6 && (p[2] + 0.4).abs() < 1e-6);
+        assert!(
+            (p[0] - 1.0).abs() < 1e-6 && (p[1] + 0.5).abs() < 1e-6 && (p[2] + 0.4).abs() < 1e-6
+        );
         let inv = k.skinning[1].inverse();
         let q = inv.apply(p);
         assert!((q[1] + 0.9).abs() < 1e-6);

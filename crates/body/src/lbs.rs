@@ -35,7 +35,11 @@ fn check(
             weights.num_points()
         )));
     }
-    if weights.joints.iter().any(|&j| j as usize >= transforms.len()) {
+    if weights
+        .joints
+        .iter()
+        .any(|&j| j as usize >= transforms.len())
+    {
         return Err(BodyError::Invalid(format!(
             "LBS: a weight refers to a joint beyond the {} transforms",
             transforms.len()
@@ -99,7 +103,9 @@ pub fn skin_points_and_frames(
 ) -> Result<(), BodyError> {
     check(transforms, points.len(), weights, out.len())?;
     if out_frames.len() != points.len() {
-        return Err(BodyError::Invalid("LBS: frame output has the wrong length".into()));
+        return Err(BodyError::Invalid(
+            "LBS: frame output has the wrong length".into(),
+        ));
     }
     let packed = pack(transforms);
     out.par_chunks_mut(CHUNK)

@@ -3,19 +3,19 @@
 //! skinning, the diffused skinning field and motions.
 
 pub mod atomic;
+pub mod builtin;
 pub mod error;
 pub mod forward;
+pub mod joints;
 pub mod kinematics;
 pub mod lbs;
+pub mod model;
+pub mod motion;
 pub mod npz;
+pub mod pose;
 pub mod skinning_field;
 pub mod smplx;
 pub mod surface;
-pub mod joints;
-pub mod builtin;
-pub mod model;
-pub mod motion;
-pub mod pose;
 
 pub use error::BodyError;
 pub use model::{

@@ -318,21 +318,32 @@ impl BodyModel {
         let n = self.num_vertices();
         let bad = |m: String| Err(BodyError::Invalid(format!("body model {}: {m}", self.id)));
         if self.parents.as_slice() != JOINT_PARENTS.as_slice() {
-            return bad(format!("joint parents are not the {NUM_JOINTS} SMPL-X parents"));
+            return bad(format!(
+                "joint parents are not the {NUM_JOINTS} SMPL-X parents"
+            ));
         }
         if self.regressor.num_joints() != NUM_JOINTS {
-            return bad(format!("regressor has {} rows", self.regressor.num_joints()));
+            return bad(format!(
+                "regressor has {} rows",
+                self.regressor.num_joints()
+            ));
         }
         if self.regressor.vertices.iter().any(|&v| v as usize >= n) {
             return bad("regressor indexes a vertex out of range".into());
         }
         if self.skin.num_points() != n {
-            return bad(format!("{} skinning rows for {n} vertices", self.skin.num_points()));
+            return bad(format!(
+                "{} skinning rows for {n} vertices",
+                self.skin.num_points()
+            ));
         }
         if self.skin.joints.iter().any(|&j| j as usize >= NUM_JOINTS) {
             return bad("skinning weight on a joint out of range".into());
         }
-        let all_faces = self.faces.iter().chain(self.parts.iter().flat_map(|p| &p.faces));
+        let all_faces = self
+            .faces
+            .iter()
+            .chain(self.parts.iter().flat_map(|p| &p.faces));
         if all_faces.flatten().any(|&i| i as usize >= n) {
             return bad("a face indexes a vertex out of range".into());
         }
@@ -341,7 +352,10 @@ impl BodyModel {
         }
         if let Some(p) = &self.pose_dirs {
             if p.num_vertices != n || p.count != (NUM_JOINTS - 1) * 9 {
-                return bad(format!("pose correctives are {} x {} vertices", p.count, p.num_vertices));
+                return bad(format!(
+                    "pose correctives are {} x {} vertices",
+                    p.count, p.num_vertices
+                ));
             }
         }
         if self.template.iter().flatten().any(|x| !x.is_finite()) {

@@ -71,7 +71,9 @@ impl Npz {
             other => return Err(err(format!("unsupported dtype {:?}", other))),
         };
         let data: Vec<f64> = match descr.trim_start_matches(['<', '|', '=']) {
-            "f8" => npy.into_vec::<f64>().map_err(|e| err(format!("truncated or corrupt ({e})")))?,
+            "f8" => npy
+                .into_vec::<f64>()
+                .map_err(|e| err(format!("truncated or corrupt ({e})")))?,
             "f4" => npy
                 .into_vec::<f32>()
                 .map_err(|e| err(format!("truncated or corrupt ({e})")))?
@@ -128,7 +130,10 @@ impl Npz {
             )
         })?;
         let ok = a.shape.len() == shape.len()
-            && a.shape.iter().zip(shape).all(|(s, e)| e.is_none_or(|e| e == *s));
+            && a.shape
+                .iter()
+                .zip(shape)
+                .all(|(s, e)| e.is_none_or(|e| e == *s));
         if !ok {
             return Err(BodyError::format(
                 &self.path,

@@ -65,7 +65,8 @@ impl Pose {
 
     /// Sets the rotation of the joint named `name` (SMPL-X names).
     pub fn set(&mut self, name: &str, axis_angle: [f32; 3]) -> Result<(), BodyError> {
-        let j = joint_index(name).ok_or_else(|| BodyError::Invalid(format!("no joint named {name}")))?;
+        let j = joint_index(name)
+            .ok_or_else(|| BodyError::Invalid(format!("no joint named {name}")))?;
         self.axis_angle[j] = axis_angle;
         Ok(())
     }

@@ -53,12 +53,21 @@ pub fn load_smplx(path: &Path) -> Result<BodyModel, BodyError> {
     let reg = npz.require("J_regressor", &[j, vu])?;
     let w = npz.require("weights", &[vu, j])?;
     let sd = npz.require("shapedirs", &[vu, Some(3), None])?;
-    let pd = npz.require("posedirs", &[vu, Some(3), Some(((NUM_JOINTS - 1) * 9) as u64)])?;
+    let pd = npz.require(
+        "posedirs",
+        &[vu, Some(3), Some(((NUM_JOINTS - 1) * 9) as u64)],
+    )?;
     let kt = npz.require("kintree_table", &[Some(2), j])?;
 
     let parents: Vec<i32> = kt.data[..NUM_JOINTS]
         .iter()
-        .map(|&p| if p >= NUM_JOINTS as f64 || p < 0.0 { -1 } else { p as i32 })
+        .map(|&p| {
+            if p >= NUM_JOINTS as f64 || p < 0.0 {
+                -1
+            } else {
+                p as i32
+            }
+        })
         .collect();
     if parents.as_slice() != JOINT_PARENTS.as_slice() {
         return Err(fmt(format!(
@@ -68,7 +77,10 @@ pub fn load_smplx(path: &Path) -> Result<BodyModel, BodyError> {
     }
     let mut faces = Vec::with_capacity(f.shape[0] as usize);
     for tri in f.data.chunks_exact(3) {
-        if tri.iter().any(|&i| i < 0.0 || i >= v as f64 || i.fract() != 0.0) {
+        if tri
+            .iter()
+            .any(|&i| i < 0.0 || i >= v as f64 || i.fract() != 0.0)
+        {
             return Err(fmt(format!(
                 "key 'f': face {:?} indexes outside the {v} vertices",
                 tri

@@ -41,7 +41,11 @@ impl SplitMix64 {
 pub fn triangle_area(a: [f32; 3], b: [f32; 3], c: [f32; 3]) -> f32 {
     let u = [b[0] - a[0], b[1] - a[1], b[2] - a[2]];
     let v = [c[0] - a[0], c[1] - a[1], c[2] - a[2]];
-    let n = [u[1] * v[2] - u[2] * v[1], u[2] * v[0] - u[0] * v[2], u[0] * v[1] - u[1] * v[0]];
+    let n = [
+        u[1] * v[2] - u[2] * v[1],
+        u[2] * v[0] - u[0] * v[2],
+        u[0] * v[1] - u[1] * v[0],
+    ];
     0.5 * (n[0] * n[0] + n[1] * n[1] + n[2] * n[2]).sqrt()
 }
 
@@ -97,7 +101,11 @@ pub fn surface_position(vertices: &[[f32; 3]], faces: &[[u32; 3]], p: &SurfacePo
 }
 
 /// Skinning weights of surface points, interpolated from the vertex weights.
-pub fn surface_weights(skin: &SkinWeights, faces: &[[u32; 3]], points: &[SurfacePoint]) -> SkinWeights {
+pub fn surface_weights(
+    skin: &SkinWeights,
+    faces: &[[u32; 3]],
+    points: &[SurfacePoint],
+) -> SkinWeights {
     let mut out = SkinWeights {
         offsets: Vec::with_capacity(points.len() + 1),
         joints: Vec::new(),
@@ -108,9 +116,9 @@ pub fn surface_weights(skin: &SkinWeights, faces: &[[u32; 3]], points: &[Surface
     for p in points {
         row.clear();
         let f = faces[p.face as usize];
-        for k in 0..3 {
-            for (j, w) in skin.influences(f[k] as usize) {
-                let w = w * p.bary[k];
+        for (&vi, &b) in f.iter().zip(&p.bary) {
+            for (j, w) in skin.influences(vi as usize) {
+                let w = w * b;
                 match row.iter_mut().find(|(jj, _)| *jj as usize == j) {
                     Some(e) => e.1 += w,
                     None => row.push((j as u16, w)),
@@ -136,7 +144,13 @@ mod tests {
     #[test]
     fn sampling_is_deterministic_and_area_weighted() {
         // Two triangles, the second three times as large.
-        let v = [[0.0, 0.0, 0.0], [1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [3.0, 0.0, 0.0], [0.0, 3.0, 0.0]];
+        let v = [
+            [0.0, 0.0, 0.0],
+            [1.0, 0.0, 0.0],
+            [0.0, 1.0, 0.0],
+            [3.0, 0.0, 0.0],
+            [0.0, 3.0, 0.0],
+        ];
         let f = [[0, 1, 2], [0, 3, 4]];
         let a = sample_surface(&v, &f, |_| 1.0, 20000, 7);
         let b = sample_surface(&v, &f, |_| 1.0, 20000, 7);
@@ -151,7 +165,14 @@ mod tests {
     fn interpolated_weights_sum_to_one() {
         let skin = SkinWeights::from_dense(&[1.0, 0.0, 0.0, 1.0, 0.5, 0.5], 2, 0.0);
         let f = [[0u32, 1, 2]];
-        let w = surface_weights(&skin, &f, &[SurfacePoint { face: 0, bary: [0.2, 0.3, 0.5] }]);
+        let w = surface_weights(
+            &skin,
+            &f,
+            &[SurfacePoint {
+                face: 0,
+                bary: [0.2, 0.3, 0.5],
+            }],
+        );
         let d = w.to_dense(2);
         assert!((d[0] - 0.45).abs() < 1e-6 && (d[1] - 0.55).abs() < 1e-6);
     }

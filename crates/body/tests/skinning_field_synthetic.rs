@@ -5,7 +5,15 @@ use body::skinning_field::{FieldOptions, SkinningField};
 use body::SkinWeights;
 
 /// A closed tube along y at (cx, cz) with radius r, from y0 to y1.
-fn tube(cx: f32, cz: f32, r: f32, y0: f32, y1: f32, verts: &mut Vec<[f32; 3]>, faces: &mut Vec<[u32; 3]>) {
+fn tube(
+    cx: f32,
+    cz: f32,
+    r: f32,
+    y0: f32,
+    y1: f32,
+    verts: &mut Vec<[f32; 3]>,
+    faces: &mut Vec<[u32; 3]>,
+) {
     let (ns, nr) = (24usize, 16usize);
     let base = verts.len() as u32;
     for i in 0..=nr {
@@ -36,14 +44,23 @@ fn two_legs() -> (Vec<[f32; 3]>, Vec<[u32; 3]>, SkinWeights) {
     for p in &v {
         let torso = ((p[1] + 0.1) / 0.2).clamp(0.0, 1.0);
         let leg = 1.0 - torso;
-        let (l, r) = if p[0] > 0.0 { (leg, 0.0) } else if p[0] < 0.0 { (0.0, leg) } else { (leg / 2.0, leg / 2.0) };
+        let (l, r) = if p[0] > 0.0 {
+            (leg, 0.0)
+        } else if p[0] < 0.0 {
+            (0.0, leg)
+        } else {
+            (leg / 2.0, leg / 2.0)
+        };
         dense.extend([torso, l, r]);
     }
     (v, f, SkinWeights::from_dense(&dense, 3, 0.0))
 }
 
 fn opts(res: usize) -> FieldOptions {
-    FieldOptions { resolution: res, ..Default::default() }
+    FieldOptions {
+        resolution: res,
+        ..Default::default()
+    }
 }
 
 #[test]
@@ -52,7 +69,11 @@ fn weights_are_a_partition_of_unity_everywhere() {
     let field = SkinningField::build(&v, &f, &w, 3, &opts(48)).unwrap();
     for i in 0..2000 {
         let t = i as f32 / 2000.0;
-        let p = [(t * 37.0).sin() * 0.4, -0.9 + 1.6 * t, (t * 53.0).cos() * 0.3];
+        let p = [
+            (t * 37.0).sin() * 0.4,
+            -0.9 + 1.6 * t,
+            (t * 53.0).cos() * 0.3,
+        ];
         let q = field.query(p);
         let s: f32 = q.iter().sum();
         assert!(q.iter().all(|&x| x >= 0.0));
@@ -88,7 +109,12 @@ fn mid_plane_between_the_legs_is_symmetric() {
     for i in 0..50 {
         let y = -0.7 + 0.6 * i as f32 / 50.0;
         let q = field.query([0.0, y, 0.01 * (i as f32 - 25.0) / 25.0]);
-        assert!((q[1] - q[2]).abs() < 1e-3, "y {y}: left {} right {}", q[1], q[2]);
+        assert!(
+            (q[1] - q[2]).abs() < 1e-3,
+            "y {y}: left {} right {}",
+            q[1],
+            q[2]
+        );
         // Off the mid-plane the nearer leg dominates.
         let ql = field.query([0.05, y, 0.0]);
         assert!(ql[1] > ql[2], "y {y}");

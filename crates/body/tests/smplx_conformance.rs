@@ -27,11 +27,17 @@ fn write_array<T: npyz::AutoSerialize>(zip: &mut Writer, name: &str, shape: &[u6
 }
 
 fn fixture(name: &str) -> PathBuf {
-    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("tests/fixtures/smplx").join(name)
+    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+        .join("tests/fixtures/smplx")
+        .join(name)
 }
 
 fn read(npz: &mut NpzArchive<std::io::BufReader<std::fs::File>>, key: &str) -> Vec<f64> {
-    npz.by_name(key).unwrap().unwrap().into_vec::<f64>().unwrap()
+    npz.by_name(key)
+        .unwrap()
+        .unwrap()
+        .into_vec::<f64>()
+        .unwrap()
 }
 
 #[test]
@@ -49,11 +55,24 @@ fn matches_smplx_package_on_all_parameter_sets() {
     let mut worst_j = 0.0f64;
     for b in 0..6 {
         let shape = ShapeParams::Betas {
-            betas: betas[b * 10..b * 10 + 10].iter().map(|&x| x as f32).collect(),
-            expression: expr[b * 10..b * 10 + 10].iter().map(|&x| x as f32).collect(),
+            betas: betas[b * 10..b * 10 + 10]
+                .iter()
+                .map(|&x| x as f32)
+                .collect(),
+            expression: expr[b * 10..b * 10 + 10]
+                .iter()
+                .map(|&x| x as f32)
+                .collect(),
         };
-        let fp: Vec<f32> = full_pose[b * 165..(b + 1) * 165].iter().map(|&x| x as f32).collect();
-        let t = [transl[b * 3] as f32, transl[b * 3 + 1] as f32, transl[b * 3 + 2] as f32];
+        let fp: Vec<f32> = full_pose[b * 165..(b + 1) * 165]
+            .iter()
+            .map(|&x| x as f32)
+            .collect();
+        let t = [
+            transl[b * 3] as f32,
+            transl[b * 3 + 1] as f32,
+            transl[b * 3 + 2] as f32,
+        ];
         let pose = Pose::from_full_pose(&fp, t).unwrap();
         let posed = model.forward(&shape, &pose).unwrap();
         for (i, v) in posed.vertices.iter().enumerate() {
@@ -93,7 +112,12 @@ fn float32_and_float64_files_load_the_same() {
             _ => unreachable!(),
         };
         if descr == "<f8" {
-            let data: Vec<f32> = arr.into_vec::<f64>().unwrap().into_iter().map(|x| x as f32).collect();
+            let data: Vec<f32> = arr
+                .into_vec::<f64>()
+                .unwrap()
+                .into_iter()
+                .map(|x| x as f32)
+                .collect();
             write_array(&mut zip, &name, &shape, data);
         } else if descr == "<f4" {
             let data = arr.into_vec::<f32>().unwrap();
@@ -114,7 +138,9 @@ fn float32_and_float64_files_load_the_same() {
 fn bad_files_give_clear_errors() {
     let dir = tempfile::tempdir().unwrap();
     // Missing file.
-    let e = load_smplx(&dir.path().join("nope.npz")).unwrap_err().to_string();
+    let e = load_smplx(&dir.path().join("nope.npz"))
+        .unwrap_err()
+        .to_string();
     assert!(e.contains("nope.npz"), "{e}");
     // Not a zip / truncated.
     let bytes = std::fs::read(fixture("SMPLX_SYNTHETIC.npz")).unwrap();
@@ -130,5 +156,8 @@ fn bad_files_give_clear_errors() {
         write_array(&mut zip, "v_template", &[10, 2], vec![0.0f64; 20]);
     }
     let e = load_smplx(&bad).unwrap_err().to_string();
-    assert!(e.contains("bad.npz") && e.contains("v_template") && e.contains("[N, 3]"), "{e}");
+    assert!(
+        e.contains("bad.npz") && e.contains("v_template") && e.contains("[N, 3]"),
+        "{e}"
+    );
 }

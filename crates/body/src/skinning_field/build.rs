@@ -154,7 +154,9 @@ fn coarsen(fine: &Grid) -> Grid {
                             let fi = ((2 * z + dz) * fy + 2 * y + dy) * fx + 2 * x + dx;
                             if fine.fixed[fi] {
                                 count += 1;
-                                for (a, &v) in acc.iter_mut().zip(&fine.values[fi * nc..(fi + 1) * nc]) {
+                                for (a, &v) in
+                                    acc.iter_mut().zip(&fine.values[fi * nc..(fi + 1) * nc])
+                                {
                                     *a += v;
                                 }
                             }
@@ -205,34 +207,36 @@ fn diffuse(grid: &mut Grid, iterations: usize) {
     for _ in 0..iterations {
         let cur = &grid.values;
         let fixed = &grid.fixed;
-        next.par_chunks_mut(slab * nc).enumerate().for_each(|(z, out)| {
-            let zm = z.saturating_sub(1);
-            let zp = (z + 1).min(nz - 1);
-            for y in 0..ny {
-                let ym = y.saturating_sub(1);
-                let yp = (y + 1).min(ny - 1);
-                for x in 0..nx {
-                    let i = (z * ny + y) * nx + x;
-                    let o = &mut out[(y * nx + x) * nc..(y * nx + x + 1) * nc];
-                    if fixed[i] {
-                        o.copy_from_slice(&cur[i * nc..(i + 1) * nc]);
-                        continue;
-                    }
-                    let xm = x.saturating_sub(1);
-                    let xp = (x + 1).min(nx - 1);
-                    let at = |xx: usize, yy: usize, zz: usize| ((zz * ny + yy) * nx + xx) * nc;
-                    let (a, b) = (at(xm, y, z), at(xp, y, z));
-                    let (c, d) = (at(x, ym, z), at(x, yp, z));
-                    let (e, f) = (at(x, y, zm), at(x, y, zp));
-                    for k in 0..nc {
-                        let sx = cur[a + k] + cur[b + k];
-                        let sy = cur[c + k] + cur[d + k];
-                        let sz = cur[e + k] + cur[f + k];
-                        o[k] = (sx + sy + sz) * (1.0 / 6.0);
+        next.par_chunks_mut(slab * nc)
+            .enumerate()
+            .for_each(|(z, out)| {
+                let zm = z.saturating_sub(1);
+                let zp = (z + 1).min(nz - 1);
+                for y in 0..ny {
+                    let ym = y.saturating_sub(1);
+                    let yp = (y + 1).min(ny - 1);
+                    for x in 0..nx {
+                        let i = (z * ny + y) * nx + x;
+                        let o = &mut out[(y * nx + x) * nc..(y * nx + x + 1) * nc];
+                        if fixed[i] {
+                            o.copy_from_slice(&cur[i * nc..(i + 1) * nc]);
+                            continue;
+                        }
+                        let xm = x.saturating_sub(1);
+                        let xp = (x + 1).min(nx - 1);
+                        let at = |xx: usize, yy: usize, zz: usize| ((zz * ny + yy) * nx + xx) * nc;
+                        let (a, b) = (at(xm, y, z), at(xp, y, z));
+                        let (c, d) = (at(x, ym, z), at(x, yp, z));
+                        let (e, f) = (at(x, y, zm), at(x, y, zp));
+                        for k in 0..nc {
+                            let sx = cur[a + k] + cur[b + k];
+                            let sy = cur[c + k] + cur[d + k];
+                            let sz = cur[e + k] + cur[f + k];
+                            o[k] = (sx + sy + sz) * (1.0 / 6.0);
+                        }
                     }
                 }
-            }
-        });
+            });
         std::mem::swap(&mut grid.values, &mut next);
     }
 }
@@ -256,16 +260,17 @@ impl SkinningField {
         }
         if faces.is_empty() || opts.resolution < 8 || opts.top_k == 0 || num_joints > 256 {
             return Err(BodyError::Invalid(
-                "skinning field: needs faces, resolution >= 8, top_k >= 1 and at most 256 joints".into(),
+                "skinning field: needs faces, resolution >= 8, top_k >= 1 and at most 256 joints"
+                    .into(),
             ));
         }
         let mut lo = [f32::INFINITY; 3];
         let mut hi = [f32::NEG_INFINITY; 3];
         for f in faces {
             for &i in f {
-                let v = vertices
-                    .get(i as usize)
-                    .ok_or_else(|| BodyError::Invalid("skinning field: face index out of range".into()))?;
+                let v = vertices.get(i as usize).ok_or_else(|| {
+                    BodyError::Invalid("skinning field: face index out of range".into())
+                })?;
                 for c in 0..3 {
                     lo[c] = lo[c].min(v[c]);
                     hi[c] = hi[c].max(v[c]);
@@ -274,7 +279,9 @@ impl SkinningField {
         }
         let extent = (0..3).map(|c| hi[c] - lo[c]).fold(0.0f32, f32::max);
         if !extent.is_finite() || extent <= 0.0 {
-            return Err(BodyError::Invalid("skinning field: degenerate or non-finite mesh".into()));
+            return Err(BodyError::Invalid(
+                "skinning field: degenerate or non-finite mesh".into(),
+            ));
         }
         let padded = extent * (1.0 + 2.0 * opts.padding);
         let h = padded / opts.resolution as f32;
@@ -318,6 +325,13 @@ impl SkinningField {
             diffuse(&mut pyramid[lvl], iters[lvl]);
         }
         let fine = pyramid.swap_remove(0);
-        Ok(SkinningField::from_dense(origin, h, dims, nc, opts.top_k, &fine.values))
+        Ok(SkinningField::from_dense(
+            origin,
+            h,
+            dims,
+            nc,
+            opts.top_k,
+            &fine.values,
+        ))
     }
 }

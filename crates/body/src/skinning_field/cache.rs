@@ -54,18 +54,33 @@ impl SkinningField {
             .iter()
             .flat_map(|&w| f16::from_f32(w).to_le_bytes())
             .collect();
-        let n = (self.dims[0] * self.dims[1] * self.dims[2]) as usize;
+        let n = self.dims[0] * self.dims[1] * self.dims[2];
         let shape = vec![n, self.top_k];
         let fmt = |e: safetensors::SafeTensorError| BodyError::format(path, e.to_string());
         let tensors = vec![
-            ("joints", TensorView::new(Dtype::U8, shape.clone(), &self.joints).map_err(fmt)?),
-            ("weights", TensorView::new(Dtype::F16, shape, &w16).map_err(fmt)?),
+            (
+                "joints",
+                TensorView::new(Dtype::U8, shape.clone(), &self.joints).map_err(fmt)?,
+            ),
+            (
+                "weights",
+                TensorView::new(Dtype::F16, shape, &w16).map_err(fmt)?,
+            ),
         ];
         let mut meta = HashMap::new();
-        meta.insert("format".to_string(), format!("forwardrobe-skinning-field-{FORMAT_VERSION}"));
-        meta.insert("origin".to_string(), serde_json::to_string(&self.origin).unwrap_or_default());
+        meta.insert(
+            "format".to_string(),
+            format!("forwardrobe-skinning-field-{FORMAT_VERSION}"),
+        );
+        meta.insert(
+            "origin".to_string(),
+            serde_json::to_string(&self.origin).unwrap_or_default(),
+        );
         meta.insert("voxel".to_string(), self.voxel.to_string());
-        meta.insert("dims".to_string(), serde_json::to_string(&self.dims).unwrap_or_default());
+        meta.insert(
+            "dims".to_string(),
+            serde_json::to_string(&self.dims).unwrap_or_default(),
+        );
         meta.insert("num_joints".to_string(), self.num_joints.to_string());
         let bytes = safetensors::serialize(tensors, &Some(meta)).map_err(fmt)?;
         crate::atomic::write_atomic(path, &bytes)
@@ -77,24 +92,42 @@ impl SkinningField {
         let bad = |m: String| BodyError::format(path, m);
         let (_, meta) = SafeTensors::read_metadata(&bytes).map_err(|e| bad(e.to_string()))?;
         let meta = meta.metadata().clone().unwrap_or_default();
-        let get = |k: &str| meta.get(k).ok_or_else(|| bad(format!("missing metadata '{k}'")));
+        let get = |k: &str| {
+            meta.get(k)
+                .ok_or_else(|| bad(format!("missing metadata '{k}'")))
+        };
         if get("format")? != &format!("forwardrobe-skinning-field-{FORMAT_VERSION}") {
             return Err(bad("not a skinning field of this version".into()));
         }
-        let origin: [f32; 3] = serde_json::from_str(get("origin")?).map_err(|e| bad(format!("origin: {e}")))?;
-        let dims: [usize; 3] = serde_json::from_str(get("dims")?).map_err(|e| bad(format!("dims: {e}")))?;
-        let voxel: f32 = get("voxel")?.parse().map_err(|e| bad(format!("voxel: {e}")))?;
-        let num_joints: usize = get("num_joints")?.parse().map_err(|e| bad(format!("num_joints: {e}")))?;
+        let origin: [f32; 3] =
+            serde_json::from_str(get("origin")?).map_err(|e| bad(format!("origin: {e}")))?;
+        let dims: [usize; 3] =
+            serde_json::from_str(get("dims")?).map_err(|e| bad(format!("dims: {e}")))?;
+        let voxel: f32 = get("voxel")?
+            .parse()
+            .map_err(|e| bad(format!("voxel: {e}")))?;
+        let num_joints: usize = get("num_joints")?
+            .parse()
+            .map_err(|e| bad(format!("num_joints: {e}")))?;
         let st = SafeTensors::deserialize(&bytes).map_err(|e| bad(e.to_string()))?;
-        let j = st.tensor("joints").map_err(|e| bad(format!("joints: {e}")))?;
-        let w = st.tensor("weights").map_err(|e| bad(format!("weights: {e}")))?;
+        let j = st
+            .tensor("joints")
+            .map_err(|e| bad(format!("joints: {e}")))?;
+        let w = st
+            .tensor("weights")
+            .map_err(|e| bad(format!("weights: {e}")))?;
         let n = dims[0] * dims[1] * dims[2];
-        if j.dtype() != Dtype::U8 || w.dtype() != Dtype::F16 || j.shape() != w.shape() || j.shape().len() != 2 || j.shape()[0] != n {
+        if j.dtype() != Dtype::U8
+            || w.dtype() != Dtype::F16
+            || j.shape() != w.shape()
+            || j.shape().len() != 2
+            || j.shape()[0] != n
+        {
             return Err(bad(format!("tensors do not match dims {dims:?}")));
         }
         let top_k = j.shape()[1];
         let joints = j.data().to_vec();
-        if joints.iter().any(|&x| x as usize >= num_joints) || !(voxel > 0.0) {
+        if joints.iter().any(|&x| x as usize >= num_joints) || voxel.is_nan() || voxel <= 0.0 {
             return Err(bad("joint index out of range or bad voxel size".into()));
         }
         let weights = w
@@ -151,10 +184,12 @@ pub fn field_for_body(
         }
     }
     let shaped = model.shape(shape)?;
-    let kin = crate::kinematics::forward_kinematics(&shaped.joints, &model.parents, &Pose::da_pose())?;
+    let kin =
+        crate::kinematics::forward_kinematics(&shaped.joints, &model.parents, &Pose::da_pose())?;
     let mut posed = vec![[0.0; 3]; shaped.vertices.len()];
     skin_points(&kin.skinning, &shaped.vertices, &model.skin, &mut posed)?;
-    let mut field = SkinningField::build(&posed, &model.faces, &model.skin, model.num_joints(), opts)?;
+    let mut field =
+        SkinningField::build(&posed, &model.faces, &model.skin, model.num_joints(), opts)?;
     field.quantise();
     if let Some(f) = &file {
         if let Some(dir) = f.parent() {

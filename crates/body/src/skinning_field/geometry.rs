@@ -13,7 +13,12 @@ fn dot(a: [f32; 3], b: [f32; 3]) -> f32 {
 
 /// Closest point of triangle `(a, b, c)` to `p`: squared distance and barycentrics
 /// `(u, v, w)` with the point `u a + v b + w c`.
-pub fn closest_point_on_triangle(p: [f32; 3], a: [f32; 3], b: [f32; 3], c: [f32; 3]) -> (f32, [f32; 3]) {
+pub fn closest_point_on_triangle(
+    p: [f32; 3],
+    a: [f32; 3],
+    b: [f32; 3],
+    c: [f32; 3],
+) -> (f32, [f32; 3]) {
     let ab = sub(b, a);
     let ac = sub(c, a);
     let ap = sub(p, a);

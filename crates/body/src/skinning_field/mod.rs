@@ -90,7 +90,11 @@ impl SkinningField {
             let max0 = self.dims[c].saturating_sub(2) as f32;
             let i0 = u.floor().clamp(0.0, max0);
             base[c] = i0 as usize;
-            t[c] = if self.dims[c] > 1 { (u - i0).clamp(0.0, 1.0) } else { 0.0 };
+            t[c] = if self.dims[c] > 1 {
+                (u - i0).clamp(0.0, 1.0)
+            } else {
+                0.0
+            };
         }
         let [nx, ny, _] = self.dims;
         for dz in 0..2usize {
@@ -127,7 +131,13 @@ impl SkinningField {
     /// (weight 1.0) and +/-1 sigma (0.5) and +/-2 sigma (0.3) along each local
     /// axis; `axes` is the row-major rotation whose columns are the local axes,
     /// `sigma` the standard deviations. Clamped non-negative and normalised.
-    pub fn query_gaussian(&self, mean: [f32; 3], axes: &[f32; 9], sigma: [f32; 3], out: &mut [f32]) {
+    pub fn query_gaussian(
+        &self,
+        mean: [f32; 3],
+        axes: &[f32; 9],
+        sigma: [f32; 3],
+        out: &mut [f32],
+    ) {
         out.iter_mut().for_each(|x| *x = 0.0);
         let [w0, w1, w2] = GAUSSIAN_SAMPLE_WEIGHTS;
         self.accumulate(mean, w0, out);
@@ -136,7 +146,11 @@ impl SkinningField {
             for (mult, w) in [(1.0f32, w1), (2.0, w2)] {
                 for sign in [-1.0f32, 1.0] {
                     let s = sign * mult * sigma[a];
-                    let p = [mean[0] + s * dir[0], mean[1] + s * dir[1], mean[2] + s * dir[2]];
+                    let p = [
+                        mean[0] + s * dir[0],
+                        mean[1] + s * dir[1],
+                        mean[2] + s * dir[2],
+                    ];
                     self.accumulate(p, w, out);
                 }
             }
