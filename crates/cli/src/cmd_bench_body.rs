@@ -80,6 +80,14 @@ pub fn run(args: BenchBodyArgs) -> Result<()> {
         let _ = skin_points_and_frames(&kin.skinning, &pts, &weights, &mut out, &mut frames);
     });
     let influences = weights.joints.len() as f64 / pts.len() as f64;
+    // The same points with ~8 influences each (dense, SMPL-X-like weights): the harder case.
+    let dense8: Vec<f32> = (0..pts.len())
+        .flat_map(|i| (0..55).map(move |j| if (j + i) % 7 == 0 { 0.125 } else { 0.0 }))
+        .collect();
+    let weights8 = body::SkinWeights::from_dense(&dense8, 55, 0.0);
+    let lbs8_ms = median_ms(100, || {
+        let _ = skin_points_and_frames(&kin.skinning, &pts, &weights8, &mut out, &mut frames);
+    });
 
     let cache = std::env::temp_dir().join(format!("forwardrobe-bench-{}", std::process::id()));
     let opts = FieldOptions {
@@ -105,6 +113,8 @@ pub fn run(args: BenchBodyArgs) -> Result<()> {
         "lbs_mean_influences": influences,
         "lbs_ms": lbs_ms,
         "lbs_with_frames_ms": lbs_frames_ms,
+        "lbs_dense_mean_influences": weights8.joints.len() as f64 / pts.len() as f64,
+        "lbs_dense_with_frames_ms": lbs8_ms,
         "field_resolution": field_resolution,
         "field_dims": field.dims,
         "field_build_ms": build_ms,
