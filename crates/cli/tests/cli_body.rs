@@ -1,0 +1,95 @@
+//! End-to-end checks of the `body` and `demo` commands: outputs exist and
+//! parse, bad input exits non-zero with a clear message and writes nothing.
+
+use std::process::Command;
+
+fn forwardrobe() -> Command {
+    Command::new(env!("CARGO_BIN_EXE_forwardrobe"))
+}
+
+#[test]
+fn body_info_prints_the_builtin_summary() {
+    let out = forwardrobe().args(["body", "info"]).output().unwrap();
+    assert!(out.status.success());
+    let s = String::from_utf8_lossy(&out.stdout);
+    assert!(s.contains("builtin-makehuman-v1") && s.contains("55 (SMPL-X order)"), "{s}");
+}
+
+#[test]
+fn export_obj_writes_a_posed_mesh() {
+    let dir = tempfile::tempdir().unwrap();
+    let obj = dir.path().join("kick.obj");
+    let out = forwardrobe()
+        .args(["body", "export-obj", "--motion", "kick", "--frame", "30", "-o"])
+        .arg(&obj)
+        .output()
+        .unwrap();
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let text = std::fs::read_to_string(&obj).unwrap();
+    let verts: Vec<[f32; 3]> = text
+        .lines()
+        .filter_map(|l| l.strip_prefix("v "))
+        .map(|l| {
+            let v: Vec<f32> = l.split_whitespace().map(|x| x.parse().unwrap()).collect();
+            [v[0], v[1], v[2]]
+        })
+        .collect();
+    assert_eq!(verts.len(), 17278);
+    assert!(text.lines().filter(|l| l.starts_with("f ")).count() > 20000);
+    // At the top of the kick a foot is well in front of the body (z > 0.4 m).
+    assert!(verts.iter().any(|v| v[2] > 0.4), "no vertex far in front");
+}
+
+#[test]
+fn bad_model_file_fails_cleanly_without_output() {
+    let dir = tempfile::tempdir().unwrap();
+    let bad = dir.path().join("SMPLX_BROKEN.npz");
+    std::fs::write(&bad, b"not a zip").unwrap();
+    let obj = dir.path().join("out.obj");
+    let out = forwardrobe()
+        .args(["body", "export-obj", "--model"])
+        .arg(&bad)
+        .args(["--motion", "walk", "-o"])
+        .arg(&obj)
+        .output()
+        .unwrap();
+    assert!(!out.status.success());
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.contains("SMPLX_BROKEN.npz"), "{err}");
+    assert!(!obj.exists());
+}
+
+#[test]
+fn frame_out_of_range_fails_cleanly_without_output() {
+    let dir = tempfile::tempdir().unwrap();
+    let obj = dir.path().join("out.obj");
+    let out = forwardrobe()
+        .args(["body", "export-obj", "--motion", "walk", "--frame", "100000", "-o"])
+        .arg(&obj)
+        .output()
+        .unwrap();
+    assert!(!out.status.success());
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.contains("frame 100000"), "{err}");
+    assert!(!obj.exists());
+}
+
+#[test]
+fn demo_writes_its_outputs() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = forwardrobe()
+        .args(["demo", "--gaussians", "5000", "--size", "128", "--out"])
+        .arg(dir.path())
+        .output()
+        .unwrap();
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    for f in ["body_rest_regions.png", "walk_008.png", "kick_030.png", "kick_030.obj"] {
+        let p = dir.path().join(f);
+        assert!(p.exists(), "{f} missing");
+    }
+    let img = image::open(dir.path().join("walk_008.png")).unwrap().to_rgb8();
+    assert_eq!(img.dimensions(), (128, 128));
+    // The body covers part of the white background: some pixels are clearly not white.
+    let coloured = img.pixels().filter(|p| p.0.iter().any(|&c| c < 200)).count();
+    assert!(coloured > 500 && coloured < 128 * 128 / 2, "{coloured}");
+}
