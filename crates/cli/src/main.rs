@@ -3,11 +3,21 @@
 use anyhow::Result;
 use clap::{Parser, Subcommand};
 
+mod cmd_bench;
+mod cmd_bench_body;
+mod cmd_bench_render;
+mod cmd_body;
+mod cmd_motion;
+mod cmd_render;
 mod demo;
 
 /// Command-line interface.
 #[derive(Parser)]
-#[command(name = "forwardrobe", version, about = "Garment-aware animatable 3D Gaussian avatars from one photo")]
+#[command(
+    name = "forwardrobe",
+    version,
+    about = "Garment-aware animatable 3D Gaussian avatars from one photo"
+)]
 struct Cli {
     #[command(subcommand)]
     command: Command,
@@ -17,11 +27,26 @@ struct Cli {
 enum Command {
     /// Run the main job on the built-in default input.
     Demo(demo::DemoArgs),
+    /// Inspect, pose and export body models.
+    #[command(subcommand)]
+    Body(cmd_body::BodyCommand),
+    /// Render a 3DGS PLY file from a camera JSON to a PNG.
+    Render(cmd_render::RenderArgs),
+    /// Timing benchmarks (JSON on stdout).
+    #[command(subcommand)]
+    Bench(cmd_bench::BenchCommand),
+    /// Inspect or convert motions (AMASS, LHM JSON, native, procedural).
+    #[command(subcommand)]
+    Motion(cmd_motion::MotionCommand),
 }
 
 fn main() -> Result<()> {
     let cli = Cli::parse();
     match cli.command {
         Command::Demo(a) => demo::run(a),
+        Command::Body(c) => cmd_body::run(c),
+        Command::Render(a) => cmd_render::run(a),
+        Command::Bench(c) => cmd_bench::run(c),
+        Command::Motion(c) => cmd_motion::run(c),
     }
 }

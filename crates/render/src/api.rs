@@ -1,0 +1,405 @@
+//! Public rendering entry points: forward ([`render`], [`render_colors`]) and [`backward`].
+
+use rayon::prelude::*;
+
+use crate::backward::{blend_backward, BlendGrads, SlotGrad};
+use crate::camera::Camera;
+use crate::cloud::{sigmoid, GaussianCloud};
+use crate::error::{RenderError, Result};
+use crate::forward::{blend, BlendOut};
+use crate::image::Image;
+use crate::project::{geometry, geometry_vjp, ProjCam};
+use crate::sh;
+use crate::splat::{prepare, ColorSource, Splat};
+use crate::tiles::TileBins;
+
+/// Options of a forward render.
+#[derive(Clone, Debug, PartialEq)]
+pub struct RenderOptions {
+    /// Background colour, added with the final transmittance.
+    pub background: [f32; 3],
+    /// Also output the expected depth.
+    pub want_depth: bool,
+    /// Also output the per-pixel number of blended splats.
+    pub want_n_contrib: bool,
+}
+
+impl Default for RenderOptions {
+    fn default() -> Self {
+        RenderOptions {
+            background: [0.0; 3],
+            want_depth: false,
+            want_n_contrib: false,
+        }
+    }
+}
+
+/// What the forward pass keeps for [`backward`], plus the projection results.
+#[derive(Clone, Debug)]
+pub struct ForwardState {
+    width: usize,
+    height: usize,
+    n: usize,
+    background: [f32; 3],
+    source: ColorSource,
+    splats: Vec<Splat>,
+    radii: Vec<[i32; 2]>,
+    bins: TileBins,
+    t_final: Vec<f32>,
+    last: Vec<u32>,
+}
+
+impl ForwardState {
+    /// Projected centres in pixels (meaningful where `radii` is non-zero).
+    pub fn means2d(&self) -> Vec<[f32; 2]> {
+        self.splats.iter().map(|s| s.xy).collect()
+    }
+    /// Conics (a, b, c) of the projected Gaussians.
+    pub fn conics(&self) -> Vec<[f32; 3]> {
+        self.splats.iter().map(|s| s.conic).collect()
+    }
+    /// Per-axis screen radii (0 when culled), gsplat's rule.
+    pub fn radii(&self) -> &[[i32; 2]] {
+        &self.radii
+    }
+    /// View depths (camera z; 0 when culled).
+    pub fn depths(&self) -> Vec<f32> {
+        self.splats.iter().map(|s| s.depth).collect()
+    }
+    /// Colours used for blending (zero when culled).
+    pub fn colors(&self) -> Vec<[f32; 3]> {
+        self.splats.iter().map(|s| s.color).collect()
+    }
+    /// Number of (tile, splat) intersections.
+    pub fn n_intersections(&self) -> usize {
+        self.bins.gids.len()
+    }
+}
+
+/// Result of a forward render.
+#[derive(Clone, Debug)]
+pub struct RenderOutput {
+    /// RGB with the background composited, `[H, W, 3]`.
+    pub rgb: Image,
+    /// Accumulated opacity `1 - T_final`, `[H, W, 1]`.
+    pub alpha: Image,
+    /// Expected depth `sum(w_i z_i) / alpha` (0 where alpha is 0), when asked for.
+    pub depth: Option<Image>,
+    /// Blended splats per pixel, row-major, when asked for.
+    pub n_contrib: Option<Vec<u32>>,
+    /// Saved state for [`backward`].
+    pub state: ForwardState,
+}
+
+/// Gradients of a loss with respect to the stored parameters.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct Gradients {
+    /// dL/dmeans, including the view-direction path into SH.
+    pub means: Vec<[f32; 3]>,
+    /// dL/dquats (raw wxyz, through normalisation).
+    pub quats: Vec<[f32; 4]>,
+    /// dL/dlog_scales.
+    pub log_scales: Vec<[f32; 3]>,
+    /// dL/dlogit_opacities.
+    pub logit_opacities: Vec<f32>,
+    /// dL/dsh `[N*K*3]`; empty for [`render_colors`] renders.
+    pub sh: Vec<f32>,
+    /// dL/dcolour `[N*3]` (the colours actually blended).
+    pub colors: Vec<f32>,
+}
+
+/// Renders a cloud with SH colours.
+pub fn render(
+    cloud: &GaussianCloud,
+    camera: &Camera,
+    opts: &RenderOptions,
+) -> Result<RenderOutput> {
+    render_impl(cloud, None, camera, opts)
+}
+
+/// Renders a cloud with precomputed per-Gaussian colours `colors` `[N*3]` (its SH is ignored).
+pub fn render_colors(
+    cloud: &GaussianCloud,
+    colors: &[f32],
+    camera: &Camera,
+    opts: &RenderOptions,
+) -> Result<RenderOutput> {
+    if colors.len() != cloud.len() * 3 {
+        return Err(RenderError::len(
+            "render_colors colors (N*3)",
+            cloud.len() * 3,
+            colors.len(),
+        ));
+    }
+    render_impl(cloud, Some(colors), camera, opts)
+}
+
+fn check_inputs(cloud: &GaussianCloud, colors: Option<&[f32]>, camera: &Camera) -> Result<()> {
+    camera.validate()?;
+    if colors.is_some() {
+        // SH is not used: only the geometry arrays must agree.
+        cloud.validate_geometry()
+    } else {
+        cloud.validate()
+    }
+}
+
+fn render_impl(
+    cloud: &GaussianCloud,
+    colors: Option<&[f32]>,
+    camera: &Camera,
+    opts: &RenderOptions,
+) -> Result<RenderOutput> {
+    check_inputs(cloud, colors, camera)?;
+    if opts.background.iter().any(|v| !v.is_finite()) {
+        return Err(RenderError::Invalid(format!(
+            "RenderOptions.background: expected finite values, got {:?}",
+            opts.background
+        )));
+    }
+    let (w, h) = (camera.width as usize, camera.height as usize);
+    let pc = ProjCam::new(camera);
+    let prep = prepare(cloud, &pc, colors);
+    let bins = TileBins::build(&prep.splats, w, h);
+    let BlendOut {
+        rgb: mut blended,
+        t: t_final,
+        depth: acc_depth,
+        n,
+        last,
+    } = blend(&prep.splats, &bins, w, h, opts.want_depth);
+    let bg = opts.background;
+    blended
+        .par_chunks_mut(3)
+        .zip(t_final.par_iter())
+        .with_min_len(4096)
+        .for_each(|(c, &t)| {
+            c[0] += t * bg[0];
+            c[1] += t * bg[1];
+            c[2] += t * bg[2];
+        });
+    let rgb = Image {
+        width: w,
+        height: h,
+        channels: 3,
+        data: blended,
+    };
+    let alpha = Image {
+        width: w,
+        height: h,
+        channels: 1,
+        data: t_final.par_iter().map(|&t| 1.0 - t).collect(),
+    };
+    let depth = opts.want_depth.then(|| Image {
+        width: w,
+        height: h,
+        channels: 1,
+        data: acc_depth
+            .par_iter()
+            .zip(t_final.par_iter())
+            .map(|(&d, &t)| if t < 1.0 { d / (1.0 - t) } else { 0.0 })
+            .collect(),
+    });
+    let n_contrib = opts.want_n_contrib.then_some(n);
+    Ok(RenderOutput {
+        rgb,
+        alpha,
+        depth,
+        n_contrib,
+        state: ForwardState {
+            width: w,
+            height: h,
+            n: cloud.len(),
+            background: bg,
+            source: if colors.is_some() {
+                ColorSource::Precomputed
+            } else {
+                ColorSource::Sh
+            },
+            splats: prep.splats,
+            radii: prep.radii,
+            bins,
+            t_final,
+            last,
+        },
+    })
+}
+
+/// Gradients of `L` given dL/drgb `[H*W*3]` and dL/dalpha `[H*W]` (row-major) for the render
+/// that produced `state`. For a [`render_colors`] render `Gradients::sh` is empty and the mean
+/// gradient has no view-direction term.
+pub fn backward(
+    cloud: &GaussianCloud,
+    camera: &Camera,
+    state: &ForwardState,
+    dl_drgb: &[f32],
+    dl_dalpha: &[f32],
+) -> Result<Gradients> {
+    let (w, h) = (camera.width as usize, camera.height as usize);
+    if (w, h) != (state.width, state.height) {
+        return Err(RenderError::Invalid(format!(
+            "backward: camera is {w}x{h} but the forward state is {}x{}",
+            state.width, state.height
+        )));
+    }
+    if cloud.len() != state.n {
+        return Err(RenderError::len(
+            "backward cloud (Gaussians)",
+            state.n,
+            cloud.len(),
+        ));
+    }
+    if state.source == ColorSource::Sh {
+        cloud.validate()?;
+    }
+    if dl_drgb.len() != w * h * 3 {
+        return Err(RenderError::len(
+            "backward dl_drgb (H*W*3)",
+            w * h * 3,
+            dl_drgb.len(),
+        ));
+    }
+    if dl_dalpha.len() != w * h {
+        return Err(RenderError::len(
+            "backward dl_dalpha (H*W)",
+            w * h,
+            dl_dalpha.len(),
+        ));
+    }
+    let slots = blend_backward(&BlendGrads {
+        splats: &state.splats,
+        bins: &state.bins,
+        t_final: &state.t_final,
+        last: &state.last,
+        width: w,
+        height: h,
+        background: state.background,
+        dl_drgb,
+        dl_dalpha,
+    });
+    let pc = ProjCam::new(camera);
+    let n = cloud.len();
+    let k = cloud.sh_k();
+    let with_sh = state.source == ColorSource::Sh;
+    let mut g = Gradients {
+        means: vec![[0.0; 3]; n],
+        quats: vec![[0.0; 4]; n],
+        log_scales: vec![[0.0; 3]; n],
+        logit_opacities: vec![0.0; n],
+        sh: if with_sh {
+            vec![0.0; n * k * 3]
+        } else {
+            Vec::new()
+        },
+        colors: vec![0.0; n * 3],
+    };
+    let ctx = GradCtx {
+        cloud,
+        pc: &pc,
+        state,
+        slots: &slots,
+        k,
+    };
+    let base = g
+        .means
+        .par_iter_mut()
+        .zip(g.quats.par_iter_mut())
+        .zip(g.log_scales.par_iter_mut())
+        .zip(g.logit_opacities.par_iter_mut())
+        .zip(g.colors.par_chunks_mut(3));
+    if with_sh {
+        base.zip(g.sh.par_chunks_mut(k * 3))
+            .enumerate()
+            .with_min_len(128)
+            .for_each(|(i, (((((m, q), s), o), c), shg))| ctx.one(i, m, q, s, o, c, Some(shg)));
+    } else {
+        base.enumerate()
+            .with_min_len(128)
+            .for_each(|(i, ((((m, q), s), o), c))| ctx.one(i, m, q, s, o, c, None));
+    }
+    Ok(g)
+}
+
+struct GradCtx<'a> {
+    cloud: &'a GaussianCloud,
+    pc: &'a ProjCam,
+    state: &'a ForwardState,
+    slots: &'a [SlotGrad],
+    k: usize,
+}
+
+impl GradCtx<'_> {
+    #[allow(clippy::too_many_arguments)]
+    #[inline]
+    fn one(
+        &self,
+        i: usize,
+        m: &mut [f32; 3],
+        q: &mut [f32; 4],
+        s: &mut [f32; 3],
+        o: &mut f32,
+        c: &mut [f32],
+        shg: Option<&mut [f32]>,
+    ) {
+        let bins = &self.state.bins;
+        let (lo, hi) = (bins.g_off[i] as usize, bins.g_off[i + 1] as usize);
+        if lo == hi {
+            return;
+        }
+        let mut acc = SlotGrad::default();
+        for &slot in &bins.g_slots[lo..hi] {
+            let sg = &self.slots[slot as usize];
+            acc.xy[0] += sg.xy[0];
+            acc.xy[1] += sg.xy[1];
+            for j in 0..3 {
+                acc.conic[j] += sg.conic[j];
+                acc.color[j] += sg.color[j];
+            }
+            acc.opacity += sg.opacity;
+        }
+        let cloud = self.cloud;
+        let Some(geo) = geometry(self.pc, cloud.means[i], cloud.quats[i], cloud.log_scales[i])
+        else {
+            return;
+        };
+        let gg = geometry_vjp(self.pc, &geo, acc.xy, acc.conic);
+        let op = sigmoid(cloud.logit_opacities[i]);
+        *o = acc.opacity * op * (1.0 - op);
+        c.copy_from_slice(&acc.color);
+        *m = gg.mean;
+        *q = gg.quat;
+        *s = gg.log_scale;
+        if let Some(shg) = shg {
+            let k = self.k;
+            let (d, len) = sh::view_dir(cloud.means[i], self.pc.centre);
+            let mut b = [0.0f32; 16];
+            sh::basis(d, k, &mut b);
+            let coeffs = &cloud.sh[i * k * 3..(i + 1) * k * 3];
+            let raw = sh::eval_raw(&b, k, coeffs);
+            let mut vraw = [0.0f32; 3];
+            for j in 0..3 {
+                vraw[j] = if raw[j] + 0.5 >= 0.0 {
+                    acc.color[j]
+                } else {
+                    0.0
+                };
+            }
+            let mut gb = [0.0f32; 16];
+            for kk in 0..k {
+                shg[kk * 3] = b[kk] * vraw[0];
+                shg[kk * 3 + 1] = b[kk] * vraw[1];
+                shg[kk * 3 + 2] = b[kk] * vraw[2];
+                gb[kk] = coeffs[kk * 3] * vraw[0]
+                    + coeffs[kk * 3 + 1] * vraw[1]
+                    + coeffs[kk * 3 + 2] * vraw[2];
+            }
+            if len > 0.0 {
+                let vd = sh::basis_vjp(d, k, &gb);
+                let dot = vd[0] * d[0] + vd[1] * d[1] + vd[2] * d[2];
+                for j in 0..3 {
+                    m[j] += (vd[j] - d[j] * dot) / len;
+                }
+            }
+        }
+    }
+}

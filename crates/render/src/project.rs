@@ -1,0 +1,350 @@
+//! EWA projection of one Gaussian (forward) and its vector-Jacobian product (backward).
+//!
+//! Conventions (gsplat 1.5 `_fully_fused_projection`): cov3d = R S S R^T with R from the
+//! normalised quaternion; cov2d = J W cov3d W^T J^T with J at tx/tz, ty/tz clamped to the
+//! enlarged field of view; 0.3 px^2 added to the diagonal; radius per axis
+//! ceil(3.33 sqrt(cov2d_ii)); culled when z < 0.01, det <= 0 or the box is off-screen.
+
+use crate::camera::Camera;
+
+/// Near-plane depth below which a Gaussian is culled.
+pub const NEAR: f32 = 0.01;
+/// Low-pass filter added to the 2D covariance diagonal (px^2).
+pub const EPS2D: f32 = 0.3;
+/// Alpha below which a splat is skipped at a pixel.
+pub const ALPHA_MIN: f32 = 1.0 / 255.0;
+/// Alpha clamp.
+pub const ALPHA_MAX: f32 = 0.99;
+/// A pixel stops when its transmittance would fall to this value or below.
+pub const T_MIN: f32 = 1e-4;
+
+/// Per-camera constants of the projection.
+#[derive(Clone, Copy, Debug)]
+pub struct ProjCam {
+    /// World-to-camera rotation, row-major.
+    pub rv: [[f32; 3]; 3],
+    /// World-to-camera translation.
+    pub tv: [f32; 3],
+    /// Intrinsics.
+    pub fx: f32,
+    /// Intrinsics.
+    pub fy: f32,
+    /// Intrinsics.
+    pub cx: f32,
+    /// Intrinsics.
+    pub cy: f32,
+    /// Image size as floats.
+    pub w: f32,
+    /// Image size as floats.
+    pub h: f32,
+    /// Clamp limits of tx/tz (negative side, positive side) and ty/tz.
+    pub lim: [f32; 4],
+    /// Camera centre in world space.
+    pub centre: [f32; 3],
+}
+
+impl ProjCam {
+    /// Precomputes the per-camera constants.
+    pub fn new(cam: &Camera) -> ProjCam {
+        let (w, h) = (cam.width as f32, cam.height as f32);
+        let tfx = 0.5 * w / cam.fx;
+        let tfy = 0.5 * h / cam.fy;
+        ProjCam {
+            rv: cam.rotation(),
+            tv: cam.translation(),
+            fx: cam.fx,
+            fy: cam.fy,
+            cx: cam.cx,
+            cy: cam.cy,
+            w,
+            h,
+            lim: [
+                cam.cx / cam.fx + 0.3 * tfx,
+                (w - cam.cx) / cam.fx + 0.3 * tfx,
+                cam.cy / cam.fy + 0.3 * tfy,
+                (h - cam.cy) / cam.fy + 0.3 * tfy,
+            ],
+            centre: cam.centre(),
+        }
+    }
+}
+
+type M3 = [[f32; 3]; 3];
+
+#[inline]
+fn mat_rot(q: [f32; 4]) -> M3 {
+    let [w, x, y, z] = q;
+    [
+        [
+            1.0 - 2.0 * (y * y + z * z),
+            2.0 * (x * y - w * z),
+            2.0 * (x * z + w * y),
+        ],
+        [
+            2.0 * (x * y + w * z),
+            1.0 - 2.0 * (x * x + z * z),
+            2.0 * (y * z - w * x),
+        ],
+        [
+            2.0 * (x * z - w * y),
+            2.0 * (y * z + w * x),
+            1.0 - 2.0 * (x * x + y * y),
+        ],
+    ]
+}
+
+#[inline]
+fn mm(a: &M3, b: &M3) -> M3 {
+    let mut c = [[0.0f32; 3]; 3];
+    for i in 0..3 {
+        for j in 0..3 {
+            c[i][j] = a[i][0] * b[0][j] + a[i][1] * b[1][j] + a[i][2] * b[2][j];
+        }
+    }
+    c
+}
+
+#[inline]
+fn mt(a: &M3) -> M3 {
+    let mut c = [[0.0f32; 3]; 3];
+    for i in 0..3 {
+        for j in 0..3 {
+            c[i][j] = a[j][i];
+        }
+    }
+    c
+}
+
+#[inline]
+fn mv(a: &M3, v: [f32; 3]) -> [f32; 3] {
+    [
+        a[0][0] * v[0] + a[0][1] * v[1] + a[0][2] * v[2],
+        a[1][0] * v[0] + a[1][1] * v[1] + a[1][2] * v[2],
+        a[2][0] * v[0] + a[2][1] * v[1] + a[2][2] * v[2],
+    ]
+}
+
+/// Intermediates of the projection of one Gaussian, shared by forward and backward.
+#[derive(Clone, Copy, Debug)]
+pub struct Geo {
+    qn: [f32; 4],
+    qlen: f32,
+    r: M3,
+    s: [f32; 3],
+    /// Camera-space centre.
+    pub t: [f32; 3],
+    txc: f32,
+    tyc: f32,
+    clamped: [bool; 2],
+    wcov: M3,
+    /// 2D covariance (c00, c01, c11) including the low-pass term.
+    pub cov2d: [f32; 3],
+    det: f32,
+    /// Projected centre in pixels.
+    pub xy: [f32; 2],
+    /// Inverse 2D covariance (a, b, c).
+    pub conic: [f32; 3],
+    /// Screen radius per axis (3.33 sigma, rounded up).
+    pub radii: [i32; 2],
+}
+
+/// Projects one Gaussian. `None` when it is culled or its parameters are not usable
+/// (non-finite values, zero quaternion, overflowing scales).
+#[inline]
+pub fn geometry(pc: &ProjCam, mean: [f32; 3], quat: [f32; 4], log_scale: [f32; 3]) -> Option<Geo> {
+    let t = mv(&pc.rv, mean);
+    let t = [t[0] + pc.tv[0], t[1] + pc.tv[1], t[2] + pc.tv[2]];
+    let tz = t[2];
+    // `!(x >= y)` also rejects NaN.
+    if !(tz >= NEAR) || !t[0].is_finite() || !t[1].is_finite() || !tz.is_finite() {
+        return None;
+    }
+    let qlen =
+        (quat[0] * quat[0] + quat[1] * quat[1] + quat[2] * quat[2] + quat[3] * quat[3]).sqrt();
+    if !(qlen > 1e-12) || !qlen.is_finite() {
+        return None;
+    }
+    let qn = [
+        quat[0] / qlen,
+        quat[1] / qlen,
+        quat[2] / qlen,
+        quat[3] / qlen,
+    ];
+    let s = [log_scale[0].exp(), log_scale[1].exp(), log_scale[2].exp()];
+    if !(s[0].is_finite() && s[1].is_finite() && s[2].is_finite()) {
+        return None;
+    }
+    let r = mat_rot(qn);
+    let mut m = r;
+    for row in m.iter_mut() {
+        for j in 0..3 {
+            row[j] *= s[j];
+        }
+    }
+    let cov = mm(&m, &mt(&m));
+    let wcov = mm(&mm(&pc.rv, &cov), &mt(&pc.rv));
+    let ux = t[0] / tz;
+    let uy = t[1] / tz;
+    let cux = ux.clamp(-pc.lim[0], pc.lim[1]);
+    let cuy = uy.clamp(-pc.lim[2], pc.lim[3]);
+    let clamped = [cux != ux, cuy != uy];
+    let txc = tz * cux;
+    let tyc = tz * cuy;
+    let j0 = [pc.fx / tz, 0.0, -pc.fx * txc / (tz * tz)];
+    let j1 = [0.0, pc.fy / tz, -pc.fy * tyc / (tz * tz)];
+    let wj0 = mv(&wcov, j0);
+    let wj1 = mv(&wcov, j1);
+    let dot = |a: [f32; 3], b: [f32; 3]| a[0] * b[0] + a[1] * b[1] + a[2] * b[2];
+    let c00 = dot(j0, wj0) + EPS2D;
+    let c01 = dot(j0, wj1);
+    let c11 = dot(j1, wj1) + EPS2D;
+    let det = c00 * c11 - c01 * c01;
+    if !(det > 0.0) || !det.is_finite() {
+        return None;
+    }
+    let xy = [pc.fx * t[0] / tz + pc.cx, pc.fy * t[1] / tz + pc.cy];
+    let conic = [c11 / det, -c01 / det, c00 / det];
+    let rx = (3.33 * c00.sqrt()).ceil();
+    let ry = (3.33 * c11.sqrt()).ceil();
+    if !(xy[0].is_finite() && xy[1].is_finite() && rx.is_finite() && ry.is_finite())
+        || conic.iter().any(|v| !v.is_finite())
+    {
+        return None;
+    }
+    if !(xy[0] + rx > 0.0 && xy[0] - rx < pc.w && xy[1] + ry > 0.0 && xy[1] - ry < pc.h) {
+        return None;
+    }
+    Some(Geo {
+        qn,
+        qlen,
+        r,
+        s,
+        t,
+        txc,
+        tyc,
+        clamped,
+        wcov,
+        cov2d: [c00, c01, c11],
+        det,
+        xy,
+        conic,
+        radii: [rx.min(1e9) as i32, ry.min(1e9) as i32],
+    })
+}
+
+/// Gradients of one Gaussian's stored geometry parameters.
+#[derive(Clone, Copy, Debug, Default)]
+pub struct GeoGrad {
+    /// dL/dmean (through projection only).
+    pub mean: [f32; 3],
+    /// dL/dquat (raw, through normalisation).
+    pub quat: [f32; 4],
+    /// dL/dlog_scale.
+    pub log_scale: [f32; 3],
+}
+
+/// Vector-Jacobian product of [`geometry`]: from dL/dxy and dL/dconic to the stored parameters.
+#[allow(clippy::needless_range_loop)] // index loops mirror the matrix formulas
+#[inline]
+pub fn geometry_vjp(pc: &ProjCam, g: &Geo, v_xy: [f32; 2], v_conic: [f32; 3]) -> GeoGrad {
+    let [c00, c01, c11] = g.cov2d;
+    let id = 1.0 / g.det;
+    let id2 = id * id;
+    let [va, vb, vc] = v_conic;
+    // conic = (c11, -c01, c00) / det
+    let v00 = va * (-c11 * c11 * id2) + vb * (c01 * c11 * id2) + vc * (id - c00 * c11 * id2);
+    let v11 = va * (id - c11 * c00 * id2) + vb * (c01 * c00 * id2) + vc * (-c00 * c00 * id2);
+    let v01 = va * (2.0 * c11 * c01 * id2)
+        + vb * (-id - 2.0 * c01 * c01 * id2)
+        + vc * (2.0 * c00 * c01 * id2);
+    let tz = g.t[2];
+    let (fx, fy) = (pc.fx, pc.fy);
+    let j0 = [fx / tz, 0.0, -fx * g.txc / (tz * tz)];
+    let j1 = [0.0, fy / tz, -fy * g.tyc / (tz * tz)];
+    let wj0 = mv(&g.wcov, j0);
+    let wj1 = mv(&g.wcov, j1);
+    // c00 = j0 W j0, c01 = j0 W j1, c11 = j1 W j1
+    let mut vj0 = [0.0f32; 3];
+    let mut vj1 = [0.0f32; 3];
+    for i in 0..3 {
+        vj0[i] = 2.0 * v00 * wj0[i] + v01 * wj1[i];
+        vj1[i] = v01 * wj0[i] + 2.0 * v11 * wj1[i];
+    }
+    let mut vw = [[0.0f32; 3]; 3];
+    for (i, row) in vw.iter_mut().enumerate() {
+        for (k, v) in row.iter_mut().enumerate() {
+            *v = v00 * j0[i] * j0[k] + v01 * j0[i] * j1[k] + v11 * j1[i] * j1[k];
+        }
+    }
+    // camera-space mean
+    let mut vt = [0.0f32; 3];
+    vt[0] += fx / tz * v_xy[0];
+    vt[1] += fy / tz * v_xy[1];
+    vt[2] += -(fx * g.t[0] * v_xy[0] + fy * g.t[1] * v_xy[1]) / (tz * tz);
+    let tz2 = tz * tz;
+    let tz3 = tz2 * tz;
+    vt[2] += -fx / tz2 * vj0[0] - fy / tz2 * vj1[1]
+        + 2.0 * fx * g.txc / tz3 * vj0[2]
+        + 2.0 * fy * g.tyc / tz3 * vj1[2];
+    let v_txc = -fx / tz2 * vj0[2];
+    let v_tyc = -fy / tz2 * vj1[2];
+    if g.clamped[0] {
+        vt[2] += v_txc * (g.txc / tz);
+    } else {
+        vt[0] += v_txc;
+    }
+    if g.clamped[1] {
+        vt[2] += v_tyc * (g.tyc / tz);
+    } else {
+        vt[1] += v_tyc;
+    }
+    let rvt = mt(&pc.rv);
+    let v_mean = mv(&rvt, vt);
+    // W = Rv cov Rv^T  =>  v_cov = Rv^T vW Rv
+    let vcov = mm(&mm(&rvt, &vw), &pc.rv);
+    // cov = M M^T, M = R diag(s)  =>  v_M = (vcov + vcov^T) M
+    let mut vr = [[0.0f32; 3]; 3];
+    let mut vs = [0.0f32; 3];
+    for i in 0..3 {
+        for j in 0..3 {
+            let mut acc = 0.0f32;
+            for k in 0..3 {
+                acc += (vcov[i][k] + vcov[k][i]) * g.r[k][j] * g.s[j];
+            }
+            // acc = v_M[i][j]
+            vr[i][j] = acc * g.s[j];
+            vs[j] += acc * g.r[i][j];
+        }
+    }
+    let [w, x, y, z] = g.qn;
+    let gq = [
+        2.0 * (-z * vr[0][1] + y * vr[0][2] + z * vr[1][0] - x * vr[1][2] - y * vr[2][0]
+            + x * vr[2][1]),
+        2.0 * (y * vr[0][1] + z * vr[0][2] + y * vr[1][0] - 2.0 * x * vr[1][1] - w * vr[1][2]
+            + z * vr[2][0]
+            + w * vr[2][1]
+            - 2.0 * x * vr[2][2]),
+        2.0 * (-2.0 * y * vr[0][0] + x * vr[0][1] + w * vr[0][2] + x * vr[1][0] + z * vr[1][2]
+            - w * vr[2][0]
+            + z * vr[2][1]
+            - 2.0 * y * vr[2][2]),
+        2.0 * (-2.0 * z * vr[0][0] - w * vr[0][1] + x * vr[0][2] + w * vr[1][0]
+            - 2.0 * z * vr[1][1]
+            + y * vr[1][2]
+            + x * vr[2][0]
+            + y * vr[2][1]),
+    ];
+    let dq = gq[0] * w + gq[1] * x + gq[2] * y + gq[3] * z;
+    let il = 1.0 / g.qlen;
+    let quat = [
+        (gq[0] - w * dq) * il,
+        (gq[1] - x * dq) * il,
+        (gq[2] - y * dq) * il,
+        (gq[3] - z * dq) * il,
+    ];
+    GeoGrad {
+        mean: v_mean,
+        quat,
+        log_scale: [vs[0] * g.s[0], vs[1] * g.s[1], vs[2] * g.s[2]],
+    }
+}

@@ -1,0 +1,138 @@
+//! Real spherical harmonics of degree 0-3 in the gsplat/INRIA basis, with derivatives.
+//!
+//! The basis is evaluated on the normalised direction exactly as the gsplat polynomial forms
+//! (which fold `x^2+y^2+z^2 = 1` into some terms), so the derivatives match autograd of that code.
+
+const C0: f32 = 0.282_094_8;
+const C1: f32 = 0.488_602_52;
+const K4: f32 = 0.546_274_2;
+const K5: f32 = 1.092_548_5;
+const K6A: f32 = 0.946_174_7;
+const K6B: f32 = 0.315_391_57;
+const K9: f32 = -0.590_043_6;
+const K10: f32 = 1.445_305_7;
+const K11A: f32 = -2.285_229;
+const K11B: f32 = 0.457_045_8;
+const K12A: f32 = 1.865_881_7;
+const K12B: f32 = 1.119_529;
+
+/// Basis values `b[0..K]` at unit direction `d`; only the first `k` entries are written.
+#[inline]
+pub fn basis(d: [f32; 3], k: usize, b: &mut [f32; 16]) {
+    let [x, y, z] = d;
+    b[0] = C0;
+    if k <= 1 {
+        return;
+    }
+    b[1] = -C1 * y;
+    b[2] = C1 * z;
+    b[3] = -C1 * x;
+    if k <= 4 {
+        return;
+    }
+    let z2 = z * z;
+    let fc1 = x * x - y * y;
+    let fs1 = 2.0 * x * y;
+    b[4] = K4 * fs1;
+    b[5] = -K5 * z * y;
+    b[6] = K6A * z2 - K6B;
+    b[7] = -K5 * z * x;
+    b[8] = K4 * fc1;
+    if k <= 9 {
+        return;
+    }
+    let t0c = K11A * z2 + K11B;
+    let fc2 = x * fc1 - y * fs1;
+    let fs2 = x * fs1 + y * fc1;
+    b[9] = K9 * fs2;
+    b[10] = K10 * z * fs1;
+    b[11] = t0c * y;
+    b[12] = z * (K12A * z2 - K12B);
+    b[13] = t0c * x;
+    b[14] = K10 * z * fc1;
+    b[15] = K9 * fc2;
+}
+
+/// Gradient of `sum_k g[k] * b_k(d)` with respect to the (unit) direction `d`.
+#[inline]
+pub fn basis_vjp(d: [f32; 3], k: usize, g: &[f32; 16]) -> [f32; 3] {
+    let [x, y, z] = d;
+    let mut v = [0.0f32; 3];
+    if k <= 1 {
+        return v;
+    }
+    v[1] -= C1 * g[1];
+    v[2] += C1 * g[2];
+    v[0] -= C1 * g[3];
+    if k <= 4 {
+        return v;
+    }
+    // b4 = K4*2xy
+    v[0] += 2.0 * K4 * y * g[4];
+    v[1] += 2.0 * K4 * x * g[4];
+    // b5 = -K5 z y
+    v[1] -= K5 * z * g[5];
+    v[2] -= K5 * y * g[5];
+    // b6 = K6A z^2 - K6B
+    v[2] += 2.0 * K6A * z * g[6];
+    // b7 = -K5 z x
+    v[0] -= K5 * z * g[7];
+    v[2] -= K5 * x * g[7];
+    // b8 = K4 (x^2 - y^2)
+    v[0] += 2.0 * K4 * x * g[8];
+    v[1] -= 2.0 * K4 * y * g[8];
+    if k <= 9 {
+        return v;
+    }
+    let z2 = z * z;
+    let x2my2 = x * x - y * y;
+    // b9 = K9 (3x^2 y - y^3)
+    v[0] += K9 * 6.0 * x * y * g[9];
+    v[1] += K9 * 3.0 * x2my2 * g[9];
+    // b10 = K10 z 2xy
+    v[0] += 2.0 * K10 * z * y * g[10];
+    v[1] += 2.0 * K10 * z * x * g[10];
+    v[2] += 2.0 * K10 * x * y * g[10];
+    // b11 = (K11A z^2 + K11B) y
+    let t0c = K11A * z2 + K11B;
+    v[1] += t0c * g[11];
+    v[2] += 2.0 * K11A * z * y * g[11];
+    // b12 = K12A z^3 - K12B z
+    v[2] += (3.0 * K12A * z2 - K12B) * g[12];
+    // b13 = (K11A z^2 + K11B) x
+    v[0] += t0c * g[13];
+    v[2] += 2.0 * K11A * z * x * g[13];
+    // b14 = K10 z (x^2 - y^2)
+    v[0] += 2.0 * K10 * z * x * g[14];
+    v[1] -= 2.0 * K10 * z * y * g[14];
+    v[2] += K10 * x2my2 * g[14];
+    // b15 = K9 (x^3 - 3 x y^2)
+    v[0] += K9 * 3.0 * x2my2 * g[15];
+    v[1] -= K9 * 6.0 * x * y * g[15];
+    v
+}
+
+/// Unnormalised view direction `mean - centre`, its unit vector and length.
+#[inline]
+pub fn view_dir(mean: [f32; 3], centre: [f32; 3]) -> ([f32; 3], f32) {
+    let d = [
+        mean[0] - centre[0],
+        mean[1] - centre[1],
+        mean[2] - centre[2],
+    ];
+    let len = (d[0] * d[0] + d[1] * d[1] + d[2] * d[2]).sqrt();
+    let inv = if len > 0.0 { 1.0 / len } else { 0.0 };
+    ([d[0] * inv, d[1] * inv, d[2] * inv], len)
+}
+
+/// Raw SH value `sum_k b_k c_k` per channel (before the +0.5 and clamp); `coeffs` is `[K*3]`.
+#[inline]
+pub fn eval_raw(b: &[f32; 16], k: usize, coeffs: &[f32]) -> [f32; 3] {
+    let mut c = [0.0f32; 3];
+    for (i, bi) in b.iter().enumerate().take(k) {
+        c[0] += bi * coeffs[i * 3];
+        c[1] += bi * coeffs[i * 3 + 1];
+        c[2] += bi * coeffs[i * 3 + 2];
+    }
+    c
+}
