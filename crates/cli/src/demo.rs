@@ -29,8 +29,17 @@ pub struct DemoArgs {
 /// A colour per skinning region, for looking at the joint mapping.
 fn region_colour(joint: usize) -> [f32; 3] {
     let name = body::joints::JOINT_NAMES[joint];
-    let side = if name.starts_with("left_") { 0.0 } else if name.starts_with("right_") { 1.0 } else { 0.5 };
-    let base: [f32; 3] = match name.trim_start_matches("left_").trim_start_matches("right_") {
+    let side = if name.starts_with("left_") {
+        0.0
+    } else if name.starts_with("right_") {
+        1.0
+    } else {
+        0.5
+    };
+    let base: [f32; 3] = match name
+        .trim_start_matches("left_")
+        .trim_start_matches("right_")
+    {
         "pelvis" => [0.55, 0.55, 0.55],
         "hip" => [0.85, 0.30, 0.25],
         "knee" => [0.95, 0.65, 0.20],
@@ -64,7 +73,13 @@ fn body_splats(model: &BodyModel, rest: &[[f32; 3]], n: usize) -> Result<BodySpl
     let area: f32 = model
         .faces
         .iter()
-        .map(|f| body::surface::triangle_area(rest[f[0] as usize], rest[f[1] as usize], rest[f[2] as usize]))
+        .map(|f| {
+            body::surface::triangle_area(
+                rest[f[0] as usize],
+                rest[f[1] as usize],
+                rest[f[2] as usize],
+            )
+        })
         .sum();
     let spacing = (area / n.max(1) as f32).sqrt();
     let mut cloud = GaussianCloud::new(0);
@@ -85,7 +100,13 @@ fn body_splats(model: &BodyModel, rest: &[[f32; 3]], n: usize) -> Result<BodySpl
         let q = Quat::from_mat3(&rot).normalize();
         let s = (0.7 * spacing).ln();
         cloud
-            .push(m, [q.w, q.x, q.y, q.z], [s, s, (0.2 * spacing).ln()], render::logit(0.95), &sh)
+            .push(
+                m,
+                [q.w, q.x, q.y, q.z],
+                [s, s, (0.2 * spacing).ln()],
+                render::logit(0.95),
+                &sh,
+            )
             .context("building the body splats")?;
         means.push(m);
         rotations.push(rot);
@@ -119,7 +140,12 @@ fn save_png(img: &render::Image, path: &Path) -> Result<()> {
     let bytes = img.to_u8();
     let mut buf = Vec::new();
     image::codecs::png::PngEncoder::new(&mut buf)
-        .write_image(&bytes, img.width as u32, img.height as u32, image::ExtendedColorType::Rgb8)
+        .write_image(
+            &bytes,
+            img.width as u32,
+            img.height as u32,
+            image::ExtendedColorType::Rgb8,
+        )
         .with_context(|| format!("encoding {}", path.display()))?;
     render::write_atomic(path, &buf).with_context(|| format!("writing {}", path.display()))?;
     Ok(())
@@ -130,7 +156,8 @@ use image::ImageEncoder as _;
 /// Runs the demo.
 pub fn run(args: DemoArgs) -> Result<()> {
     let t0 = Instant::now();
-    std::fs::create_dir_all(&args.out).with_context(|| format!("creating {}", args.out.display()))?;
+    std::fs::create_dir_all(&args.out)
+        .with_context(|| format!("creating {}", args.out.display()))?;
     let model = body::builtin::builtin().context("loading the built-in body")?;
     print!("{}", crate::cmd_body::summary(model)?);
     let shaped = model.shape(&ShapeParams::Neutral)?;
@@ -138,7 +165,15 @@ pub fn run(args: DemoArgs) -> Result<()> {
     let size = args.size;
     let dist = 3.2f32;
     let f = size as f32 * dist / 2.1;
-    let camera = Camera::look_at([0.0, -0.05, dist], [0.0, -0.05, 0.0], [0.0, 1.0, 0.0], size, size, f, f)?;
+    let camera = Camera::look_at(
+        [0.0, -0.05, dist],
+        [0.0, -0.05, 0.0],
+        [0.0, 1.0, 0.0],
+        size,
+        size,
+        f,
+        f,
+    )?;
     let opts = RenderOptions {
         background: [1.0, 1.0, 1.0],
         ..Default::default()
@@ -147,7 +182,11 @@ pub fn run(args: DemoArgs) -> Result<()> {
     save_png(&rest.rgb, &args.out.join("body_rest_regions.png"))?;
 
     let mut timings = Vec::new();
-    for (name, frames) in [("walk", vec![0usize, 8, 16, 24]), ("kick", vec![30]), ("wave", vec![15])] {
+    for (name, frames) in [
+        ("walk", vec![0usize, 8, 16, 24]),
+        ("kick", vec![30]),
+        ("wave", vec![15]),
+    ] {
         let motion = body::motion::resolve_motion(name, 30.0)?;
         for k in frames {
             let k = k.min(motion.num_frames() - 1);
@@ -172,6 +211,10 @@ pub fn run(args: DemoArgs) -> Result<()> {
         splats.means.len(),
         timings[timings.len() / 2]
     );
-    println!("outputs in {} ({:.1} s)", args.out.display(), t0.elapsed().as_secs_f64());
+    println!(
+        "outputs in {} ({:.1} s)",
+        args.out.display(),
+        t0.elapsed().as_secs_f64()
+    );
     Ok(())
 }

@@ -12,7 +12,10 @@ fn body_info_prints_the_builtin_summary() {
     let out = forwardrobe().args(["body", "info"]).output().unwrap();
     assert!(out.status.success());
     let s = String::from_utf8_lossy(&out.stdout);
-    assert!(s.contains("builtin-makehuman-v1") && s.contains("55 (SMPL-X order)"), "{s}");
+    assert!(
+        s.contains("builtin-makehuman-v1") && s.contains("55 (SMPL-X order)"),
+        "{s}"
+    );
 }
 
 #[test]
@@ -20,11 +23,23 @@ fn export_obj_writes_a_posed_mesh() {
     let dir = tempfile::tempdir().unwrap();
     let obj = dir.path().join("kick.obj");
     let out = forwardrobe()
-        .args(["body", "export-obj", "--motion", "kick", "--frame", "30", "-o"])
+        .args([
+            "body",
+            "export-obj",
+            "--motion",
+            "kick",
+            "--frame",
+            "30",
+            "-o",
+        ])
         .arg(&obj)
         .output()
         .unwrap();
-    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
     let text = std::fs::read_to_string(&obj).unwrap();
     let verts: Vec<[f32; 3]> = text
         .lines()
@@ -64,7 +79,15 @@ fn frame_out_of_range_fails_cleanly_without_output() {
     let dir = tempfile::tempdir().unwrap();
     let obj = dir.path().join("out.obj");
     let out = forwardrobe()
-        .args(["body", "export-obj", "--motion", "walk", "--frame", "100000", "-o"])
+        .args([
+            "body",
+            "export-obj",
+            "--motion",
+            "walk",
+            "--frame",
+            "100000",
+            "-o",
+        ])
         .arg(&obj)
         .output()
         .unwrap();
@@ -82,14 +105,28 @@ fn demo_writes_its_outputs() {
         .arg(dir.path())
         .output()
         .unwrap();
-    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
-    for f in ["body_rest_regions.png", "walk_008.png", "kick_030.png", "kick_030.obj"] {
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    for f in [
+        "body_rest_regions.png",
+        "walk_008.png",
+        "kick_030.png",
+        "kick_030.obj",
+    ] {
         let p = dir.path().join(f);
         assert!(p.exists(), "{f} missing");
     }
-    let img = image::open(dir.path().join("walk_008.png")).unwrap().to_rgb8();
+    let img = image::open(dir.path().join("walk_008.png"))
+        .unwrap()
+        .to_rgb8();
     assert_eq!(img.dimensions(), (128, 128));
     // The body covers part of the white background: some pixels are clearly not white.
-    let coloured = img.pixels().filter(|p| p.0.iter().any(|&c| c < 200)).count();
+    let coloured = img
+        .pixels()
+        .filter(|p| p.0.iter().any(|&c| c < 200))
+        .count();
     assert!(coloured > 500 && coloured < 128 * 128 / 2, "{coloured}");
 }
