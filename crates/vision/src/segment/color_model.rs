@@ -1,0 +1,268 @@
+//! The default garment segmenter: Gaussian-mixture colour models in CIE Lab, seeded by the
+//! body-part map, refined by EM, labelled per pixel by MAP with a part-based spatial prior and
+//! cleaned up by label morphology. Needs no model file.
+
+use rayon::prelude::*;
+
+use super::gmm::Gmm;
+use super::lab::image_to_lab;
+use super::morph::{fill_holes, majority_filter, remove_small};
+use super::prior::{class_prior, distance_to_change, nearest_source, CLASSES};
+use super::{check_sizes, GarmentSegmenter, SegLabel, Segmentation};
+use crate::error::VisionError;
+use crate::parts::{BodyPart, PartMap};
+
+/// Colour-model segmenter settings (see the module docs).
+#[derive(Clone, Debug, PartialEq)]
+pub struct ColorModelSegmenter {
+    /// Gaussian components per class.
+    pub components: usize,
+    /// EM iterations per fit.
+    pub em_iters: usize,
+    /// Label/refit rounds after the seeded fit.
+    pub rounds: usize,
+    /// Most samples used per fit (evenly strided).
+    pub max_samples: usize,
+    /// Seed pixels must be this far inside their part, as a fraction of the person's height.
+    pub seed_inset: f32,
+    /// 3x3 majority-filter passes.
+    pub smoothing_passes: usize,
+    /// Components smaller than this fraction of the person's area are merged into a neighbour.
+    pub min_component: f32,
+    /// Holes inside a garment smaller than this fraction of the person's area are filled.
+    pub max_hole: f32,
+}
+
+impl Default for ColorModelSegmenter {
+    fn default() -> Self {
+        ColorModelSegmenter {
+            components: 3,
+            em_iters: 8,
+            rounds: 2,
+            max_samples: 6000,
+            seed_inset: 0.012,
+            smoothing_passes: 2,
+            min_component: 0.002,
+            max_hole: 0.03,
+        }
+    }
+}
+
+/// Index of a class in [`CLASSES`].
+const SKIN: usize = 0;
+const HAIR: usize = 1;
+const UPPER: usize = 2;
+const LOWER: usize = 3;
+const OTHER: usize = 4;
+
+impl GarmentSegmenter for ColorModelSegmenter {
+    fn segment(
+        &self,
+        rgb: &image::RgbImage,
+        person_mask: &[f32],
+        parts: &PartMap,
+    ) -> Result<Segmentation, VisionError> {
+        let (w, h) = check_sizes(rgb, person_mask, parts)?;
+        let fg: Vec<bool> = person_mask.iter().map(|&m| m >= 0.5).collect();
+        let fg_count = fg.iter().filter(|&&f| f).count();
+        let mut seg = Segmentation::background(w, h);
+        if fg_count == 0 {
+            return Ok(seg);
+        }
+        let lab = image_to_lab(rgb);
+        let person_height = person_rows(&fg, w) as f32;
+        let seeds = seed_classes(parts, &fg, w, h, self.seed_inset * person_height);
+        let models = self.fit_seeded(&lab, &seeds);
+        // Nearest body part of every pixel (off-body pixels take their nearest on-body part).
+        let on_body: Vec<bool> = parts
+            .labels
+            .iter()
+            .map(|&p| p != BodyPart::Background)
+            .collect();
+        let (nearest, _) = nearest_source(&on_body, w, h);
+        let shin: Vec<u8> = ["left_knee", "right_knee"]
+            .iter()
+            .filter_map(|n| body::joints::joint_index(n).map(|j| j as u8))
+            .collect();
+        let priors: Vec<[f32; 5]> = (0..w * h)
+            .map(|i| {
+                let src = nearest[i];
+                if src == u32::MAX {
+                    class_prior(BodyPart::Background, true)
+                } else {
+                    let s = src as usize;
+                    let mut p = class_prior(parts.labels[s], !on_body[i]);
+                    if parts.labels[s] == BodyPart::Legs && shin.contains(&parts.joint[s]) {
+                        // Shins are bare as often as covered.
+                        p[SKIN] = p[SKIN].max(p[LOWER]);
+                    }
+                    p
+                }
+                .map(|p| p.max(1e-4).ln())
+            })
+            .collect();
+        let mut models = models;
+        let mut cls = map_labels(&lab, &fg, &priors, &models);
+        for _ in 0..self.rounds {
+            let refit: Vec<Option<Gmm>> = (0..CLASSES.len())
+                .map(|c| {
+                    let idx: Vec<usize> = (0..w * h).filter(|&i| cls[i] == c as u8).collect();
+                    if idx.len() < 20 {
+                        return models[c].clone();
+                    }
+                    let samples = strided(&lab, &idx, self.max_samples);
+                    Gmm::fit(&samples, self.components, self.em_iters).or(models[c].clone())
+                })
+                .collect();
+            models = refit;
+            cls = map_labels(&lab, &fg, &priors, &models);
+        }
+        for (l, (&c, &f)) in seg.labels.iter_mut().zip(cls.iter().zip(&fg)) {
+            if f {
+                *l = CLASSES[c as usize];
+            }
+        }
+        self.clean(&mut seg, parts, fg_count);
+        Ok(seg)
+    }
+}
+
+impl ColorModelSegmenter {
+    /// Fits one mixture per class to its seeds; non-skin seeds that look like skin (bare skin
+    /// inside a garment part, up to 70 % of it) are dropped before the final fit.
+    fn fit_seeded(&self, lab: &[[f32; 3]], seeds: &[Vec<usize>; 5]) -> Vec<Option<Gmm>> {
+        let fit = |idx: &[usize]| -> Option<Gmm> {
+            if idx.len() < 20 {
+                return None;
+            }
+            Gmm::fit(
+                &strided(lab, idx, self.max_samples),
+                self.components,
+                self.em_iters,
+            )
+        };
+        let mut models: Vec<Option<Gmm>> = seeds.iter().map(|s| fit(s)).collect();
+        if let Some(skin) = models[SKIN].clone() {
+            let thr = percentile(
+                seeds[SKIN]
+                    .iter()
+                    .map(|&i| skin.log_density(lab[i]))
+                    .collect(),
+                0.2,
+            );
+            for c in [HAIR, UPPER, LOWER, OTHER] {
+                let keep: Vec<usize> = seeds[c]
+                    .iter()
+                    .copied()
+                    .filter(|&i| skin.log_density(lab[i]) < thr)
+                    .collect();
+                if keep.len() * 10 >= seeds[c].len() * 3 && keep.len() < seeds[c].len() {
+                    models[c] = fit(&keep).or(models[c].take());
+                }
+            }
+        }
+        models
+    }
+
+    /// Majority filtering, small-component merging and hole filling in the garments.
+    fn clean(&self, seg: &mut Segmentation, parts: &PartMap, fg_count: usize) {
+        let (w, h) = (seg.width, seg.height);
+        for _ in 0..self.smoothing_passes {
+            seg.labels = majority_filter(&seg.labels, w, h);
+        }
+        let min_size = ((self.min_component * fg_count as f32) as usize).max(8);
+        remove_small(&mut seg.labels, w, h, min_size);
+        let max_hole = ((self.max_hole * fg_count as f32) as usize).max(1);
+        let keep = |i: usize| matches!(parts.labels[i], BodyPart::Hands | BodyPart::Face);
+        for g in [SegLabel::Lower, SegLabel::Upper] {
+            fill_holes(&mut seg.labels, w, h, g, max_hole, keep);
+        }
+    }
+}
+
+/// Per-pixel MAP class (index into [`CLASSES`]); 255 outside the person.
+fn map_labels(
+    lab: &[[f32; 3]],
+    fg: &[bool],
+    log_priors: &[[f32; 5]],
+    models: &[Option<Gmm>],
+) -> Vec<u8> {
+    (0..lab.len())
+        .into_par_iter()
+        .map(|i| {
+            if !fg[i] {
+                return u8::MAX;
+            }
+            let mut best = (0u8, f32::NEG_INFINITY);
+            for (c, m) in models.iter().enumerate() {
+                let Some(m) = m else { continue };
+                let s = log_priors[i][c] + m.log_density(lab[i]);
+                if s > best.1 {
+                    best = (c as u8, s);
+                }
+            }
+            best.0
+        })
+        .collect()
+}
+
+/// Seed pixels of each class (indices into the image), from the part map: face and hands give
+/// skin, head top/back hair, torso upper garment, thighs lower garment, feet other. Only
+/// pixels inside the person and at least `inset` pixels inside their part are used (half
+/// that for hands and feet, which are small).
+fn seed_classes(parts: &PartMap, fg: &[bool], w: usize, h: usize, inset: f32) -> [Vec<usize>; 5] {
+    let raw: Vec<u8> = parts.labels.iter().map(|&p| p as u8).collect();
+    let dist = distance_to_change(&raw, w, h);
+    let thigh: Vec<u8> = ["pelvis", "left_hip", "right_hip"]
+        .iter()
+        .filter_map(|n| body::joints::joint_index(n).map(|j| j as u8))
+        .collect();
+    // Lower-garment seeds stay near the crotch, which even short shorts cover.
+    let upper_thigh = parts.crotch_y + 0.15 * (parts.knee_y - parts.crotch_y).max(0.0);
+    let mut seeds: [Vec<usize>; 5] = Default::default();
+    for i in 0..w * h {
+        if !fg[i] {
+            continue;
+        }
+        let part = parts.labels[i];
+        let need = match part {
+            BodyPart::Hands | BodyPart::Feet => inset * 0.5,
+            _ => inset,
+        };
+        if (dist[i] as f32) < need {
+            continue;
+        }
+        let c = match part {
+            BodyPart::Face | BodyPart::Hands => SKIN,
+            BodyPart::HeadBack => HAIR,
+            BodyPart::Torso => UPPER,
+            BodyPart::Legs if thigh.contains(&parts.joint[i]) && (i / w) as f32 <= upper_thigh => {
+                LOWER
+            }
+            BodyPart::Feet => OTHER,
+            _ => continue,
+        };
+        seeds[c].push(i);
+    }
+    seeds
+}
+
+/// Lab samples at `idx`, evenly strided down to at most `max` samples.
+fn strided(lab: &[[f32; 3]], idx: &[usize], max: usize) -> Vec<[f32; 3]> {
+    let step = idx.len().div_ceil(max.max(1)).max(1);
+    idx.iter().step_by(step).map(|&i| lab[i]).collect()
+}
+
+/// The `q` quantile of `v` (0 for an empty list).
+fn percentile(mut v: Vec<f32>, q: f32) -> f32 {
+    if v.is_empty() {
+        return 0.0;
+    }
+    v.sort_by(f32::total_cmp);
+    v[((v.len() - 1) as f32 * q) as usize]
+}
+
+/// Number of image rows that contain the person.
+fn person_rows(fg: &[bool], w: usize) -> usize {
+    fg.chunks_exact(w).filter(|r| r.iter().any(|&f| f)).count()
+}
