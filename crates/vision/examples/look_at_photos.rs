@@ -1,16 +1,14 @@
 //! Looks at the real photos in `../shared/photos/` (not part of the project): MediaPipe mask,
 //! body fit, part map, colour-model segmentation and heuristic description, written to
-//! `$VISION_PHOTOS_OUT` (default `/tmp/vision_photos`). Ignored by default (slow; the photos
-//! may be absent): `cargo test --release -p vision --test segment_photos -- --ignored`.
+//! `$VISION_PHOTOS_OUT` (default `/tmp/vision_photos`), for looking at, not a test (the photos
+//! are not in the repo): `cargo run --release -p vision --example look_at_photos`.
 
 use std::path::Path;
 
 use vision::describe::{GarmentDescriber, HeuristicDescriber};
 use vision::segment::{ColorModelSegmenter, GarmentSegmenter};
 
-#[test]
-#[ignore]
-fn photos_for_looking() {
+fn main() {
     let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../../shared/photos");
     if !dir.exists() {
         println!("skipped: {} does not exist", dir.display());
