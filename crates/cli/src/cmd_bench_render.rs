@@ -23,6 +23,10 @@ pub struct BenchRenderArgs {
     /// Also write the main scene's render to this PNG.
     #[arg(long)]
     pub png: Option<PathBuf>,
+    /// Also write the main scene as `scene.ply` and its camera as `camera.json` into this folder
+    /// (for timing other builds on exactly the same input).
+    #[arg(long)]
+    pub dump: Option<PathBuf>,
 }
 
 /// Median wall time of `reps` calls of `f`, in milliseconds.
@@ -85,6 +89,11 @@ pub fn run(a: BenchRenderArgs) -> Result<()> {
     let warm = render(&cloud, &cam, &opts)?;
     if let Some(p) = &a.png {
         crate::cmd_render::save_png(p, &warm.rgb)?;
+    }
+    if let Some(d) = &a.dump {
+        std::fs::create_dir_all(d)?;
+        render::write_ply(&d.join("scene.ply"), &cloud)?;
+        cam.save(&d.join("camera.json"))?;
     }
     let (forward_ms, backward_ms, isects) = time_pair(&cloud, &cam, a.reps)?;
     let colors: Vec<f32> = warm.state.colors().iter().flatten().copied().collect();

@@ -42,13 +42,14 @@ fn main() {
     let t_bin = med(reps, || {
         std::hint::black_box(TileBins::build(&prep.splats, res as usize, res as usize));
     });
-    let px = render::forward::blend(&prep.splats, &bins, res as usize, res as usize, false);
+    let px = render::forward::blend(&prep.splats, &bins, res as usize, res as usize, false, true);
     let t_blend = med(reps, || {
         std::hint::black_box(render::forward::blend(
             &prep.splats,
             &bins,
             res as usize,
             res as usize,
+            false,
             false,
         ));
     });
@@ -85,6 +86,7 @@ fn main() {
         .map(|s| ((s.bbox[2] - s.bbox[0] + 1) * (s.bbox[3] - s.bbox[1] + 1)) as i64)
         .sum();
     let mut span_px = 0u64;
+    let mut span_rows = 0u64;
     for t in 0..bins.n_tiles() {
         let (ox, oy) = ((t % bins.tiles_x) * 16, (t / bins.tiles_x) * 16);
         for &g in &bins.gids[bins.offsets[t] as usize..bins.offsets[t + 1] as usize] {
@@ -94,6 +96,7 @@ fn main() {
                     let dy = sp.xy[1] - ((oy + ly) as f32 + 0.5);
                     if let Some((a, b)) = sps.row(sp, dy) {
                         span_px += (b - a + 1) as u64;
+                        span_rows += 1;
                     }
                 }
             }
@@ -102,7 +105,7 @@ fn main() {
     let blended: u64 = px.n.iter().map(|&v| v as u64).sum();
     println!(
         "n {n} res {res}: prepare {t_prep:.2} ms, bin {t_bin:.2} ms, blend {t_blend:.2} ms, forward total {t_total:.2} ms; \
-         backward blend {t_bblend:.2} ms, backward total {t_btotal:.2} ms; isects {}, bbox px {area}, span px {span_px}, blended {blended}",
+         backward blend {t_bblend:.2} ms, backward total {t_btotal:.2} ms; isects {}, bbox px {area}, span px {span_px}, span rows {span_rows}, blended {blended}",
         bins.gids.len()
     );
 }

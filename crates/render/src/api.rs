@@ -167,7 +167,14 @@ fn render_impl(
         depth: acc_depth,
         n,
         last,
-    } = blend(&prep.splats, &bins, w, h, opts.want_depth);
+    } = blend(
+        &prep.splats,
+        &bins,
+        w,
+        h,
+        opts.want_depth,
+        opts.want_n_contrib,
+    );
     let bg = opts.background;
     blended
         .par_chunks_mut(3)
@@ -311,11 +318,11 @@ pub fn backward(
         base.zip(g.sh.par_chunks_mut(k * 3))
             .enumerate()
             .with_min_len(128)
-            .for_each(|(i, (((((m, q), s), o), c), shg))| ctx.one(i, m, q, s, o, c, Some(shg)));
+            .for_each(|(i, (((((m, q), s), o), c), shg))| ctx.run(i, m, q, s, o, c, Some(shg)));
     } else {
         base.enumerate()
             .with_min_len(128)
-            .for_each(|(i, ((((m, q), s), o), c))| ctx.one(i, m, q, s, o, c, None));
+            .for_each(|(i, ((((m, q), s), o), c))| ctx.run(i, m, q, s, o, c, None));
     }
     Ok(g)
 }
@@ -329,8 +336,48 @@ struct GradCtx<'a> {
 }
 
 impl GradCtx<'_> {
+    /// [`GradCtx::one`] through the AVX2 + FMA build where the CPU has it.
     #[allow(clippy::too_many_arguments)]
     #[inline]
+    fn run(
+        &self,
+        i: usize,
+        m: &mut [f32; 3],
+        q: &mut [f32; 4],
+        s: &mut [f32; 3],
+        o: &mut f32,
+        c: &mut [f32],
+        shg: Option<&mut [f32]>,
+    ) {
+        #[cfg(target_arch = "x86_64")]
+        if std::arch::is_x86_feature_detected!("avx2") && std::arch::is_x86_feature_detected!("fma")
+        {
+            // SAFETY: the CPU supports AVX2 and FMA (checked just above).
+            unsafe { self.one_avx2(i, m, q, s, o, c, shg) };
+            return;
+        }
+        self.one(i, m, q, s, o, c, shg);
+    }
+
+    /// [`GradCtx::one`] compiled for AVX2 + FMA (Rust does not contract `a * b + c`).
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2,fma")]
+    #[allow(clippy::too_many_arguments)]
+    unsafe fn one_avx2(
+        &self,
+        i: usize,
+        m: &mut [f32; 3],
+        q: &mut [f32; 4],
+        s: &mut [f32; 3],
+        o: &mut f32,
+        c: &mut [f32],
+        shg: Option<&mut [f32]>,
+    ) {
+        self.one(i, m, q, s, o, c, shg);
+    }
+
+    #[allow(clippy::too_many_arguments)]
+    #[inline(always)]
     fn one(
         &self,
         i: usize,

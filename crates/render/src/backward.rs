@@ -4,8 +4,9 @@
 
 use rayon::prelude::*;
 
-use crate::forward::{row_alphas, Spans};
-use crate::project::ALPHA_MAX;
+use crate::fastmath::exp_neg;
+use crate::forward::{prefetch, Spans, PREFETCH};
+use crate::project::{ALPHA_MAX, ALPHA_MIN};
 use crate::splat::Splat;
 use crate::tiles::{TileBins, TILE, TILE_PX};
 
@@ -63,27 +64,72 @@ pub fn blend_backward(ctx: &BlendGrads) -> Vec<SlotGrad> {
     slots
 }
 
-/// Mask of a full row (every pixel considered).
-const ONES: [f32; TILE] = [1.0; TILE];
+/// Pixels per gradient chunk (one AVX2 vector).
+const LANES: usize = 8;
 
-/// Per-tile running state of the backward pass.
+/// Per-tile running state of the backward pass, structure of arrays.
 struct Acc {
     t: [f32; TILE_PX],
-    buf: [[f32; 3]; TILE_PX],
-    v: [[f32; 3]; TILE_PX],
+    buf: [[f32; TILE_PX]; 3],
+    v: [[f32; TILE_PX]; 3],
     tail: [f32; TILE_PX],
     last: [u32; TILE_PX],
 }
 
-#[allow(clippy::needless_range_loop)] // row index addresses several per-row arrays
+/// Per-lane partial gradient sums of one splat in one tile (reduced in a fixed order).
+#[derive(Clone, Copy)]
+struct LaneGrad {
+    xy: [[f32; LANES]; 2],
+    conic: [[f32; LANES]; 3],
+    opacity: [f32; LANES],
+    color: [[f32; LANES]; 3],
+}
+
+impl LaneGrad {
+    const ZERO: LaneGrad = LaneGrad {
+        xy: [[0.0; LANES]; 2],
+        conic: [[0.0; LANES]; 3],
+        opacity: [0.0; LANES],
+        color: [[0.0; LANES]; 3],
+    };
+}
+
+#[inline(always)]
+fn lane_sum(v: &[f32; LANES]) -> f32 {
+    ((v[0] + v[4]) + (v[1] + v[5])) + ((v[2] + v[6]) + (v[3] + v[7]))
+}
+
 fn tile_backward(ctx: &BlendGrads, tile: usize, out: &mut [SlotGrad]) {
+    #[cfg(target_arch = "x86_64")]
+    {
+        if std::arch::is_x86_feature_detected!("avx2") && std::arch::is_x86_feature_detected!("fma")
+        {
+            // SAFETY: the CPU supports AVX2 and FMA (checked just above).
+            unsafe { tile_backward_avx2(ctx, tile, out) };
+            return;
+        }
+    }
+    tile_backward_impl(ctx, tile, out);
+}
+
+/// [`tile_backward_impl`] compiled for AVX2 + FMA (Rust does not contract `a * b + c`, so the
+/// arithmetic is the same as the portable build).
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,fma")]
+unsafe fn tile_backward_avx2(ctx: &BlendGrads, tile: usize, out: &mut [SlotGrad]) {
+    tile_backward_impl(ctx, tile, out);
+}
+
+#[allow(clippy::needless_range_loop)] // row index addresses several per-row arrays
+#[inline(always)]
+fn tile_backward_impl(ctx: &BlendGrads, tile: usize, out: &mut [SlotGrad]) {
     let bins = ctx.bins;
     let ox = (tile % bins.tiles_x) * TILE;
     let oy = (tile / bins.tiles_x) * TILE;
     let mut acc = Acc {
         t: [0.0; TILE_PX],
-        buf: [[0.0; 3]; TILE_PX],
-        v: [[0.0; 3]; TILE_PX],
+        buf: [[0.0; TILE_PX]; 3],
+        v: [[0.0; TILE_PX]; 3],
         tail: [0.0; TILE_PX],
         last: [0; TILE_PX],
     };
@@ -105,21 +151,31 @@ fn tile_backward(ctx: &BlendGrads, tile: usize, out: &mut [SlotGrad]) {
             let tf = ctx.t_final[p];
             acc.t[i] = tf;
             acc.last[i] = ctx.last[p];
-            acc.v[i] = v;
+            for ch in 0..3 {
+                acc.v[ch][i] = v[ch];
+            }
             // T_final (dL/dalpha - bg . dL/drgb): the part of dL/dalpha_i scaled by 1/(1-alpha_i).
             acc.tail[i] = tf * (ctx.dl_dalpha[p] - (bg[0] * v[0] + bg[1] * v[1] + bg[2] * v[2]));
             row_max[ly] = row_max[ly].max(ctx.last[p]);
         }
     }
+    let mut pcx = [0.0f32; TILE];
+    for (j, p) in pcx.iter_mut().enumerate() {
+        *p = (ox + j) as f32 + 0.5;
+    }
     let max_last = row_max.iter().copied().max().unwrap_or(0);
     let lo = bins.offsets[tile] as usize;
     let gids = &bins.gids[lo..lo + max_last as usize];
     for (k, &gid) in gids.iter().enumerate().rev() {
+        if k >= PREFETCH {
+            prefetch(&ctx.splats[gids[k - PREFETCH] as usize]);
+        }
         let sp = &ctx.splats[gid as usize];
         let Some(spans) = Spans::new(sp, ox, oy) else {
             continue;
         };
-        let mut g = SlotGrad::default();
+        let mut lg = LaneGrad::ZERO;
+        let mut any = false;
         let k32 = k as u32;
         for ly in spans.y0..=spans.y1 {
             if k32 >= row_max[ly] {
@@ -129,65 +185,114 @@ fn tile_backward(ctx: &BlendGrads, tile: usize, out: &mut [SlotGrad]) {
             let Some((xa, xb)) = spans.row(sp, dy) else {
                 continue;
             };
-            let mut al = [0.0f32; TILE];
-            let mut vis = [0.0f32; TILE];
-            row_alphas(
-                sp,
-                dy,
-                (ox + xa) as f32 + 0.5,
-                &ONES[xa..=xb],
-                &mut al,
-                &mut vis,
-            );
-            for lx in xa..=xb {
-                let i = ly * TILE + lx;
-                let alpha = al[lx - xa];
-                if alpha == 0.0 || k32 >= acc.last[i] {
-                    continue;
-                }
-                let dx = sp.xy[0] - ((ox + lx) as f32 + 0.5);
-                pixel_grad(sp, &mut acc, i, alpha, vis[lx - xa], dx, dy, &mut g);
+            any = true;
+            let base = ly * TILE;
+            if xb - xa < LANES {
+                grad_lanes(
+                    sp,
+                    &mut acc,
+                    &pcx,
+                    xa.min(TILE - LANES),
+                    xa,
+                    xb,
+                    k32,
+                    dy,
+                    base,
+                    &mut lg,
+                );
+            } else {
+                grad_lanes(sp, &mut acc, &pcx, 0, xa, xb, k32, dy, base, &mut lg);
+                grad_lanes(sp, &mut acc, &pcx, LANES, xa, xb, k32, dy, base, &mut lg);
             }
         }
-        out[k] = g;
+        if any {
+            out[k] = SlotGrad {
+                xy: [lane_sum(&lg.xy[0]), lane_sum(&lg.xy[1])],
+                conic: [
+                    lane_sum(&lg.conic[0]),
+                    lane_sum(&lg.conic[1]),
+                    lane_sum(&lg.conic[2]),
+                ],
+                opacity: lane_sum(&lg.opacity),
+                color: [
+                    lane_sum(&lg.color[0]),
+                    lane_sum(&lg.color[1]),
+                    lane_sum(&lg.color[2]),
+                ],
+            };
+        }
     }
 }
 
+/// Gradient contributions of one splat over the pixels `xa..=xb` of one tile row that lie in
+/// columns `o0..o0 + LANES`, branch-free across the lanes (pixels are independent).
 #[allow(clippy::too_many_arguments)]
 #[inline(always)]
-fn pixel_grad(
+fn grad_lanes(
     sp: &Splat,
     acc: &mut Acc,
-    i: usize,
-    alpha: f32,
-    vis: f32,
-    dx: f32,
+    pcx: &[f32; TILE],
+    o0: usize,
+    xa: usize,
+    xb: usize,
+    k32: u32,
     dy: f32,
-    g: &mut SlotGrad,
+    base: usize,
+    lg: &mut LaneGrad,
 ) {
     let [a, b, c] = sp.conic;
+    let o = sp.opacity;
+    let s_cut = sp.s_cut;
+    let x = sp.xy[0];
     let col = sp.color;
-    let ra = 1.0 / (1.0 - alpha);
-    let t = acc.t[i] * ra;
-    let w = alpha * t;
-    let v = acc.v[i];
-    g.color[0] += w * v[0];
-    g.color[1] += w * v[1];
-    g.color[2] += w * v[2];
-    let bf = acc.buf[i];
-    let v_alpha = (col[0] * t - bf[0] * ra) * v[0]
-        + (col[1] * t - bf[1] * ra) * v[1]
-        + (col[2] * t - bf[2] * ra) * v[2]
-        + acc.tail[i] * ra;
-    acc.buf[i] = [bf[0] + col[0] * w, bf[1] + col[1] * w, bf[2] + col[2] * w];
-    acc.t[i] = t;
-    if sp.opacity * vis <= ALPHA_MAX {
-        let v_sigma = -sp.opacity * vis * v_alpha;
-        g.opacity += vis * v_alpha;
-        g.conic[0] += 0.5 * dx * dx * v_sigma;
-        g.conic[1] += dx * dy * v_sigma;
-        g.conic[2] += 0.5 * dy * dy * v_sigma;
-        g.xy[0] += v_sigma * (a * dx + b * dy);
-        g.xy[1] += v_sigma * (b * dx + c * dy);
+    let cyy = c * dy * dy;
+    let (xa, wd) = (xa.wrapping_sub(o0) as u32, (xb - xa) as u32);
+    let q = base + o0;
+    let pcx = &pcx[o0..o0 + LANES];
+    let t = &mut acc.t[q..q + LANES];
+    let tail = &acc.tail[q..q + LANES];
+    let last = &acc.last[q..q + LANES];
+    let [v0, v1, v2] = &acc.v;
+    let (v0, v1, v2) = (&v0[q..q + LANES], &v1[q..q + LANES], &v2[q..q + LANES]);
+    let [b0, b1, b2] = &mut acc.buf;
+    let (b0, b1, b2) = (
+        &mut b0[q..q + LANES],
+        &mut b1[q..q + LANES],
+        &mut b2[q..q + LANES],
+    );
+    for j in 0..LANES {
+        let dx = x - pcx[j];
+        let s = 0.5 * (a * dx * dx + cyy) + b * dx * dy;
+        // Lanes beyond s_cut are discarded; the cap keeps exp away from subnormals.
+        let vis = exp_neg(s.min(s_cut));
+        let ov = o * vis;
+        let alpha0 = ov.min(ALPHA_MAX);
+        let inside = (j as u32).wrapping_sub(xa) <= wd;
+        let ok = inside & (k32 < last[j]) & (s >= 0.0) & (s <= s_cut) & (alpha0 >= ALPHA_MIN);
+        let alpha = if ok { alpha0 } else { 0.0 };
+        let ra = 1.0 / (1.0 - alpha);
+        let tj = t[j] * ra;
+        let w = alpha * tj;
+        let (c0, c1, c2) = (v0[j], v1[j], v2[j]);
+        let v_alpha = (col[0] * tj - b0[j] * ra) * c0
+            + (col[1] * tj - b1[j] * ra) * c1
+            + (col[2] * tj - b2[j] * ra) * c2
+            + tail[j] * ra;
+        lg.color[0][j] += if ok { w * c0 } else { 0.0 };
+        lg.color[1][j] += if ok { w * c1 } else { 0.0 };
+        lg.color[2][j] += if ok { w * c2 } else { 0.0 };
+        b0[j] = if ok { b0[j] + col[0] * w } else { b0[j] };
+        b1[j] = if ok { b1[j] + col[1] * w } else { b1[j] };
+        b2[j] = if ok { b2[j] + col[2] * w } else { b2[j] };
+        t[j] = if ok { tj } else { t[j] };
+        let gv = ok & (ov <= ALPHA_MAX);
+        let va = if gv { v_alpha } else { 0.0 };
+        let v_sigma = -o * vis * va;
+        lg.opacity[j] += vis * va;
+        lg.conic[0][j] += 0.5 * dx * dx * v_sigma;
+        lg.conic[1][j] += dx * dy * v_sigma;
+        lg.conic[2][j] += 0.5 * dy * dy * v_sigma;
+        lg.xy[0][j] += v_sigma * (a * dx + b * dy);
+        lg.xy[1][j] += v_sigma * (b * dx + c * dy);
     }
 }

@@ -18,7 +18,7 @@ pub struct BlendOut {
     pub t: Vec<f32>,
     /// Accumulated depth sum(w_i z_i) `[H*W]` (empty unless asked for).
     pub depth: Vec<f32>,
-    /// Number of blended splats `[H*W]`.
+    /// Number of blended splats `[H*W]` (empty unless asked for).
     pub n: Vec<u32>,
     /// One past the tile-list index of the last blended splat, 0 = none `[H*W]`.
     pub last: Vec<u32>,
@@ -51,7 +51,14 @@ pub struct Spans {
     pub y1: usize,
     x0: usize,
     x1: usize,
-    ox: f32,
+    /// 1 / a (one division per tile instead of two per row).
+    inv_a: f32,
+    /// b^2 - a c, the dy^2 coefficient of the discriminant.
+    dq: f32,
+    /// 2 a s_cut, its constant term.
+    d0: f32,
+    /// Centre x relative to the tile's first pixel centre.
+    cx: f32,
 }
 
 impl Spans {
@@ -72,29 +79,33 @@ impl Spans {
             y1: y1 as usize,
             x0: x0 as usize,
             x1: x1 as usize,
-            ox: ox as f32,
+            inv_a: 1.0 / sp.conic[0],
+            dq: sp.conic[1] * sp.conic[1] - sp.conic[0] * sp.conic[2],
+            d0: 2.0 * sp.conic[0] * sp.s_cut,
+            cx: sp.xy[0] - ox as f32 - 0.5,
         })
     }
 
     /// Column span `[lo, hi]` (local, inclusive) of row offset `dy`, if any.
     #[inline]
     pub fn row(&self, sp: &Splat, dy: f32) -> Option<(usize, usize)> {
-        let [a, b, c] = sp.conic;
+        let b = sp.conic[1];
         // 0.5 a dx^2 + b dy dx + 0.5 c dy^2 <= s_cut, solved for dx = mx - px.
-        let disc = (b * b - a * c) * dy * dy + 2.0 * a * sp.s_cut;
+        let disc = self.dq * dy * dy + self.d0;
         if !(disc >= 0.0) {
             return None;
         }
         let sq = disc.sqrt();
-        let slack = 1e-3 * (1.0 + sq.abs());
-        let lo = sp.xy[0] + (b * dy - sq) / a - slack;
-        let hi = sp.xy[0] + (b * dy + sq) / a + slack;
-        // Pixel centre ox + lx + 0.5 within [lo, hi].
-        if !(lo.is_finite() && hi.is_finite()) {
+        let slack = 1e-3 * (1.0 + sq);
+        // Pixel centre ox + lx + 0.5 within [lo, hi] (relative to the tile's first centre).
+        let lo = self.cx + (b * dy - sq) * self.inv_a - slack;
+        let hi = self.cx + (b * dy + sq) * self.inv_a + slack;
+        // `!(lo <= hi)` also rejects NaN; infinities saturate in the casts below.
+        if !(lo <= hi) || !(lo - hi).is_finite() {
             return None;
         }
-        let l = ceil_i(lo - self.ox - 0.5).max(self.x0 as i32);
-        let h = floor_i(hi - self.ox - 0.5).min(self.x1 as i32);
+        let l = ceil_i(lo).max(self.x0 as i32);
+        let h = floor_i(hi).min(self.x1 as i32);
         if l > h {
             return None;
         }
@@ -124,6 +135,22 @@ fn floor_i(x: f32) -> i32 {
     }
 }
 
+/// Hints the cache to fetch `sp` (tile lists visit splats in depth order, which is random in
+/// memory; the load of the next splat would otherwise stall the loop).
+#[inline(always)]
+pub fn prefetch(sp: &Splat) {
+    #[cfg(target_arch = "x86_64")]
+    {
+        use std::arch::x86_64::{_mm_prefetch, _MM_HINT_T0};
+        let p = (sp as *const Splat).cast::<i8>();
+        // SAFETY: prefetching is only a hint; both addresses lie inside `*sp`.
+        unsafe {
+            _mm_prefetch::<_MM_HINT_T0>(p);
+            _mm_prefetch::<_MM_HINT_T0>(p.add(std::mem::size_of::<Splat>() - 1));
+        }
+    }
+}
+
 /// Per-tile pixel state, structure of arrays.
 struct TileState {
     t: [f32; TILE_PX],
@@ -144,6 +171,7 @@ pub fn blend(
     width: usize,
     height: usize,
     want_depth: bool,
+    want_n: bool,
 ) -> BlendOut {
     let npx = width * height;
     let mut out = BlendOut {
@@ -154,10 +182,17 @@ pub fn blend(
         } else {
             Vec::new()
         },
-        n: vec![0; npx],
+        n: if want_n { vec![0; npx] } else { Vec::new() },
         last: vec![0; npx],
     };
     let band = width * TILE;
+    let mut n_chunks: Vec<&mut [u32]> = if want_n {
+        out.n.chunks_mut(band).collect()
+    } else {
+        (0..height.div_ceil(TILE))
+            .map(|_| <&mut [u32]>::default())
+            .collect()
+    };
     let mut depth_chunks: Vec<&mut [f32]> = if want_depth {
         out.depth.chunks_mut(band).collect()
     } else {
@@ -168,7 +203,7 @@ pub fn blend(
     out.rgb
         .par_chunks_mut(band * 3)
         .zip(out.t.par_chunks_mut(band))
-        .zip(out.n.par_chunks_mut(band))
+        .zip(n_chunks.par_iter_mut())
         .zip(out.last.par_chunks_mut(band))
         .zip(depth_chunks.par_iter_mut())
         .enumerate()
@@ -189,7 +224,11 @@ pub fn blend(
                 let tile = ty * bins.tiles_x + tx;
                 let ox = tx * TILE;
                 let cols = (width - ox).min(TILE);
-                blend_tile(splats, bins, tile, ox, ty * TILE, cols, rows, &mut st);
+                if want_depth {
+                    blend_tile::<true>(splats, bins, tile, ox, ty * TILE, cols, rows, &mut st);
+                } else {
+                    blend_tile::<false>(splats, bins, tile, ox, ty * TILE, cols, rows, &mut st);
+                }
                 for ly in 0..rows {
                     for lx in 0..cols {
                         let i = ly * TILE + lx;
@@ -198,7 +237,9 @@ pub fn blend(
                         rgb[p * 3 + 1] = st.g[i];
                         rgb[p * 3 + 2] = st.b[i];
                         t[p] = st.t[i];
-                        n[p] = st.n[i];
+                        if !n.is_empty() {
+                            n[p] = st.n[i];
+                        }
                         last[p] = st.last[i];
                         if !depth.is_empty() {
                             depth[p] = st.d[i];
@@ -211,7 +252,49 @@ pub fn blend(
 }
 
 #[allow(clippy::too_many_arguments)]
-fn blend_tile(
+fn blend_tile<const D: bool>(
+    splats: &[Splat],
+    bins: &TileBins,
+    tile: usize,
+    ox: usize,
+    oy: usize,
+    cols: usize,
+    rows: usize,
+    st: &mut TileState,
+) {
+    #[cfg(target_arch = "x86_64")]
+    {
+        if std::arch::is_x86_feature_detected!("avx2") && std::arch::is_x86_feature_detected!("fma")
+        {
+            // SAFETY: the CPU supports AVX2 and FMA (checked just above).
+            unsafe { blend_tile_avx2::<D>(splats, bins, tile, ox, oy, cols, rows, st) };
+            return;
+        }
+    }
+    blend_tile_impl::<D>(splats, bins, tile, ox, oy, cols, rows, st);
+}
+
+/// [`blend_tile_impl`] compiled for AVX2 + FMA (no fused multiply-adds are emitted: Rust does
+/// not contract `a * b + c`, so the arithmetic is the same as the portable build).
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,fma")]
+#[allow(clippy::too_many_arguments)]
+unsafe fn blend_tile_avx2<const D: bool>(
+    splats: &[Splat],
+    bins: &TileBins,
+    tile: usize,
+    ox: usize,
+    oy: usize,
+    cols: usize,
+    rows: usize,
+    st: &mut TileState,
+) {
+    blend_tile_impl::<D>(splats, bins, tile, ox, oy, cols, rows, st);
+}
+
+#[allow(clippy::too_many_arguments)]
+#[inline(always)]
+fn blend_tile_impl<const D: bool>(
     splats: &[Splat],
     bins: &TileBins,
     tile: usize,
@@ -248,11 +331,20 @@ fn blend_tile(
             }
         }
     }
+    // Pixel centres of the tile's columns (exact: small integers plus 0.5).
+    let mut pcx = [0.0f32; TILE];
+    for (j, p) in pcx.iter_mut().enumerate() {
+        *p = (ox + j) as f32 + 0.5;
+    }
     let lo = bins.offsets[tile] as usize;
     let hi = bins.offsets[tile + 1] as usize;
-    for (k, &gid) in bins.gids[lo..hi].iter().enumerate() {
+    let list = &bins.gids[lo..hi];
+    for (k, &gid) in list.iter().enumerate() {
         if rows_live == 0 {
             break;
+        }
+        if let Some(&next) = list.get(k + PREFETCH) {
+            prefetch(&splats[next as usize]);
         }
         let sp = &splats[gid as usize];
         let Some(spans) = Spans::new(sp, ox, oy) else {
@@ -275,10 +367,21 @@ fn blend_tile(
                 continue;
             }
             let base = ly * TILE;
-            let newly = blend_row(sp, dy, (ox as f32) + 0.5, xa, xb, tag, base, st);
-            if newly != 0 {
-                st.row_done[ly] |= newly;
-                if st.row_done[ly] == full_row {
+            let stopped = if xb - xa < LANES {
+                blend_lanes::<D>(sp, dy, &pcx, xa.min(TILE - LANES), xa, xb, tag, base, st)
+            } else {
+                let s0 = blend_lanes::<D>(sp, dy, &pcx, 0, xa, xb, tag, base, st);
+                blend_lanes::<D>(sp, dy, &pcx, LANES, xa, xb, tag, base, st) | s0
+            };
+            if stopped {
+                let mut done = 0u16;
+                for (lx, &l) in st.live[base..base + TILE].iter().enumerate() {
+                    if l == 0.0 {
+                        done |= 1 << lx;
+                    }
+                }
+                st.row_done[ly] = done;
+                if done == full_row {
                     rows_live -= 1;
                 }
             }
@@ -286,6 +389,75 @@ fn blend_tile(
     }
 }
 
+/// How many list entries ahead the splat loops prefetch.
+pub const PREFETCH: usize = 4;
+
+/// Pixels per blending chunk (one AVX2 vector).
+const LANES: usize = 8;
+
+/// Blends one splat over the pixels `xa..=xb` of one tile row that lie in columns
+/// `o..o + LANES`, all lanes at once and branch-free (pixels are independent; the per-pixel operations are exactly those of
+/// [`splat_alpha`] and the naive renderer). Returns whether some pixel terminated.
+#[allow(clippy::too_many_arguments)]
+#[inline(always)]
+fn blend_lanes<const D: bool>(
+    sp: &Splat,
+    dy: f32,
+    pcx: &[f32; TILE],
+    o0: usize,
+    xa: usize,
+    xb: usize,
+    tag: u32,
+    base: usize,
+    st: &mut TileState,
+) -> bool {
+    let [a, b, c] = sp.conic;
+    let o = sp.opacity;
+    let s_cut = sp.s_cut;
+    let x = sp.xy[0];
+    let [cr, cg, cb] = sp.color;
+    let z = sp.depth;
+    let cyy = c * dy * dy;
+    let (xa, w) = (xa.wrapping_sub(o0) as u32, (xb - xa) as u32);
+    let q = base + o0;
+    let t = &mut st.t[q..q + LANES];
+    let r = &mut st.r[q..q + LANES];
+    let g = &mut st.g[q..q + LANES];
+    let bl = &mut st.b[q..q + LANES];
+    let d = &mut st.d[q..q + LANES];
+    let n = &mut st.n[q..q + LANES];
+    let last = &mut st.last[q..q + LANES];
+    let live = &mut st.live[q..q + LANES];
+    let pcx = &pcx[o0..o0 + LANES];
+    let mut any_stop = 0u32;
+    for j in 0..LANES {
+        let dx = x - pcx[j];
+        let s = 0.5 * (a * dx * dx + cyy) + b * dx * dy;
+        // Lanes beyond s_cut are discarded below; capping s there keeps exp away from
+        // subnormal results (microcode-slow) on far pixels of thin splats.
+        let vis = exp_neg(s.min(s_cut));
+        let alpha = (o * vis).min(ALPHA_MAX);
+        let inside = (j as u32).wrapping_sub(xa) <= w;
+        let ok = inside & (live[j] > 0.0) & (s >= 0.0) & (s <= s_cut) & (alpha >= ALPHA_MIN);
+        let tj = t[j];
+        let nt = tj * (1.0 - alpha);
+        let stop = ok & (nt <= T_MIN);
+        let go = ok & !stop;
+        let wt = alpha * tj;
+        r[j] = if go { r[j] + wt * cr } else { r[j] };
+        g[j] = if go { g[j] + wt * cg } else { g[j] };
+        bl[j] = if go { bl[j] + wt * cb } else { bl[j] };
+        if D {
+            d[j] = if go { d[j] + wt * z } else { d[j] };
+        }
+        t[j] = if go { nt } else { tj };
+        n[j] += go as u32;
+        last[j] = if go { tag } else { last[j] };
+        live[j] = if stop { 0.0 } else { live[j] };
+        any_stop |= stop as u32;
+    }
+    any_stop != 0
+}
 /// Alphas of a splat over `mask.len()` consecutive pixels of one row starting at pixel centre
 /// `pxa`; 0 where the pixel is masked off (`mask` 0) or the splat is skipped there.
 /// Pure arithmetic so it vectorises; decides exactly like [`splat_alpha`].
@@ -312,58 +484,4 @@ pub fn row_alphas(
         out[j] = if ok { alpha } else { 0.0 };
         vis_out[j] = vis;
     }
-}
-
-/// Blends one splat over pixels `xa..=xb` of one tile row; returns the bits of pixels that
-/// terminated (0 when none did).
-#[allow(clippy::too_many_arguments)]
-#[inline(always)]
-fn blend_row(
-    sp: &Splat,
-    dy: f32,
-    px0: f32,
-    xa: usize,
-    xb: usize,
-    tag: u32,
-    base: usize,
-    st: &mut TileState,
-) -> u16 {
-    let (lo, hi) = (base + xa, base + xb + 1);
-    let mut al = [0.0f32; TILE];
-    let mut vis = [0.0f32; TILE];
-    row_alphas(sp, dy, px0 + xa as f32, &st.live[lo..hi], &mut al, &mut vis);
-    let [cr, cg, cb] = sp.color;
-    let z = sp.depth;
-    let mut any_stop = false;
-    for (j, &a) in al.iter().enumerate().take(hi - lo) {
-        if a == 0.0 {
-            continue;
-        }
-        let i = lo + j;
-        let t = st.t[i];
-        let nt = t * (1.0 - a);
-        if nt <= T_MIN {
-            st.live[i] = 0.0;
-            any_stop = true;
-            continue;
-        }
-        let w = a * t;
-        st.r[i] += w * cr;
-        st.g[i] += w * cg;
-        st.b[i] += w * cb;
-        st.d[i] += w * z;
-        st.t[i] = nt;
-        st.n[i] += 1;
-        st.last[i] = tag;
-    }
-    if !any_stop {
-        return 0;
-    }
-    let mut done = 0u16;
-    for (lx, &l) in st.live[base..base + TILE].iter().enumerate() {
-        if l == 0.0 {
-            done |= 1 << lx;
-        }
-    }
-    done
 }

@@ -68,57 +68,108 @@ pub fn sh_color(cloud: &GaussianCloud, i: usize, centre: [f32; 3]) -> [f32; 3] {
 /// Projects all Gaussians in parallel; `colors` (N*3) replaces SH colours when given.
 pub fn prepare(cloud: &GaussianCloud, pc: &ProjCam, colors: Option<&[f32]>) -> Prepared {
     let n = cloud.len();
-    let (w, h) = (pc.w as i32, pc.h as i32);
-    let mut out: Vec<(Splat, [i32; 2])> = Vec::with_capacity(n);
-    (0..n)
-        .into_par_iter()
-        .with_min_len(256)
-        .map(|i| {
-            let culled = (
-                Splat {
-                    bbox: EMPTY_BOX,
-                    ..Default::default()
-                },
-                [0, 0],
-            );
-            let Some(g) = geometry(pc, cloud.means[i], cloud.quats[i], cloud.log_scales[i]) else {
-                return culled;
-            };
-            let color = match colors {
-                Some(c) => [c[i * 3], c[i * 3 + 1], c[i * 3 + 2]],
-                None => sh_color(cloud, i, pc.centre),
-            };
-            let opacity = sigmoid(cloud.logit_opacities[i]);
-            if !(color.iter().all(|c| c.is_finite()) && opacity.is_finite()) {
-                return culled;
+    let mut splats = vec![Splat::default(); n];
+    let mut radii = vec![[0i32; 2]; n];
+    #[cfg(target_arch = "x86_64")]
+    let fast =
+        std::arch::is_x86_feature_detected!("avx2") && std::arch::is_x86_feature_detected!("fma");
+    splats
+        .par_chunks_mut(256)
+        .zip(radii.par_chunks_mut(256))
+        .enumerate()
+        .for_each(|(ci, (sp, rd))| {
+            let i0 = ci * 256;
+            #[cfg(target_arch = "x86_64")]
+            if fast {
+                // SAFETY: the CPU supports AVX2 and FMA (checked above).
+                unsafe { prepare_chunk_avx2(cloud, pc, colors, i0, sp, rd) };
+                return;
             }
-            let mut sp = Splat {
-                xy: g.xy,
-                conic: g.conic,
-                opacity,
-                s_cut: 0.0,
-                color,
-                depth: g.t[2],
-                bbox: EMPTY_BOX,
-            };
-            // alpha = o exp(-s) >= 1/255  <=>  s <= ln(255 o); the margin keeps the test conservative in f32.
-            if opacity >= ALPHA_MIN {
-                let s_max = (opacity / ALPHA_MIN).ln() + 1e-3;
-                sp.s_cut = s_max;
-                let ex = ((2.0 * s_max * g.cov2d[0]).sqrt() * 1.0001 + 1e-3).min(g.radii[0] as f32);
-                let ey = ((2.0 * s_max * g.cov2d[2]).sqrt() * 1.0001 + 1e-3).min(g.radii[1] as f32);
-                // Pixel j is sampled at j + 0.5.
-                let x0 = (g.xy[0] - ex - 0.5).ceil().max(0.0);
-                let x1 = (g.xy[0] + ex - 0.5).floor().min((w - 1) as f32);
-                let y0 = (g.xy[1] - ey - 0.5).ceil().max(0.0);
-                let y1 = (g.xy[1] + ey - 0.5).floor().min((h - 1) as f32);
-                if x0 <= x1 && y0 <= y1 {
-                    sp.bbox = [x0 as i32, y0 as i32, x1 as i32, y1 as i32];
-                }
-            }
-            (sp, g.radii)
-        })
-        .collect_into_vec(&mut out);
-    let (splats, radii) = out.into_iter().unzip();
+            prepare_chunk(cloud, pc, colors, i0, sp, rd);
+        });
     Prepared { splats, radii }
+}
+
+/// [`prepare_chunk`] compiled for AVX2 + FMA (inline rounding, wider matrix code; Rust does not
+/// contract `a * b + c`, so the results are the same as the portable build).
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,fma")]
+unsafe fn prepare_chunk_avx2(
+    cloud: &GaussianCloud,
+    pc: &ProjCam,
+    colors: Option<&[f32]>,
+    i0: usize,
+    sp: &mut [Splat],
+    rd: &mut [[i32; 2]],
+) {
+    prepare_chunk(cloud, pc, colors, i0, sp, rd);
+}
+
+/// Projects Gaussians `i0..i0 + sp.len()` into `sp` and `rd`.
+#[inline(always)]
+fn prepare_chunk(
+    cloud: &GaussianCloud,
+    pc: &ProjCam,
+    colors: Option<&[f32]>,
+    i0: usize,
+    sp: &mut [Splat],
+    rd: &mut [[i32; 2]],
+) {
+    for (j, (s, r)) in sp.iter_mut().zip(rd.iter_mut()).enumerate() {
+        (*s, *r) = prepare_one(cloud, pc, colors, i0 + j);
+    }
+}
+
+/// Splat record and reference radii of Gaussian `i`.
+#[inline(always)]
+fn prepare_one(
+    cloud: &GaussianCloud,
+    pc: &ProjCam,
+    colors: Option<&[f32]>,
+    i: usize,
+) -> (Splat, [i32; 2]) {
+    let (w, h) = (pc.w as i32, pc.h as i32);
+    let culled = (
+        Splat {
+            bbox: EMPTY_BOX,
+            ..Default::default()
+        },
+        [0, 0],
+    );
+    let Some(g) = geometry(pc, cloud.means[i], cloud.quats[i], cloud.log_scales[i]) else {
+        return culled;
+    };
+    let color = match colors {
+        Some(c) => [c[i * 3], c[i * 3 + 1], c[i * 3 + 2]],
+        None => sh_color(cloud, i, pc.centre),
+    };
+    let opacity = sigmoid(cloud.logit_opacities[i]);
+    if !(color.iter().all(|c| c.is_finite()) && opacity.is_finite()) {
+        return culled;
+    }
+    let mut sp = Splat {
+        xy: g.xy,
+        conic: g.conic,
+        opacity,
+        s_cut: 0.0,
+        color,
+        depth: g.t[2],
+        bbox: EMPTY_BOX,
+    };
+    // alpha = o exp(-s) >= 1/255  <=>  s <= ln(255 o); the margin keeps the test conservative in f32.
+    if opacity >= ALPHA_MIN {
+        let s_max = (opacity / ALPHA_MIN).ln() + 1e-3;
+        sp.s_cut = s_max;
+        let ex = ((2.0 * s_max * g.cov2d[0]).sqrt() * 1.0001 + 1e-3).min(g.radii[0] as f32);
+        let ey = ((2.0 * s_max * g.cov2d[2]).sqrt() * 1.0001 + 1e-3).min(g.radii[1] as f32);
+        // Pixel j is sampled at j + 0.5.
+        let x0 = (g.xy[0] - ex - 0.5).ceil().max(0.0);
+        let x1 = (g.xy[0] + ex - 0.5).floor().min((w - 1) as f32);
+        let y0 = (g.xy[1] - ey - 0.5).ceil().max(0.0);
+        let y1 = (g.xy[1] + ey - 0.5).floor().min((h - 1) as f32);
+        if x0 <= x1 && y0 <= y1 {
+            sp.bbox = [x0 as i32, y0 as i32, x1 as i32, y1 as i32];
+        }
+    }
+    (sp, g.radii)
 }

@@ -52,6 +52,11 @@ impl TileBins {
         let mut keys = Vec::with_capacity(n);
         let mut order = Vec::with_capacity(n);
         let mut g_off = Vec::with_capacity(n + 1);
+        // Tile rectangles in a compact side array: the passes below visit the splats in depth
+        // order, i.e. randomly in memory, and a 16-byte record misses the cache far less.
+        let mut rects = vec![[0u32; 4]; n];
+        // Intersections per tile (independent of the order, so counted here in memory order).
+        let mut counts = vec![0u32; n_tiles + 1];
         let mut total = 0u32;
         g_off.push(0);
         for (i, s) in splats.iter().enumerate() {
@@ -59,21 +64,18 @@ impl TileBins {
                 keys.push(s.depth.to_bits());
                 order.push(i as u32);
                 let r = tile_rect(&s.bbox);
+                rects[i] = [r[0] as u32, r[1] as u32, r[2] as u32, r[3] as u32];
+                for ty in r[1]..=r[3] {
+                    for c in &mut counts[ty * tiles_x + r[0]..=ty * tiles_x + r[2]] {
+                        *c += 1;
+                    }
+                }
                 total += ((r[2] - r[0] + 1) * (r[3] - r[1] + 1)) as u32;
             }
             g_off.push(total);
         }
         let (mut a, mut b) = (Vec::new(), Vec::new());
         radix_sort_pairs(&mut keys, &mut order, &mut a, &mut b);
-        let mut counts = vec![0u32; n_tiles + 1];
-        for &g in &order {
-            let r = tile_rect(&splats[g as usize].bbox);
-            for ty in r[1]..=r[3] {
-                for c in &mut counts[ty * tiles_x + r[0]..=ty * tiles_x + r[2]] {
-                    *c += 1;
-                }
-            }
-        }
         let mut offsets = vec![0u32; n_tiles + 1];
         let mut sum = 0u32;
         for t in 0..n_tiles {
@@ -85,7 +87,7 @@ impl TileBins {
         let mut gids = vec![0u32; sum as usize];
         let mut g_slots = vec![0u32; sum as usize];
         for &g in &order {
-            let r = tile_rect(&splats[g as usize].bbox);
+            let r = rects[g as usize].map(|v| v as usize);
             let mut j = g_off[g as usize] as usize;
             for ty in r[1]..=r[3] {
                 for tx in r[0]..=r[2] {
