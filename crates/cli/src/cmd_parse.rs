@@ -12,7 +12,7 @@ use vision::describe::{
 };
 use vision::fit::{fit_body, FitObservations, FitOptions};
 use vision::landmarks::{overlay::parse_overlay, parse_file, ParseOptions};
-use vision::segment::{ColorModelSegmenter, GarmentSegmenter, Segmentation};
+use vision::segment::{ColorModelSegmenter, GarmentSegmenter, Segmentation, WorkingFrame};
 
 /// Arguments of `parse`.
 #[derive(clap::Args)]
@@ -169,11 +169,31 @@ fn run_into(a: &ParseArgs, describer: &dyn GarmentDescriber, dir: &Path) -> Resu
 
     let t = Instant::now();
     let posed = fit.posed_vertices(model)?;
-    let parts = vision::parts::part_map(model, &posed, &fit.camera)?;
-    let seg = ColorModelSegmenter::default().segment(&photo, &parse.mask, &parts)?;
+    let segmenter = ColorModelSegmenter::default();
+    // Segmentation and description run on the person's box at a reduced working resolution;
+    // the part map is rendered straight at that resolution with a scaled camera.
+    let frame = WorkingFrame::from_soft_mask(
+        &parse.mask,
+        photo.width() as usize,
+        photo.height() as usize,
+        segmenter.working_long_side,
+    );
+    let parts = match &frame {
+        Some(f) => vision::parts::part_map(model, &posed, &f.camera(&fit.camera))?,
+        None => vision::parts::part_map(model, &posed, &fit.camera)?,
+    };
+    let t_parts = t.elapsed().as_secs_f64();
+    let t = Instant::now();
+    let seg = match &frame {
+        Some(f) => segmenter.segment_in_frame(&photo, &parse.mask, &parts, f)?,
+        None => segmenter.segment(&photo, &parse.mask, &parts)?,
+    };
     let t_seg = t.elapsed().as_secs_f64();
     let t = Instant::now();
-    let desc: GarmentDescription = describer.describe(&photo, &seg, &parts)?;
+    let desc: GarmentDescription = match &frame {
+        Some(f) => describer.describe_in_frame(&photo, &seg, &parts, f)?,
+        None => describer.describe(&photo, &seg, &parts)?,
+    };
     let t_desc = t.elapsed().as_secs_f64();
 
     let t = Instant::now();
@@ -217,12 +237,13 @@ fn run_into(a: &ParseArgs, describer: &dyn GarmentDescriber, dir: &Path) -> Resu
         eprintln!("warning: {wmsg}");
     }
     eprintln!(
-        "parse {}: {}x{}, landmarks {:.3} s, fit {:.3} s, segmentation {:.3} s, description {:.3} s, writing {:.3} s (model load {:.3} s); 2D error {:.2} % of height, silhouette IoU {:.2}; garment {} (skirt_like {})",
+        "parse {}: {}x{}, landmarks {:.3} s, fit {:.3} s, part map {:.3} s, segmentation {:.3} s, description {:.3} s, writing {:.3} s (model load {:.3} s); 2D error {:.2} % of height, silhouette IoU {:.2}; garment {} (skirt_like {})",
         a.photo.display(),
         w,
         h,
         t_parse,
         t_fit,
+        t_parts,
         t_seg,
         t_desc,
         t_write,

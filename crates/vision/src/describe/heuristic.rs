@@ -7,8 +7,9 @@ use super::texture::classify_texture;
 use super::{GarmentDescriber, GarmentDescription};
 use crate::error::VisionError;
 use crate::parts::{BodyPart, PartMap};
+use crate::segment::gmm::Gmm;
 use crate::segment::lab::{delta_e, rgb_to_lab};
-use crate::segment::{SegLabel, Segmentation};
+use crate::segment::{SegLabel, Segmentation, WorkingFrame, WORKING_LONG_SIDE};
 
 /// Heuristic describer settings.
 #[derive(Clone, Debug, PartialEq)]
@@ -19,6 +20,20 @@ pub struct HeuristicDescriber {
     pub bridge_rows: f32,
     /// Top and lower garment count as one dress when their mean colours are closer (Lab).
     pub dress_delta_e: f32,
+    /// Rows count as informative when the gap between the fitted legs is at least this
+    /// fraction of the narrower leg's width.
+    pub legs_apart: f32,
+    /// Not skirt-like when this fraction of the rows towards the hem split into one run per leg.
+    pub hem_split: f32,
+    /// One colour model: neither region's pixels are worse explained (mean log-likelihood,
+    /// nats) by the other region's mixture than by their own by more than this.
+    pub one_model_nats: f32,
+    /// Lower garments reaching below the knee are shorts (over leg wear) when the thigh and
+    /// the shin parts differ in mean colour by more than this (Lab).
+    pub shorts_delta_e: f32,
+    /// Long side (pixels) of the person's box at the working resolution (see
+    /// [`WorkingFrame`]); larger segmentations are described shrunk to it.
+    pub working_long_side: usize,
 }
 
 impl Default for HeuristicDescriber {
@@ -27,6 +42,11 @@ impl Default for HeuristicDescriber {
             bridge_fill: 0.8,
             bridge_rows: 0.5,
             dress_delta_e: 14.0,
+            legs_apart: 0.25,
+            hem_split: 0.4,
+            one_model_nats: 2.0,
+            shorts_delta_e: 15.0,
+            working_long_side: WORKING_LONG_SIDE,
         }
     }
 }
@@ -40,6 +60,9 @@ pub struct BridgeEvidence {
     pub bridged_rows: usize,
     /// Fraction of the lower garment below the crotch that lies off the fitted body.
     pub off_body_fraction: f32,
+    /// Of the rows in the lower half between the crotch and the hem, the fraction where the
+    /// lower garment is two separate runs (one per leg); `None` without such rows.
+    pub hem_split_fraction: Option<f32>,
     /// The decision.
     pub skirt_like: bool,
 }
@@ -58,10 +81,11 @@ impl HeuristicDescriber {
         let y_low = y0 + (y1.saturating_sub(y0)) * 2 / 3;
         let (mut informative_low, mut bridged_low) = (0usize, 0usize);
         for y in y0..=y1.min(h.saturating_sub(1)) {
-            let Some((a, b)) = leg_gap(parts, y) else {
+            let Some((a, b, leg_w)) = leg_gap(parts, y) else {
                 continue;
             };
-            if b < a + 3 {
+            // Only rows where the fitted legs are visibly apart tell a skirt from trousers.
+            if b < a + 3 || ((b - a) as f32) < self.legs_apart * leg_w as f32 {
                 continue;
             }
             let row = &seg.labels[y * w..(y + 1) * w];
@@ -86,16 +110,26 @@ impl HeuristicDescriber {
             }
         }
         let off_body_fraction = off as f32 / below.max(1) as f32;
-        let skirt_like = if informative >= 3 {
+        let hem_split_fraction = hem_split_fraction(seg, parts);
+        let gap_filled = if informative >= 3 {
             bridged as f32 >= self.bridge_rows * informative as f32
                 && (informative_low < 2 || bridged_low as f32 >= 0.3 * informative_low as f32)
         } else {
             off_body_fraction > 0.15
         };
+        // Trousers reach their hem on each leg separately; a skirt's hem is one run.
+        // Lower garment down to the ankle on each leg's own pixels: trousers, even when they
+        // are wide enough to fill the gap between legs held close together.
+        let both_ankles = leg_hems(seg, parts)
+            .iter()
+            .all(|u| u.is_some_and(|u| u >= 1.8));
+        let skirt_like =
+            gap_filled && hem_split_fraction.is_none_or(|f| f < self.hem_split) && !both_ankles;
         BridgeEvidence {
             informative_rows: informative,
             bridged_rows: bridged,
             off_body_fraction,
+            hem_split_fraction,
             skirt_like,
         }
     }
@@ -125,14 +159,229 @@ impl HeuristicDescriber {
         if top_width == 0 || (contact as f32) < 0.4 * top_width as f32 {
             return false;
         }
-        match (
+        let same_mean = match (
             mean_lab(rgb, seg, SegLabel::Upper),
             mean_lab(rgb, seg, SegLabel::Lower),
         ) {
             (Some(u), Some(l)) => delta_e(u, l) < self.dress_delta_e,
             _ => false,
+        };
+        same_mean
+            && self.model_gap(rgb, seg) < self.one_model_nats
+            && waist_band(rgb, seg, parts).is_none_or(|b| !b.boundary)
+    }
+
+    /// How much worse (mean log-likelihood, nats) the upper and lower garment pixels are
+    /// explained by the other region's colour mixture than by their own (the smaller of the two:
+    /// a patterned garment split unevenly between the labels is explained one way round).
+    pub fn model_gap(&self, rgb: &image::RgbImage, seg: &Segmentation) -> f32 {
+        let (u, l) = (
+            region_lab(rgb, seg, SegLabel::Upper),
+            region_lab(rgb, seg, SegLabel::Lower),
+        );
+        cross_gap(&u, &l)
+    }
+
+    /// Shorts over leg wear: when the lower garment's thigh part (crotch to 40 % of the thigh)
+    /// and shin part differ in colour, the row below mid-thigh where the colour turns to the
+    /// shin's (the shorts' hem).
+    pub fn shorts_hem(
+        &self,
+        rgb: &image::RgbImage,
+        seg: &Segmentation,
+        parts: &PartMap,
+    ) -> Option<usize> {
+        let (w, h) = (seg.width, seg.height);
+        let (crotch, knee, ankle) = (parts.crotch_y, parts.knee_y, parts.ankle_y);
+        if !(crotch < knee && knee < ankle) {
+            return None;
+        }
+        let raw = rgb.as_raw();
+        let row_lab = |y: usize| -> Vec<[f32; 3]> {
+            (0..w)
+                .filter(|&x| seg.labels[y * w + x] == SegLabel::Lower)
+                .map(|x| {
+                    let k = 3 * (y * w + x);
+                    rgb_to_lab([raw[k], raw[k + 1], raw[k + 2]])
+                })
+                .collect()
+        };
+        let band = |a: f32, b: f32| -> Vec<[f32; 3]> {
+            let (a, b) = (a.max(0.0) as usize, (b.max(0.0) as usize).min(h));
+            (a..b).flat_map(row_lab).collect()
+        };
+        let thigh = band(crotch, crotch + 0.4 * (knee - crotch));
+        let shin = band(knee + 0.15 * (ankle - knee), knee + 0.7 * (ankle - knee));
+        if thigh.len() < 30 || shin.len() < 30 {
+            return None;
+        }
+        let (mt, ms) = (mean(&thigh), mean(&shin));
+        if delta_e(mt, ms) < self.shorts_delta_e || cross_gap(&thigh, &shin) < self.one_model_nats {
+            return None;
+        }
+        // The hem: the first row below 40 % of the thigh where 3 rows in a row are nearer
+        // the shin colour.
+        let mut run = 0usize;
+        let y0 = (crotch + 0.4 * (knee - crotch)).max(0.0) as usize;
+        let y1 = ((knee + 0.15 * (ankle - knee)).max(0.0) as usize).min(h);
+        for y in y0..y1 {
+            let px = row_lab(y);
+            if px.is_empty() {
+                continue;
+            }
+            let m = mean(&px);
+            if delta_e(m, ms) < delta_e(m, mt) {
+                run += 1;
+                if run == 3 {
+                    return Some(y - 2);
+                }
+            } else {
+                run = 0;
+            }
+        }
+        Some(y1.saturating_sub(1))
+    }
+}
+
+/// What the waist band between the torso and the hips shows.
+#[derive(Clone, Debug, PartialEq)]
+pub struct WaistBand {
+    /// Rows of the band (between the spine2 joint and halfway from the hips to the crotch).
+    pub rows: usize,
+    /// Most consecutive rows where less than half of the person between the hip joints is
+    /// garment (a bare midriff or a belt of something else).
+    pub bare_run: usize,
+    /// True when the band separates the top from the lower garment.
+    pub boundary: bool,
+}
+
+/// The waist band evidence (`None` without the joints).
+pub fn waist_band(rgb: &image::RgbImage, seg: &Segmentation, parts: &PartMap) -> Option<WaistBand> {
+    let j = |n: &str| {
+        body::joints::joint_index(n)
+            .and_then(|i| parts.joints_2d.get(i))
+            .copied()
+    };
+    let (sp, lh, rh) = (j("spine2")?, j("left_hip")?, j("right_hip")?);
+    let (w, h) = (seg.width, seg.height);
+    let hip_y = 0.5 * (lh[1] + rh[1]);
+    let y0 = sp[1].min(hip_y).max(0.0) as usize;
+    let y1 = ((0.5 * (hip_y + parts.crotch_y.max(hip_y))).max(0.0) as usize).min(h);
+    let xa = lh[0].min(rh[0]).max(0.0) as usize;
+    let xb = (lh[0].max(rh[0]).max(0.0) as usize + 1).min(w);
+    if y0 >= y1 || xa >= xb {
+        return None;
+    }
+    // Skin-coloured garment pixels count as bare: the colour models may take a bare midriff
+    // for part of a top of similar lightness.
+    let skin = Gmm::fit(&region_lab(rgb, seg, SegLabel::Skin), 2, 6);
+    let mut garment_px = region_lab(rgb, seg, SegLabel::Upper);
+    garment_px.extend(region_lab(rgb, seg, SegLabel::Lower));
+    let garment_model = Gmm::fit(&garment_px, 3, 6);
+    let raw = rgb.as_raw();
+    let (mut run, mut best) = (0usize, 0usize);
+    for y in y0..y1 {
+        let (mut fg, mut garment) = (0usize, 0usize);
+        for x in xa..xb {
+            let i = y * w + x;
+            let l = seg.labels[i];
+            if l == SegLabel::Background {
+                continue;
+            }
+            fg += 1;
+            if !l.is_garment() {
+                continue;
+            }
+            let bare = match (&skin, &garment_model) {
+                (Some(s), Some(g)) => {
+                    let c = rgb_to_lab([raw[3 * i], raw[3 * i + 1], raw[3 * i + 2]]);
+                    s.log_density(c) > g.log_density(c) + 1.0
+                }
+                _ => false,
+            };
+            garment += (!bare) as usize;
+        }
+        if fg >= 3 && garment * 2 < fg {
+            run += 1;
+            best = best.max(run);
+        } else {
+            run = 0;
         }
     }
+    let rows = y1 - y0;
+    Some(WaistBand {
+        rows,
+        bare_run: best,
+        boundary: best >= 1.max(rows / 40),
+    })
+}
+
+/// How much worse (mean log-likelihood, nats) samples `a` and `b` are explained by a colour
+/// mixture fitted to the other set than by their own; the smaller of the two directions.
+fn cross_gap(a: &[[f32; 3]], b: &[[f32; 3]]) -> f32 {
+    let (Some(ga), Some(gb)) = (Gmm::fit(a, 2, 6), Gmm::fit(b, 2, 6)) else {
+        return 0.0;
+    };
+    let mean_ll = |g: &Gmm, xs: &[[f32; 3]]| {
+        xs.iter().map(|&x| g.log_density(x).max(-50.0)).sum::<f32>() / xs.len().max(1) as f32
+    };
+    (mean_ll(&gb, b) - mean_ll(&ga, b)).min(mean_ll(&ga, a) - mean_ll(&gb, a))
+}
+
+/// Lab of the pixels labelled `label` (strided down to at most 4000).
+fn region_lab(rgb: &image::RgbImage, seg: &Segmentation, label: SegLabel) -> Vec<[f32; 3]> {
+    let raw = rgb.as_raw();
+    let idx: Vec<usize> = (0..seg.labels.len())
+        .filter(|&i| seg.labels[i] == label)
+        .collect();
+    let step = idx.len().div_ceil(4000).max(1);
+    idx.iter()
+        .step_by(step)
+        .map(|&i| rgb_to_lab([raw[3 * i], raw[3 * i + 1], raw[3 * i + 2]]))
+        .collect()
+}
+
+fn mean(v: &[[f32; 3]]) -> [f32; 3] {
+    let mut s = [0.0f32; 3];
+    for x in v {
+        for d in 0..3 {
+            s[d] += x[d];
+        }
+    }
+    s.map(|c| c / v.len().max(1) as f32)
+}
+
+/// Of the rows in the lower half between the crotch and the lower garment's hem, the fraction
+/// (among rows with lower garment) where it is two or more separate runs (gaps and runs under
+/// 2 pixels ignored).
+fn hem_split_fraction(seg: &Segmentation, parts: &PartMap) -> Option<f32> {
+    let w = seg.width;
+    let hem = lowest_row(seg, SegLabel::Lower)?;
+    let crotch = parts.crotch_y.max(0.0);
+    if (hem as f32) <= crotch + 4.0 {
+        return None;
+    }
+    let y0 = (crotch + 0.5 * (hem as f32 - crotch)) as usize;
+    let (mut rows, mut split) = (0usize, 0usize);
+    for y in y0..=hem {
+        let row = &seg.labels[y * w..(y + 1) * w];
+        // Runs of lower garment; a gap of one pixel does not end a run.
+        let (mut runs, mut len, mut last) = (0usize, 0usize, None::<usize>);
+        for x in (0..w).filter(|&x| row[x] == SegLabel::Lower) {
+            if last.is_some_and(|p| x > p + 2) {
+                runs += (len >= 2) as usize;
+                len = 0;
+            }
+            len += 1;
+            last = Some(x);
+        }
+        runs += (len >= 2) as usize;
+        if runs > 0 {
+            rows += 1;
+            split += (runs >= 2) as usize;
+        }
+    }
+    (rows >= 3).then(|| split as f32 / rows as f32)
 }
 
 impl GarmentDescriber for HeuristicDescriber {
@@ -142,6 +391,57 @@ impl GarmentDescriber for HeuristicDescriber {
         seg: &Segmentation,
         parts: &PartMap,
     ) -> Result<GarmentDescription, VisionError> {
+        check_sizes(rgb, seg, parts)?;
+        let fg: Vec<bool> = seg
+            .labels
+            .iter()
+            .map(|&l| l != SegLabel::Background)
+            .collect();
+        match WorkingFrame::from_mask(&fg, seg.width, seg.height, self.working_long_side) {
+            Some(frame) => self.describe_in_frame(rgb, seg, &frame.shrink_parts(parts), &frame),
+            None => self.describe_native(rgb, seg, parts),
+        }
+    }
+
+    fn describe_in_frame(
+        &self,
+        rgb: &image::RgbImage,
+        seg: &Segmentation,
+        parts: &PartMap,
+        frame: &WorkingFrame,
+    ) -> Result<GarmentDescription, VisionError> {
+        if parts.width != frame.width || parts.height != frame.height {
+            return Err(VisionError::Invalid(format!(
+                "describe: part map is {}x{}, the working frame {}x{}",
+                parts.width, parts.height, frame.width, frame.height
+            )));
+        }
+        if rgb.width() as usize != frame.full_width
+            || rgb.height() as usize != frame.full_height
+            || seg.width != frame.full_width
+            || seg.height != frame.full_height
+        {
+            return Err(VisionError::Invalid(format!(
+                "describe: image {}x{} and segmentation {}x{}, the working frame is for {}x{}",
+                rgb.width(),
+                rgb.height(),
+                seg.width,
+                seg.height,
+                frame.full_width,
+                frame.full_height
+            )));
+        }
+        self.describe_native(&frame.shrink_rgb(rgb), &frame.shrink_labels(seg), parts)
+    }
+}
+
+/// Checks that the image, the segmentation and the part map agree in size.
+fn check_sizes(
+    rgb: &image::RgbImage,
+    seg: &Segmentation,
+    parts: &PartMap,
+) -> Result<(), VisionError> {
+    {
         if rgb.width() as usize != seg.width
             || rgb.height() as usize != seg.height
             || parts.width != seg.width
@@ -157,6 +457,18 @@ impl GarmentDescriber for HeuristicDescriber {
                 parts.height
             )));
         }
+    }
+    Ok(())
+}
+
+impl HeuristicDescriber {
+    /// Describes at the resolution of `rgb` (sizes already checked).
+    fn describe_native(
+        &self,
+        rgb: &image::RgbImage,
+        seg: &Segmentation,
+        parts: &PartMap,
+    ) -> Result<GarmentDescription, VisionError> {
         let lower = seg.count(SegLabel::Lower);
         let upper = seg.count(SegLabel::Upper);
         if lower == 0 && upper == 0 {
@@ -164,25 +476,39 @@ impl GarmentDescriber for HeuristicDescriber {
                 "describe: the segmentation has no garment pixels".into(),
             ));
         }
+        let mut shorts_hem: Option<usize> = None;
         let (category, skirt_like, region): (&str, bool, Vec<SegLabel>) = if lower == 0 {
             ("top", false, vec![SegLabel::Upper])
         } else {
             let ev = self.bridge_evidence(seg, parts);
             let one_piece = upper > 0 && self.is_one_piece(rgb, seg, parts);
             let above_knee = hem_position(seg, parts).is_some_and(|u| u < 0.85);
+            if !one_piece && !ev.skirt_like && !above_knee {
+                shorts_hem = self.shorts_hem(rgb, seg, parts);
+            }
             match (one_piece, ev.skirt_like) {
                 (true, true) => ("dress", true, vec![SegLabel::Upper, SegLabel::Lower]),
                 (true, false) => ("jumpsuit", false, vec![SegLabel::Upper, SegLabel::Lower]),
                 (false, true) => ("skirt", true, vec![SegLabel::Lower]),
-                (false, false) if above_knee => ("shorts", false, vec![SegLabel::Lower]),
+                (false, false) if above_knee || shorts_hem.is_some() => {
+                    ("shorts", false, vec![SegLabel::Lower])
+                }
                 (false, false) => ("trousers", false, vec![SegLabel::Lower]),
             }
         };
-        let mask: Vec<bool> = seg.labels.iter().map(|l| region.contains(l)).collect();
+        let w = seg.width;
+        let mask: Vec<bool> = seg
+            .labels
+            .iter()
+            .enumerate()
+            .map(|(i, l)| region.contains(l) && shorts_hem.is_none_or(|y| i / w <= y))
+            .collect();
         let idx: Vec<usize> = (0..mask.len()).filter(|&i| mask[i]).collect();
         let colour_rgb = dominant_colour(rgb, &idx).unwrap_or([128, 128, 128]);
         let length = if lower == 0 {
             None
+        } else if let Some(y) = shorts_hem {
+            Some(length_name(leg_position(parts, y as f32 + 0.5)).to_string())
         } else {
             hem_position(seg, parts).map(|u| length_name(u).to_string())
         };
@@ -249,9 +575,71 @@ pub fn hem_position(seg: &Segmentation, parts: &PartMap) -> Option<f32> {
     })
 }
 
-/// The columns strictly between the two legs in row `y`: (first gap column, end), from the
+/// Position of image row `y` along the legs (0 at the hip joints, 1 at the knees, 2 at the
+/// ankles; means of both legs).
+fn leg_position(parts: &PartMap, y: f32) -> f32 {
+    let j = |a: &str, b: &str| {
+        let v: Vec<f32> = [a, b]
+            .iter()
+            .filter_map(|n| body::joints::joint_index(n).and_then(|i| parts.joints_2d.get(i)))
+            .map(|p| p[1])
+            .collect();
+        v.iter().sum::<f32>() / v.len().max(1) as f32
+    };
+    let (hip, knee, ankle) = (
+        j("left_hip", "right_hip"),
+        j("left_knee", "right_knee"),
+        j("left_ankle", "right_ankle"),
+    );
+    if y <= knee {
+        (y - hip) / (knee - hip).max(1.0)
+    } else {
+        1.0 + (y - knee) / (ankle - knee).max(1.0)
+    }
+}
+
+/// Position along each leg (left, right; as [`hem_position`]) of the lowest lower-garment
+/// pixel on that leg's own pixels of the part map.
+pub fn leg_hems(seg: &Segmentation, parts: &PartMap) -> [Option<f32>; 2] {
+    let j = |n: &str| {
+        body::joints::joint_index(n)
+            .and_then(|i| parts.joints_2d.get(i))
+            .map(|p| p[1])
+    };
+    let w = seg.width;
+    let mut low = [None::<usize>; 2];
+    for (i, &l) in seg.labels.iter().enumerate() {
+        if l == SegLabel::Lower && matches!(parts.labels[i], BodyPart::Legs | BodyPart::Feet) {
+            if let Some(left) = parts.is_left(i) {
+                let k = (!left) as usize;
+                low[k] = Some(low[k].map_or(i / w, |h: usize| h.max(i / w)));
+            }
+        }
+    }
+    let mut out = [None; 2];
+    for (k, side) in ["left", "right"].iter().enumerate() {
+        let (Some(hip), Some(knee), Some(ankle), Some(hem)) = (
+            j(&format!("{side}_hip")),
+            j(&format!("{side}_knee")),
+            j(&format!("{side}_ankle")),
+            low[k],
+        ) else {
+            continue;
+        };
+        let y = hem as f32 + 0.5;
+        out[k] = Some(if y <= knee {
+            (y - hip) / (knee - hip).max(1.0)
+        } else {
+            1.0 + (y - knee) / (ankle - knee).max(1.0)
+        });
+    }
+    out
+}
+
+/// The columns strictly between the two legs in row `y`: (first gap column, end, width of the
+/// narrower leg), from the
 /// part map's left- and right-leg pixels; `None` when a leg is missing or they overlap.
-fn leg_gap(parts: &PartMap, y: usize) -> Option<(usize, usize)> {
+fn leg_gap(parts: &PartMap, y: usize) -> Option<(usize, usize, usize)> {
     let w = parts.width;
     let leg = |i: usize| {
         matches!(parts.labels[i], BodyPart::Legs | BodyPart::Feet)
@@ -280,7 +668,7 @@ fn leg_gap(parts: &PartMap, y: usize) -> Option<(usize, usize)> {
     if a.1 >= b.0 {
         return None;
     }
-    Some((a.1 + 1, b.0))
+    Some((a.1 + 1, b.0, (a.1 + 1 - a.0).min(b.1 + 1 - b.0)))
 }
 
 /// Lowest image row with at least 3 pixels of `label`.

@@ -17,7 +17,7 @@ pub use openai::OpenAiDescriber;
 
 use crate::error::VisionError;
 use crate::parts::PartMap;
-use crate::segment::Segmentation;
+use crate::segment::{Segmentation, WorkingFrame};
 
 /// Anything that describes the person's main garment.
 pub trait GarmentDescriber {
@@ -28,4 +28,17 @@ pub trait GarmentDescriber {
         seg: &Segmentation,
         parts: &PartMap,
     ) -> Result<GarmentDescription, VisionError>;
+
+    /// As [`GarmentDescriber::describe`], with the body-part map given at the reduced working
+    /// resolution of `frame` (`rgb` and `seg` are full resolution). The default expands the
+    /// part map to full resolution; describers that can work at the reduced resolution do.
+    fn describe_in_frame(
+        &self,
+        rgb: &image::RgbImage,
+        seg: &Segmentation,
+        parts: &PartMap,
+        frame: &WorkingFrame,
+    ) -> Result<GarmentDescription, VisionError> {
+        self.describe(rgb, seg, &frame.expand_parts(parts))
+    }
 }

@@ -8,6 +8,7 @@ use super::gmm::Gmm;
 use super::lab::image_to_lab;
 use super::morph::{fill_holes, majority_filter, remove_small};
 use super::prior::{class_prior, distance_to_change, nearest_source, CLASSES};
+use super::working::{WorkingFrame, WORKING_LONG_SIDE};
 use super::{check_sizes, GarmentSegmenter, SegLabel, Segmentation};
 use crate::error::VisionError;
 use crate::parts::{BodyPart, PartMap};
@@ -31,6 +32,9 @@ pub struct ColorModelSegmenter {
     pub min_component: f32,
     /// Holes inside a garment smaller than this fraction of the person's area are filled.
     pub max_hole: f32,
+    /// Long side (pixels) of the person's box at the working resolution; larger photos are
+    /// segmented shrunk to it and the labels mapped back (see [`WorkingFrame`]).
+    pub working_long_side: usize,
 }
 
 impl Default for ColorModelSegmenter {
@@ -44,6 +48,7 @@ impl Default for ColorModelSegmenter {
             smoothing_passes: 2,
             min_component: 0.002,
             max_hole: 0.03,
+            working_long_side: WORKING_LONG_SIDE,
         }
     }
 }
@@ -63,11 +68,63 @@ impl GarmentSegmenter for ColorModelSegmenter {
         parts: &PartMap,
     ) -> Result<Segmentation, VisionError> {
         let (w, h) = check_sizes(rgb, person_mask, parts)?;
+        match WorkingFrame::from_soft_mask(person_mask, w, h, self.working_long_side) {
+            Some(frame) => {
+                self.segment_in_frame(rgb, person_mask, &frame.shrink_parts(parts), &frame)
+            }
+            None => Ok(self.segment_native(rgb, person_mask, parts)),
+        }
+    }
+}
+
+impl ColorModelSegmenter {
+    /// Segments at the reduced resolution of `frame` (`parts` is the part map of the working
+    /// image, e.g. rendered with [`WorkingFrame::camera`]) and maps the labels back to the full
+    /// resolution of `rgb`, restricted to the full-resolution person mask.
+    pub fn segment_in_frame(
+        &self,
+        rgb: &image::RgbImage,
+        person_mask: &[f32],
+        parts: &PartMap,
+        frame: &WorkingFrame,
+    ) -> Result<Segmentation, VisionError> {
+        let (w, h) = (rgb.width() as usize, rgb.height() as usize);
+        if w != frame.full_width || h != frame.full_height || person_mask.len() != w * h {
+            return Err(VisionError::Invalid(format!(
+                "segment: image {w}x{h} with {} mask values, the working frame is for {}x{}",
+                person_mask.len(),
+                frame.full_width,
+                frame.full_height
+            )));
+        }
+        if parts.width != frame.width || parts.height != frame.height {
+            return Err(VisionError::Invalid(format!(
+                "segment: part map is {}x{}, the working frame {}x{}",
+                parts.width, parts.height, frame.width, frame.height
+            )));
+        }
+        let small = self.segment_native(
+            &frame.shrink_rgb(rgb),
+            &frame.shrink_mask(person_mask),
+            parts,
+        );
+        let fg: Vec<bool> = person_mask.iter().map(|&m| m >= 0.5).collect();
+        Ok(frame.expand_labels(&small, &fg))
+    }
+
+    /// Segments at the resolution of `rgb` (sizes already checked).
+    fn segment_native(
+        &self,
+        rgb: &image::RgbImage,
+        person_mask: &[f32],
+        parts: &PartMap,
+    ) -> Segmentation {
+        let (w, h) = (rgb.width() as usize, rgb.height() as usize);
         let fg: Vec<bool> = person_mask.iter().map(|&m| m >= 0.5).collect();
         let fg_count = fg.iter().filter(|&&f| f).count();
         let mut seg = Segmentation::background(w, h);
         if fg_count == 0 {
-            return Ok(seg);
+            return seg;
         }
         let lab = image_to_lab(rgb);
         let person_height = person_rows(&fg, w) as f32;
@@ -85,6 +142,7 @@ impl GarmentSegmenter for ColorModelSegmenter {
             .filter_map(|n| body::joints::joint_index(n).map(|j| j as u8))
             .collect();
         let priors: Vec<[f32; 5]> = (0..w * h)
+            .into_par_iter()
             .map(|i| {
                 let src = nearest[i];
                 if src == u32::MAX {
@@ -105,6 +163,7 @@ impl GarmentSegmenter for ColorModelSegmenter {
         let mut cls = map_labels(&lab, &fg, &priors, &models);
         for _ in 0..self.rounds {
             let refit: Vec<Option<Gmm>> = (0..CLASSES.len())
+                .into_par_iter()
                 .map(|c| {
                     let idx: Vec<usize> = (0..w * h).filter(|&i| cls[i] == c as u8).collect();
                     if idx.len() < 20 {
@@ -123,11 +182,9 @@ impl GarmentSegmenter for ColorModelSegmenter {
             }
         }
         self.clean(&mut seg, parts, fg_count);
-        Ok(seg)
+        seg
     }
-}
 
-impl ColorModelSegmenter {
     /// Fits one mixture per class to its seeds; non-skin seeds that look like skin (bare skin
     /// inside a garment part, up to 70 % of it) are dropped before the final fit.
     fn fit_seeded(&self, lab: &[[f32; 3]], seeds: &[Vec<usize>; 5]) -> Vec<Option<Gmm>> {
@@ -141,7 +198,7 @@ impl ColorModelSegmenter {
                 self.em_iters,
             )
         };
-        let mut models: Vec<Option<Gmm>> = seeds.iter().map(|s| fit(s)).collect();
+        let mut models: Vec<Option<Gmm>> = seeds.par_iter().map(|s| fit(s)).collect();
         if let Some(skin) = models[SKIN].clone() {
             let thr = percentile(
                 seeds[SKIN]

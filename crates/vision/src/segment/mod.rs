@@ -10,10 +10,12 @@ pub mod morph;
 pub mod onnx;
 pub mod prior;
 pub mod synthetic;
+pub mod working;
 
 pub use color_model::ColorModelSegmenter;
 pub use labels::{mask_iou, SegLabel, Segmentation};
 pub use onnx::OnnxParsingSegmenter;
+pub use working::{WorkingFrame, WORKING_LONG_SIDE};
 
 use crate::error::VisionError;
 use crate::parts::PartMap;

@@ -6,30 +6,32 @@ use super::SegLabel;
 /// One pass of a 3x3 majority (mode) filter over the foreground; background stays background
 /// and no pixel becomes background. Ties keep the centre label.
 pub fn majority_filter(labels: &[SegLabel], w: usize, h: usize) -> Vec<SegLabel> {
+    use rayon::prelude::*;
     let mut out = labels.to_vec();
-    for y in 0..h {
-        for x in 0..w {
-            let i = y * w + x;
-            let c = labels[i];
-            if c == SegLabel::Background {
-                continue;
-            }
-            let mut counts = [0u8; 6];
-            for yy in y.saturating_sub(1)..(y + 2).min(h) {
-                for xx in x.saturating_sub(1)..(x + 2).min(w) {
-                    counts[labels[yy * w + xx] as usize] += 1;
+    out.par_chunks_exact_mut(w.max(1))
+        .enumerate()
+        .for_each(|(y, row)| {
+            for (x, o) in row.iter_mut().enumerate() {
+                let c = labels[y * w + x];
+                if c == SegLabel::Background {
+                    continue;
                 }
-            }
-            counts[0] = 0;
-            let mut best = c;
-            for l in SegLabel::ALL {
-                if counts[l as usize] > counts[best as usize] {
-                    best = l;
+                let mut counts = [0u8; 6];
+                for yy in y.saturating_sub(1)..(y + 2).min(h) {
+                    for xx in x.saturating_sub(1)..(x + 2).min(w) {
+                        counts[labels[yy * w + xx] as usize] += 1;
+                    }
                 }
+                counts[0] = 0;
+                let mut best = c;
+                for l in SegLabel::ALL {
+                    if counts[l as usize] > counts[best as usize] {
+                        best = l;
+                    }
+                }
+                *o = best;
             }
-            out[i] = best;
-        }
-    }
+        });
     out
 }
 

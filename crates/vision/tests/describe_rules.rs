@@ -1,0 +1,98 @@
+//! The one-piece and skirt-like rules on synthetic cases made to look like the hard real photos,
+//! and segmentation plus description at the reduced working resolution of large images.
+
+use vision::describe::{GarmentDescriber, HeuristicDescriber};
+use vision::segment::synthetic::{render_subject, standard_set, LowerKind, Pattern};
+use vision::segment::{mask_iou, ColorModelSegmenter, GarmentSegmenter, SegLabel, WorkingFrame};
+
+#[test]
+fn dark_two_colour_top_and_trousers_are_not_one_piece() {
+    // A navy top over near-black trousers (as a dark sweater over black jeans): close mean
+    // colours, but two colour models.
+    let mut spec = standard_set(200, 320).expect("specs")[1].clone();
+    assert_eq!(spec.lower, LowerKind::Trousers);
+    spec.pattern = Pattern::Solid;
+    spec.upper = [30, 38, 90];
+    spec.lower_rgb = [28, 28, 32];
+    let s = render_subject(&spec).expect("render");
+    let desc = HeuristicDescriber::default();
+    for seg in [
+        s.truth.clone(),
+        ColorModelSegmenter::default()
+            .segment(&s.rgb, &s.person_mask, &s.parts)
+            .expect("segment"),
+    ] {
+        assert!(!desc.is_one_piece(&s.rgb, &seg, &s.parts));
+        let d = desc.describe(&s.rgb, &seg, &s.parts).expect("describe");
+        assert_eq!(d.category, "trousers");
+        assert!(!d.skirt_like);
+    }
+}
+
+#[test]
+fn wide_trousers_filling_the_gap_between_close_legs_are_not_skirt_like() {
+    let specs = standard_set(200, 320).expect("specs");
+    let desc = HeuristicDescriber::default();
+    let mut tested = 0;
+    for spec in specs.iter().filter(|s| s.lower == LowerKind::Trousers) {
+        let s = render_subject(spec).expect("render");
+        // Widen the trousers: every row from the crotch to the knees is lower garment from the
+        // outer edge of one leg to the outer edge of the other.
+        let mut seg = s.truth.clone();
+        let w = seg.width;
+        let y0 = s.parts.crotch_y.ceil() as usize;
+        let y1 = s.parts.knee_y as usize;
+        for y in y0..y1 {
+            let row = &seg.labels[y * w..(y + 1) * w];
+            let (Some(a), Some(b)) = (
+                row.iter().position(|&l| l == SegLabel::Lower),
+                row.iter().rposition(|&l| l == SegLabel::Lower),
+            ) else {
+                continue;
+            };
+            for l in &mut seg.labels[y * w + a..=y * w + b] {
+                *l = SegLabel::Lower;
+            }
+        }
+        let d = desc.describe(&s.rgb, &seg, &s.parts).expect("describe");
+        assert!(!d.skirt_like, "{spec:?}: {d:?}");
+        assert_eq!(d.category, "trousers", "{spec:?}");
+        tested += 1;
+    }
+    assert!(tested >= 4);
+}
+
+#[test]
+fn large_images_work_at_the_reduced_resolution() {
+    // 600x960: the person is ~825 px tall, so segmentation and description run shrunk.
+    let specs = standard_set(600, 960).expect("specs");
+    let seg = ColorModelSegmenter::default();
+    let desc = HeuristicDescriber::default();
+    let (mut ious, mut right) = (Vec::new(), 0);
+    let picked: Vec<_> = specs.iter().take(8).collect();
+    for spec in &picked {
+        let s = render_subject(spec).expect("render");
+        let frame = WorkingFrame::from_soft_mask(&s.person_mask, 600, 960, seg.working_long_side)
+            .expect("a working frame");
+        assert!(frame.scale < 0.7, "{frame:?}");
+        let out = seg
+            .segment(&s.rgb, &s.person_mask, &s.parts)
+            .expect("segment");
+        // Nothing outside the full-resolution person mask is labelled.
+        for (l, &m) in out.labels.iter().zip(&s.person_mask) {
+            assert_eq!(*l == SegLabel::Background, m < 0.5);
+        }
+        let iou = mask_iou(&out.garment_mask(), &s.truth.garment_mask());
+        let d = desc.describe(&s.rgb, &out, &s.parts).expect("describe");
+        println!(
+            "{:?} {:?}: iou {iou:.3} {} {}",
+            spec.lower, spec.pattern, d.category, d.skirt_like
+        );
+        right += (d.skirt_like == spec.lower.skirt_like()) as usize;
+        ious.push(iou);
+    }
+    let mean = ious.iter().sum::<f32>() / ious.len() as f32;
+    println!("mean garment IoU {mean:.3}");
+    assert!(mean >= 0.95, "mean garment IoU {mean:.3}");
+    assert_eq!(right, picked.len());
+}
