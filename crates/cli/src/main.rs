@@ -8,7 +8,9 @@ mod cmd_bench_body;
 mod cmd_bench_render;
 mod cmd_body;
 mod cmd_motion;
+mod cmd_parse;
 mod cmd_render;
+mod cmd_synth;
 mod demo;
 
 /// Command-line interface.
@@ -38,6 +40,10 @@ enum Command {
     /// Inspect or convert motions (AMASS, LHM JSON, native, procedural).
     #[command(subcommand)]
     Motion(cmd_motion::MotionCommand),
+    /// Synthetic clothed people with simulated garments (`synth preview` for a GIF).
+    Synth(cmd_synth::SynthArgs),
+    /// Parse a photo: person mask, landmarks, body fit, garment mask and description.
+    Parse(cmd_parse::ParseArgs),
 }
 
 fn main() -> Result<()> {
@@ -48,5 +54,7 @@ fn main() -> Result<()> {
         Command::Render(a) => cmd_render::run(a),
         Command::Bench(c) => cmd_bench::run(c),
         Command::Motion(c) => cmd_motion::run(c),
+        Command::Synth(a) => cmd_synth::run(a),
+        Command::Parse(a) => cmd_parse::run(a),
     }
 }

@@ -1,0 +1,141 @@
+//! Mesh topology helpers: unique edges, bending pairs, boundary vertices, components.
+
+use std::collections::HashMap;
+
+/// Unique undirected edges `(a < b)`, sorted.
+pub fn edges(faces: &[[u32; 3]]) -> Vec<[u32; 2]> {
+    let mut e: Vec<[u32; 2]> = faces
+        .iter()
+        .flat_map(|f| (0..3).map(move |k| [f[k].min(f[(k + 1) % 3]), f[k].max(f[(k + 1) % 3])]))
+        .collect();
+    e.sort_unstable();
+    e.dedup();
+    e
+}
+
+/// For every edge shared by exactly two faces, the two vertices opposite it
+/// (the pair a bending constraint keeps at its rest distance), sorted.
+pub fn bending_pairs(faces: &[[u32; 3]]) -> Vec<[u32; 2]> {
+    let mut opp: HashMap<[u32; 2], Vec<u32>> = HashMap::new();
+    for f in faces {
+        for k in 0..3 {
+            let (a, b, c) = (f[k], f[(k + 1) % 3], f[(k + 2) % 3]);
+            opp.entry([a.min(b), a.max(b)]).or_default().push(c);
+        }
+    }
+    let mut pairs: Vec<[u32; 2]> = opp
+        .values()
+        .filter(|o| o.len() == 2 && o[0] != o[1])
+        .map(|o| [o[0].min(o[1]), o[0].max(o[1])])
+        .collect();
+    pairs.sort_unstable();
+    pairs.dedup();
+    pairs
+}
+
+/// Per vertex: whether it lies on a boundary edge (an edge of one face only).
+pub fn boundary_vertices(faces: &[[u32; 3]], n: usize) -> Vec<bool> {
+    let mut count: HashMap<[u32; 2], u32> = HashMap::new();
+    for f in faces {
+        for k in 0..3 {
+            let (a, b) = (f[k], f[(k + 1) % 3]);
+            *count.entry([a.min(b), a.max(b)]).or_default() += 1;
+        }
+    }
+    let mut out = vec![false; n];
+    for (e, c) in count {
+        if c == 1 {
+            out[e[0] as usize] = true;
+            out[e[1] as usize] = true;
+        }
+    }
+    out
+}
+
+/// Connected-component label of every vertex (by shared faces); unused vertices get their own.
+pub fn components(faces: &[[u32; 3]], n: usize) -> Vec<u32> {
+    let mut parent: Vec<u32> = (0..n as u32).collect();
+    fn find(p: &mut [u32], mut x: u32) -> u32 {
+        while p[x as usize] != x {
+            p[x as usize] = p[p[x as usize] as usize];
+            x = p[x as usize];
+        }
+        x
+    }
+    for f in faces {
+        for k in 1..3 {
+            let (a, b) = (find(&mut parent, f[0]), find(&mut parent, f[k]));
+            if a != b {
+                parent[a.max(b) as usize] = a.min(b);
+            }
+        }
+    }
+    (0..n as u32).map(|v| find(&mut parent, v)).collect()
+}
+
+/// Keeps the faces whose vertices all satisfy `keep`, drops components of
+/// fewer than `min_vertices` vertices, and compacts: returns the kept source
+/// vertex indices (ascending) and faces re-indexed into them.
+pub fn extract(
+    faces: &[[u32; 3]],
+    n: usize,
+    keep: impl Fn(u32) -> bool,
+    min_vertices: usize,
+) -> (Vec<u32>, Vec<[u32; 3]>) {
+    let sel: Vec<[u32; 3]> = faces
+        .iter()
+        .filter(|f| f.iter().all(|&v| keep(v)))
+        .copied()
+        .collect();
+    let comp = components(&sel, n);
+    let mut size: HashMap<u32, usize> = HashMap::new();
+    let mut used = vec![false; n];
+    for f in &sel {
+        for &v in f {
+            used[v as usize] = true;
+        }
+    }
+    for v in 0..n {
+        if used[v] {
+            *size.entry(comp[v]).or_default() += 1;
+        }
+    }
+    let sel: Vec<[u32; 3]> = sel
+        .into_iter()
+        .filter(|f| size[&comp[f[0] as usize]] >= min_vertices)
+        .collect();
+    let mut remap = vec![u32::MAX; n];
+    let mut kept = Vec::new();
+    for f in &sel {
+        for &v in f {
+            if remap[v as usize] == u32::MAX {
+                remap[v as usize] = 0;
+            }
+        }
+    }
+    for (v, r) in remap.iter_mut().enumerate() {
+        if *r == 0 {
+            *r = kept.len() as u32;
+            kept.push(v as u32);
+        }
+    }
+    let faces = sel.iter().map(|f| f.map(|v| remap[v as usize])).collect();
+    (kept, faces)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn square_topology() {
+        // Two triangles forming a square: 5 edges, 1 bending pair, all boundary.
+        let f = [[0, 1, 2], [0, 2, 3]];
+        assert_eq!(edges(&f).len(), 5);
+        assert_eq!(bending_pairs(&f), vec![[1, 3]]);
+        assert!(boundary_vertices(&f, 4).iter().all(|&b| b));
+        let (kept, faces) = extract(&f, 6, |v| v != 3, 1);
+        assert_eq!(kept, vec![0, 1, 2]);
+        assert_eq!(faces, vec![[0, 1, 2]]);
+    }
+}
