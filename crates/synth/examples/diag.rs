@@ -11,7 +11,7 @@ fn main() {
     println!("{:?}", spec.garment_params);
     let body = SubjectBody::new(spec.macro_sliders()).unwrap();
     let g = build_garment(&body, GarmentKind::Skirt, &spec.garment_params).unwrap();
-    let m = body::motion::resolve_motion(motion, 30.0).unwrap();
+    let m = synth::subject::synth_motion(motion, 30.0).unwrap();
     let poses = recorded_poses(&m, 90, 10);
     let out = simulate(
         &body,

@@ -182,7 +182,9 @@ impl SubjectSpec {
             thickness: 0.006,
             skin_tether: if tight { Some(0.08) } else { None },
             attach_tether: Some(if tight { 1.06 } else { 1.04 }),
-            iterations: 4,
+            // Skirts and dresses carry the twirl's centrifugal load: 4 passes
+            // leave 1.2 % of a dress's edges over 10 % at 3.9 rad/s, 6 passes 0.4 %.
+            iterations: if tight { 4 } else { 6 },
         }
     }
 

@@ -94,9 +94,26 @@ pub fn cameras(spec: &SubjectSpec, size: u32) -> Result<Vec<Camera>> {
         .collect()
 }
 
-/// The motion a spec names, resampled to `fps`; a file that fails to load is an error naming it.
+/// How much faster than the body crate's procedural twirl (one turn in 4 s,
+/// 1.6 rad/s) the synthetic subjects spin: one turn in 1.6 s (3.9 rad/s), so
+/// a skirt visibly swings out and trails the turn.
+pub const TWIRL_SPEEDUP: f32 = 2.5;
+
+/// The motion named `name` at `fps` as the synthetic subjects perform it:
+/// [`body::motion::resolve_motion`], except that the procedural `twirl` is
+/// played [`TWIRL_SPEEDUP`] times faster (sampled exactly, not interpolated).
+pub fn synth_motion(name: &str, fps: f32) -> Result<Motion> {
+    if name.trim().eq_ignore_ascii_case("twirl") && fps.is_finite() && fps > 0.0 {
+        let mut m = body::motion::procedural_named("twirl", fps / TWIRL_SPEEDUP, None)?;
+        m.fps = fps;
+        return Ok(m);
+    }
+    Ok(body::motion::resolve_motion(name, fps)?)
+}
+
+/// The motion a spec names ([`synth_motion`]), resampled to `fps`; a file that fails to load is an error naming it.
 pub fn load_spec_motion(spec: &SubjectSpec, fps: f32) -> Result<Motion> {
-    let m = body::motion::resolve_motion(&spec.motion, fps)?;
+    let m = synth_motion(&spec.motion, fps)?;
     if (m.fps - fps).abs() > 1e-3 {
         return Ok(m.resample(fps)?);
     }

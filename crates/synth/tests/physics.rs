@@ -18,7 +18,7 @@ fn run(seed: u64, kind: GarmentKind, motion: &str, frames: usize) -> Run {
     let spec = SubjectSpec::random(seed, Some(kind), Some(motion), 1);
     let body = SubjectBody::new(spec.macro_sliders()).unwrap();
     let garment = build_garment(&body, kind, &spec.garment_params).unwrap();
-    let m = body::motion::resolve_motion(motion, 30.0).unwrap();
+    let m = synth::subject::synth_motion(motion, 30.0).unwrap();
     let poses = recorded_poses(&m, frames, 10);
     let out = simulate(
         &body,
@@ -102,13 +102,15 @@ fn skirt_kick_and_trousers_walk_stay_outside_the_body_and_unstretched() {
     for (kind, motion, pen, st) in results {
         assert!(pen < 0.01, "{kind:?}/{motion}: {:.3} % inside", pen * 100.0);
         // Known shortfall: the tights-based lower garments miss the 99 % bound
-        // at the crotch (short helper edges squeezed between the thighs):
-        // trousers/walk reach 98.1 %, shorts/squat (86 degree hip flexion)
-        // 95.8 %; these bounds guard against regressions. Skirt, dress and
-        // top meet the 99 %.
+        // between the thighs and at the hip crease. The slivers the offset
+        // made of the crotch saddle are collapsed now (98.1 -> 98.67 % for
+        // trousers/walk, 95.8 -> 96.76 % for shorts/squat, 86 degree hip
+        // flexion, where the deep squat itself strains ~10 % of the edges);
+        // these bounds guard against regressions. Skirt, dress and top meet
+        // the 99 %.
         let need = match kind {
-            GarmentKind::Trousers => 0.98,
-            GarmentKind::Shorts => 0.955,
+            GarmentKind::Trousers => 0.985,
+            GarmentKind::Shorts => 0.965,
             _ => 0.99,
         };
         assert!(
@@ -169,30 +171,71 @@ fn energy_does_not_grow_at_idle() {
     assert!(ke < 1e-4, "still moving after 10 s idle: {ke} J");
 }
 
+/// A knee-length skirt (length 0.4) of subject `seed` in the twirl.
+fn knee_skirt_twirl(seed: u64, frames: usize) -> Run {
+    let mut spec = SubjectSpec::random(seed, Some(GarmentKind::Skirt), Some("twirl"), 1);
+    spec.garment_params.length = 0.4;
+    let body = SubjectBody::new(spec.macro_sliders()).unwrap();
+    let garment = build_garment(&body, GarmentKind::Skirt, &spec.garment_params).unwrap();
+    let m = synth::subject::synth_motion("twirl", 30.0).unwrap();
+    let poses = recorded_poses(&m, frames, 10);
+    let out = simulate(
+        &body,
+        &garment,
+        spec.cloth_params(),
+        &poses,
+        &SimConfig::default(),
+        |_| {},
+    )
+    .unwrap();
+    Run {
+        body,
+        poses,
+        out,
+        garment,
+    }
+}
+
+/// Mean over the hem ring of frame `k`: (tangential offset from the skinned,
+/// rigidly co-rotating hem about +y, hem radius about the root joint's axis).
+fn hem_lag_and_radius(r: &Run, k: usize) -> (f32, f32) {
+    use synth::vec3::{cross, dot, normalize, sub};
+    let n = synth::garment::tube::COLUMNS;
+    let kin = pose_body(&r.body, &r.poses[k]).unwrap().kin;
+    let skinned = synth::sim::skin_garment(&r.body, &r.garment, &kin).unwrap();
+    let root = kin.joints[0];
+    let x = &r.out.garment[k];
+    let (mut lag, mut rad) = (0.0f32, 0.0f32);
+    for i in x.len() - n..x.len() {
+        let rs = [skinned[i][0] - root[0], 0.0, skinned[i][2] - root[2]];
+        let t = normalize(cross([0.0, 1.0, 0.0], rs));
+        lag += dot(sub(x[i], skinned[i]), t);
+        rad += ((x[i][0] - root[0]).powi(2) + (x[i][2] - root[2]).powi(2)).sqrt();
+    }
+    (lag / n as f32, rad / n as f32)
+}
+
 #[test]
 fn skirt_swings_out_in_a_twirl_and_is_pushed_forward_by_a_kick() {
-    let twirl = run(31, GarmentKind::Skirt, "twirl", 60);
-    let n = synth::garment::tube::COLUMNS;
-    // Lag: the hem trails its rigidly co-rotating (skinned) position. The
-    // twirl turns about +y, so trailing is a negative tangential offset.
-    let mut lag = 0.0f32;
+    // The synthetic twirl turns at 3.9 rad/s (synth::subject::TWIRL_SPEEDUP
+    // times the body crate's 1.6 rad/s), steadily once the 10-frame ramp is
+    // over; the spin is about +y, so trailing is a negative tangential offset.
+    let twirl = knee_skirt_twirl(31, 60);
+    let (_, r0) = hem_lag_and_radius(&twirl, 0);
+    let (mut lag, mut rad) = (0.0f32, 0.0f32);
     for k in 30..60 {
-        let kin = pose_body(&twirl.body, &twirl.poses[k]).unwrap().kin;
-        let skinned = synth::sim::skin_garment(&twirl.body, &twirl.garment, &kin).unwrap();
-        let root = kin.joints[0];
-        let x = &twirl.out.garment[k];
-        for i in x.len() - n..x.len() {
-            let r = [skinned[i][0] - root[0], 0.0, skinned[i][2] - root[2]];
-            let t = synth::vec3::normalize(synth::vec3::cross([0.0, 1.0, 0.0], r));
-            lag += synth::vec3::dot(synth::vec3::sub(x[i], skinned[i]), t);
-        }
+        let (l, r) = hem_lag_and_radius(&twirl, k);
+        lag += l / 30.0;
+        rad += r / 30.0;
     }
-    lag /= (30 * n) as f32;
-    eprintln!("twirl: mean tangential hem offset {lag:.4} m");
+    eprintln!(
+        "twirl (knee-length): mean tangential hem offset {lag:.4} m, hem radius {r0:.3} -> {rad:.3} m"
+    );
     // A skinned (rigidly co-rotating) skirt has offset 0 and a leading one a
-    // positive offset; the slow procedural twirl (1.6 rad/s) gives a few mm
-    // of trail on a mini skirt, so 4 mm is the bound.
-    assert!(lag < -0.004, "hem does not lag: {lag}");
+    // positive offset: the hem must trail by a clearly visible 2 cm and swing
+    // out (flare) by 2 cm.
+    assert!(lag < -0.02, "hem does not lag by 2 cm: {lag}");
+    assert!(rad > r0 + 0.02, "hem does not flare by 2 cm: {r0} -> {rad}");
     // Kick: the right leg (-x) goes forward at the kick's top (t = 1 s); the
     // hem's front-most point must move forward by at least 5 cm.
     let kick = run(32, GarmentKind::Skirt, "kick", 31);

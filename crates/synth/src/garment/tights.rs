@@ -7,6 +7,9 @@ use crate::canonical::{joint, SubjectBody};
 use crate::error::{Result, SynthError};
 use crate::vec3::{add, dot, scale, vertex_normals};
 
+/// Edges of the helper mesh shorter than this (metres) are collapsed.
+pub const MIN_EDGE: f32 = 0.008;
+
 /// Builds trousers, shorts or a top.
 pub fn build(body: &SubjectBody, kind: GarmentKind, params: &GarmentParams) -> Result<GarmentMesh> {
     let part = body
@@ -63,6 +66,13 @@ pub fn build(body: &SubjectBody, kind: GarmentKind, params: &GarmentParams) -> R
         .zip(&normals)
         .map(|(&p, &n)| add(p, scale(n, params.ease.max(0.0))))
         .collect();
+    // The outward offset shrinks the concave crotch saddle into slivers
+    // (edges of 1-5 mm along the seam between the legs) that no cloth
+    // resolution needs and that the thighs squeeze far past any strain
+    // bound: merge them away.
+    let (kept, faces) = topology::collapse_short_edges(&vertices, &faces, MIN_EDGE);
+    let src: Vec<u32> = kept.iter().map(|&k| src[k as usize]).collect();
+    let vertices: Vec<[f32; 3]> = kept.iter().map(|&k| vertices[k as usize]).collect();
     let boundary = topology::boundary_vertices(&faces, vertices.len());
     let pinned: Vec<bool> = (0..vertices.len())
         .map(|i| {

@@ -123,6 +123,111 @@ pub fn extract(
     (kept, faces)
 }
 
+/// Collapses every edge shorter than `min_len` (at positions `pos`) whose
+/// collapse keeps the mesh manifold and flips no triangle: the removed end
+/// merges into the kept one (a boundary end is kept, and an interior edge
+/// between two boundary vertices is left alone so holes keep their shape),
+/// which keeps its position. Degenerate and repeated faces are dropped, and
+/// unused vertices compacted away: returns the kept vertex indices
+/// (ascending) and the faces re-indexed into them.
+pub fn collapse_short_edges(
+    pos: &[[f32; 3]],
+    faces: &[[u32; 3]],
+    min_len: f32,
+) -> (Vec<u32>, Vec<[u32; 3]>) {
+    let n = pos.len();
+    let mut faces: Vec<[u32; 3]> = faces.to_vec();
+    let len = |e: [u32; 2]| crate::vec3::dist2(pos[e[0] as usize], pos[e[1] as usize]).sqrt();
+    let normal = |f: [u32; 3]| {
+        let [a, b, c] = f.map(|k| pos[k as usize]);
+        crate::vec3::cross(crate::vec3::sub(b, a), crate::vec3::sub(c, a))
+    };
+    for _round in 0..16 {
+        let boundary = boundary_vertices(&faces, n);
+        let mut incident: Vec<Vec<usize>> = vec![Vec::new(); n];
+        for (fi, f) in faces.iter().enumerate() {
+            for &v in f {
+                incident[v as usize].push(fi);
+            }
+        }
+        let edge_faces = |e: [u32; 2]| {
+            incident[e[0] as usize]
+                .iter()
+                .filter(|&&fi| faces[fi].contains(&e[1]))
+                .count()
+        };
+        let neighbours = |v: u32| {
+            let mut o: Vec<u32> = incident[v as usize]
+                .iter()
+                .flat_map(|&fi| faces[fi])
+                .filter(|&u| u != v)
+                .collect();
+            o.sort_unstable();
+            o.dedup();
+            o
+        };
+        let mut short: Vec<([u32; 2], f32)> = edges(&faces)
+            .into_iter()
+            .map(|e| (e, len(e)))
+            .filter(|&(_, l)| l < min_len)
+            .collect();
+        short.sort_by(|p, q| p.1.total_cmp(&q.1).then(p.0.cmp(&q.0)));
+        let mut touched = vec![false; n];
+        let mut merge: Vec<u32> = (0..n as u32).collect();
+        let mut any = false;
+        for (e, _) in short {
+            let [a, b] = e;
+            if touched[a as usize] || touched[b as usize] {
+                continue;
+            }
+            let on_rim = edge_faces(e) == 1;
+            let (keep, gone) = match (boundary[a as usize], boundary[b as usize]) {
+                (true, true) if !on_rim => continue,
+                (false, true) => (b, a),
+                _ => (a, b),
+            };
+            // Link condition: the ends share only the vertices opposite the edge.
+            let (na, nb) = (neighbours(keep), neighbours(gone));
+            let common = na.iter().filter(|v| nb.binary_search(v).is_ok()).count();
+            if common != edge_faces(e) {
+                continue;
+            }
+            // No triangle around the removed end may flip or collapse.
+            let flips = incident[gone as usize].iter().any(|&fi| {
+                let f = faces[fi];
+                if f.contains(&keep) {
+                    return false;
+                }
+                let g = f.map(|v| if v == gone { keep } else { v });
+                crate::vec3::dot(normal(f), normal(g)) <= 0.0
+            });
+            if flips {
+                continue;
+            }
+            merge[gone as usize] = keep;
+            for v in na.iter().chain(&nb).copied().chain([keep, gone]) {
+                touched[v as usize] = true;
+            }
+            any = true;
+        }
+        if !any {
+            break;
+        }
+        let mut seen = std::collections::HashSet::new();
+        faces = faces
+            .iter()
+            .map(|f| f.map(|v| merge[v as usize]))
+            .filter(|f| f[0] != f[1] && f[1] != f[2] && f[0] != f[2])
+            .filter(|f| {
+                let mut k = *f;
+                k.sort_unstable();
+                seen.insert(k)
+            })
+            .collect();
+    }
+    extract(&faces, n, |_| true, 0)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -137,5 +242,34 @@ mod tests {
         let (kept, faces) = extract(&f, 6, |v| v != 3, 1);
         assert_eq!(kept, vec![0, 1, 2]);
         assert_eq!(faces, vec![[0, 1, 2]]);
+    }
+
+    #[test]
+    fn short_edge_collapse() {
+        // A square split into four triangles by a centre vertex 4, with a
+        // sixth vertex 5 just 1 mm from the centre splitting one of them.
+        let p = [
+            [0.0, 0.0, 0.0],
+            [0.1, 0.0, 0.0],
+            [0.1, 0.1, 0.0],
+            [0.0, 0.1, 0.0],
+            [0.05, 0.05, 0.0],
+            [0.05, 0.049, 0.0],
+        ];
+        let f = [
+            [0, 1, 5],
+            [1, 4, 5],
+            [5, 4, 0],
+            [1, 2, 4],
+            [2, 3, 4],
+            [3, 0, 4],
+        ];
+        let (kept, faces) = collapse_short_edges(&p, &f, 0.008);
+        assert_eq!(kept.len(), 5);
+        assert_eq!(faces.len(), 4);
+        assert_eq!(edges(&faces).len(), 8);
+        // Nothing to collapse: unchanged.
+        let (kept, faces) = collapse_short_edges(&p, &f, 0.0005);
+        assert_eq!((kept.len(), faces.len()), (6, 6));
     }
 }
