@@ -27,8 +27,12 @@ fn main() -> render::Result<()> {
     let opts = render::RenderOptions::default();
     let out = render::render(&cloud, &cam, &opts)?;
     let npx = (cam.width * cam.height) as usize;
-    let wr: Vec<f32> = (0..npx * 3).map(|i| ((i * 7919) % 101) as f32 / 101.0 - 0.5).collect();
-    let wa: Vec<f32> = (0..npx).map(|i| ((i * 104729) % 97) as f32 / 97.0 - 0.5).collect();
+    let wr: Vec<f32> = (0..npx * 3)
+        .map(|i| ((i * 7919) % 101) as f32 / 101.0 - 0.5)
+        .collect();
+    let wa: Vec<f32> = (0..npx)
+        .map(|i| ((i * 104729) % 97) as f32 / 97.0 - 0.5)
+        .collect();
     let (fm, fmin) = stats(reps, || {
         let _ = std::hint::black_box(render::render(&cloud, &cam, &opts));
     });
@@ -36,11 +40,12 @@ fn main() -> render::Result<()> {
         let _ = std::hint::black_box(render::backward(&cloud, &cam, &out.state, &wr, &wa));
     });
     println!(
-        "{} gaussians {}x{}: forward median {fm:.2} ms (min {fmin:.2}), backward median {bm:.2} ms (min {bmin:.2}), threads {}",
+        "{} gaussians {}x{}: forward median {fm:.2} ms (min {fmin:.2}), backward median {bm:.2} ms (min {bmin:.2}), threads {}, intersections {}",
         cloud.len(),
         cam.width,
         cam.height,
-        rayon::current_num_threads()
+        rayon::current_num_threads(),
+        out.state.n_intersections()
     );
     Ok(())
 }

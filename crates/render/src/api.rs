@@ -1,5 +1,7 @@
 //! Public rendering entry points: forward ([`render`], [`render_colors`]) and [`backward`].
 
+use std::mem::MaybeUninit;
+
 use rayon::prelude::*;
 
 use crate::backward::{blend_backward, BlendGrads, SlotGrad};
@@ -12,6 +14,7 @@ use crate::project::{geometry, geometry_vjp, ProjCam};
 use crate::sh;
 use crate::splat::{prepare, ColorSource, Splat};
 use crate::tiles::TileBins;
+use crate::uninit;
 
 /// Options of a forward render.
 #[derive(Clone, Debug, PartialEq)]
@@ -288,18 +291,13 @@ pub fn backward(
     let n = cloud.len();
     let k = cloud.sh_k();
     let with_sh = state.source == ColorSource::Sh;
-    let mut g = Gradients {
-        means: vec![[0.0; 3]; n],
-        quats: vec![[0.0; 4]; n],
-        log_scales: vec![[0.0; 3]; n],
-        logit_opacities: vec![0.0; n],
-        sh: if with_sh {
-            vec![0.0; n * k * 3]
-        } else {
-            Vec::new()
-        },
-        colors: vec![0.0; n * 3],
-    };
+    // `GradCtx::run` writes every element of every output, so they start uninitialised.
+    let mut means = uninit::vec::<[f32; 3]>(n);
+    let mut quats = uninit::vec::<[f32; 4]>(n);
+    let mut log_scales = uninit::vec::<[f32; 3]>(n);
+    let mut logit_opacities = uninit::vec::<f32>(n);
+    let mut colors = uninit::vec::<f32>(n * 3);
+    let mut shv = uninit::vec::<f32>(if with_sh { n * k * 3 } else { 0 });
     let ctx = GradCtx {
         cloud,
         pc: &pc,
@@ -307,15 +305,14 @@ pub fn backward(
         slots: &slots,
         k,
     };
-    let base = g
-        .means
+    let base = means
         .par_iter_mut()
-        .zip(g.quats.par_iter_mut())
-        .zip(g.log_scales.par_iter_mut())
-        .zip(g.logit_opacities.par_iter_mut())
-        .zip(g.colors.par_chunks_mut(3));
+        .zip(quats.par_iter_mut())
+        .zip(log_scales.par_iter_mut())
+        .zip(logit_opacities.par_iter_mut())
+        .zip(colors.par_chunks_mut(3));
     if with_sh {
-        base.zip(g.sh.par_chunks_mut(k * 3))
+        base.zip(shv.par_chunks_mut(k * 3))
             .enumerate()
             .with_min_len(128)
             .for_each(|(i, (((((m, q), s), o), c), shg))| ctx.run(i, m, q, s, o, c, Some(shg)));
@@ -324,7 +321,17 @@ pub fn backward(
             .with_min_len(128)
             .for_each(|(i, ((((m, q), s), o), c))| ctx.run(i, m, q, s, o, c, None));
     }
-    Ok(g)
+    // SAFETY: every Gaussian's outputs were written by `GradCtx::run` above.
+    unsafe {
+        Ok(Gradients {
+            means: uninit::assume_init(means),
+            quats: uninit::assume_init(quats),
+            log_scales: uninit::assume_init(log_scales),
+            logit_opacities: uninit::assume_init(logit_opacities),
+            sh: uninit::assume_init(shv),
+            colors: uninit::assume_init(colors),
+        })
+    }
 }
 
 struct GradCtx<'a> {
@@ -336,10 +343,45 @@ struct GradCtx<'a> {
 }
 
 impl GradCtx<'_> {
-    /// [`GradCtx::one`] through the AVX2 + FMA build where the CPU has it.
+    /// [`GradCtx::one`] (through the AVX2 + FMA build where the CPU has it) into locals, then
+    /// written to every element of the uninitialised outputs.
     #[allow(clippy::too_many_arguments)]
     #[inline]
     fn run(
+        &self,
+        i: usize,
+        m: &mut MaybeUninit<[f32; 3]>,
+        q: &mut MaybeUninit<[f32; 4]>,
+        s: &mut MaybeUninit<[f32; 3]>,
+        o: &mut MaybeUninit<f32>,
+        c: &mut [MaybeUninit<f32>],
+        shg: Option<&mut [MaybeUninit<f32>]>,
+    ) {
+        let (mut mm, mut qq, mut ss, mut oo, mut cc) =
+            ([0.0; 3], [0.0; 4], [0.0; 3], 0.0, [0.0; 3]);
+        // SH degree <= 3: at most 16 coefficients per channel.
+        let mut sh = [0.0f32; 48];
+        let ks = shg.as_ref().map_or(0, |g| g.len());
+        let shl = shg.is_some().then_some(&mut sh[..ks]);
+        self.dispatch(i, &mut mm, &mut qq, &mut ss, &mut oo, &mut cc, shl);
+        m.write(mm);
+        q.write(qq);
+        s.write(ss);
+        o.write(oo);
+        for (d, v) in c.iter_mut().zip(cc) {
+            d.write(v);
+        }
+        if let Some(shg) = shg {
+            for (d, &v) in shg.iter_mut().zip(&sh[..ks]) {
+                d.write(v);
+            }
+        }
+    }
+
+    /// [`GradCtx::one`] through the AVX2 + FMA build where the CPU has it.
+    #[allow(clippy::too_many_arguments)]
+    #[inline]
+    fn dispatch(
         &self,
         i: usize,
         m: &mut [f32; 3],

@@ -2,12 +2,15 @@
 //! write straight into row-major outputs; inside a tile each splat visits only the pixels of its
 //! alpha >= 1/255 ellipse, row by row, skipping rows whose pixels have all terminated.
 
+use std::mem::MaybeUninit;
+
 use rayon::prelude::*;
 
 use crate::fastmath::exp_neg;
 use crate::project::{ALPHA_MAX, ALPHA_MIN, T_MIN};
 use crate::splat::Splat;
 use crate::tiles::{TileBins, TILE, TILE_PX};
+use crate::uninit;
 
 /// Row-major per-pixel results of the blend.
 #[derive(Clone, Debug, Default)]
@@ -84,6 +87,15 @@ impl Spans {
             d0: 2.0 * sp.conic[0] * sp.s_cut,
             cx: sp.xy[0] - ox as f32 - 0.5,
         })
+    }
+
+    /// The box's local column range `(x0, x1)` when it fits one chunk of `lanes` pixels. Every
+    /// row then evaluates that one chunk with the box columns as its mask instead of solving for
+    /// its exact span: pixels of the box outside the span fail `s <= s_cut` in the kernel anyway
+    /// (the spans are a superset of those pixels), so the same pixels blend.
+    #[inline]
+    pub fn narrow(&self, lanes: usize) -> Option<(usize, usize)> {
+        (self.x1 - self.x0 < lanes).then_some((self.x0, self.x1))
     }
 
     /// Column span `[lo, hi]` (local, inclusive) of row offset `dy`, if any.
@@ -174,37 +186,31 @@ pub fn blend(
     want_n: bool,
 ) -> BlendOut {
     let npx = width * height;
-    let mut out = BlendOut {
-        rgb: vec![0.0; npx * 3],
-        t: vec![0.0; npx],
-        depth: if want_depth {
-            vec![0.0; npx]
-        } else {
-            Vec::new()
-        },
-        n: if want_n { vec![0; npx] } else { Vec::new() },
-        last: vec![0; npx],
-    };
+    // Every pixel of every tile is written below, so the outputs start uninitialised.
+    let mut rgb = uninit::vec::<f32>(npx * 3);
+    let mut t_out = uninit::vec::<f32>(npx);
+    let mut last_out = uninit::vec::<u32>(npx);
+    let mut depth_out = uninit::vec::<f32>(if want_depth { npx } else { 0 });
+    let mut n_out = uninit::vec::<u32>(if want_n { npx } else { 0 });
     let band = width * TILE;
-    let mut n_chunks: Vec<&mut [u32]> = if want_n {
-        out.n.chunks_mut(band).collect()
+    let mut n_chunks: Vec<&mut [MaybeUninit<u32>]> = if want_n {
+        n_out.chunks_mut(band).collect()
     } else {
         (0..height.div_ceil(TILE))
-            .map(|_| <&mut [u32]>::default())
+            .map(|_| <&mut [MaybeUninit<u32>]>::default())
             .collect()
     };
-    let mut depth_chunks: Vec<&mut [f32]> = if want_depth {
-        out.depth.chunks_mut(band).collect()
+    let mut depth_chunks: Vec<&mut [MaybeUninit<f32>]> = if want_depth {
+        depth_out.chunks_mut(band).collect()
     } else {
         (0..height.div_ceil(TILE))
-            .map(|_| <&mut [f32]>::default())
+            .map(|_| <&mut [MaybeUninit<f32>]>::default())
             .collect()
     };
-    out.rgb
-        .par_chunks_mut(band * 3)
-        .zip(out.t.par_chunks_mut(band))
+    rgb.par_chunks_mut(band * 3)
+        .zip(t_out.par_chunks_mut(band))
         .zip(n_chunks.par_iter_mut())
-        .zip(out.last.par_chunks_mut(band))
+        .zip(last_out.par_chunks_mut(band))
         .zip(depth_chunks.par_iter_mut())
         .enumerate()
         .for_each(|(ty, ((((rgb, t), n), last), depth))| {
@@ -230,25 +236,43 @@ pub fn blend(
                     blend_tile::<false>(splats, bins, tile, ox, ty * TILE, cols, rows, &mut st);
                 }
                 for ly in 0..rows {
-                    for lx in 0..cols {
-                        let i = ly * TILE + lx;
-                        let p = ly * width + ox + lx;
-                        rgb[p * 3] = st.r[i];
-                        rgb[p * 3 + 1] = st.g[i];
-                        rgb[p * 3 + 2] = st.b[i];
-                        t[p] = st.t[i];
-                        if !n.is_empty() {
-                            n[p] = st.n[i];
-                        }
-                        last[p] = st.last[i];
-                        if !depth.is_empty() {
-                            depth[p] = st.d[i];
-                        }
+                    let (i, p) = (ly * TILE, ly * width + ox);
+                    let px = rgb[p * 3..(p + cols) * 3].chunks_exact_mut(3);
+                    for (lx, c) in px.enumerate() {
+                        c[0].write(st.r[i + lx]);
+                        c[1].write(st.g[i + lx]);
+                        c[2].write(st.b[i + lx]);
+                    }
+                    copy_row(&mut t[p..p + cols], &st.t[i..i + cols]);
+                    copy_row(&mut last[p..p + cols], &st.last[i..i + cols]);
+                    if !n.is_empty() {
+                        copy_row(&mut n[p..p + cols], &st.n[i..i + cols]);
+                    }
+                    if !depth.is_empty() {
+                        copy_row(&mut depth[p..p + cols], &st.d[i..i + cols]);
                     }
                 }
             }
         });
-    out
+    drop((n_chunks, depth_chunks));
+    // SAFETY: the tiles cover the image, so every pixel of every output was written above.
+    unsafe {
+        BlendOut {
+            rgb: uninit::assume_init(rgb),
+            t: uninit::assume_init(t_out),
+            depth: uninit::assume_init(depth_out),
+            n: uninit::assume_init(n_out),
+            last: uninit::assume_init(last_out),
+        }
+    }
+}
+
+/// Writes `src` into the uninitialised `dst` (same length).
+#[inline(always)]
+fn copy_row<T: Copy>(dst: &mut [MaybeUninit<T>], src: &[T]) {
+    for (d, &v) in dst.iter_mut().zip(src) {
+        d.write(v);
+    }
 }
 
 #[allow(clippy::too_many_arguments)]
@@ -351,11 +375,54 @@ fn blend_tile_impl<const D: bool>(
             continue;
         };
         let tag = k as u32 + 1;
+        let narrow = spans.narrow(LANES);
+        if let Some((xa, xb)) = narrow.filter(|&(xa, xb)| xb - xa < HALF) {
+            // Box at most 4 columns wide: two rows share one 8-lane chunk.
+            let cols = ((2u32 << xb) - (1u32 << xa)) as u16;
+            let o0 = xa.min(TILE - HALF);
+            let mut ly = spans.y0;
+            while ly <= spans.y1 {
+                let run0 = st.row_done[ly] & cols != cols;
+                if ly < spans.y1 && run0 && st.row_done[ly + 1] & cols != cols {
+                    let (s0, s1) = blend_pair::<D>(sp, oy, ly, &pcx, o0, xa, xb, tag, st);
+                    if s0 {
+                        mark_done(st, ly, &mut rows_live);
+                    }
+                    if s1 {
+                        mark_done(st, ly + 1, &mut rows_live);
+                    }
+                    ly += 2;
+                    continue;
+                }
+                if run0 {
+                    let dy = sp.xy[1] - ((oy + ly) as f32 + 0.5);
+                    let o8 = xa.min(TILE - LANES);
+                    if blend_lanes::<D>(sp, dy, &pcx, o8, xa, xb, tag, ly * TILE, st) {
+                        mark_done(st, ly, &mut rows_live);
+                    }
+                }
+                ly += 1;
+            }
+            continue;
+        }
         for ly in spans.y0..=spans.y1 {
             if st.row_done[ly] == full_row {
                 continue;
             }
             let dy = sp.xy[1] - ((oy + ly) as f32 + 0.5);
+            if let Some((xa, xb)) = narrow {
+                // Skip the chunk when all its box pixels have terminated.
+                let cols = ((2u32 << xb) - (1u32 << xa)) as u16;
+                if st.row_done[ly] & cols == cols {
+                    continue;
+                }
+                let base = ly * TILE;
+                let o0 = xa.min(TILE - LANES);
+                if blend_lanes::<D>(sp, dy, &pcx, o0, xa, xb, tag, base, st) {
+                    mark_done(st, ly, &mut rows_live);
+                }
+                continue;
+            }
             let Some((xa, xb)) = spans.row(sp, dy) else {
                 continue;
             };
@@ -387,6 +454,123 @@ fn blend_tile_impl<const D: bool>(
             }
         }
     }
+}
+
+/// Recomputes the terminated-pixel mask of row `ly` after some pixel of it stopped.
+#[inline(always)]
+fn mark_done(st: &mut TileState, ly: usize, rows_live: &mut usize) {
+    let base = ly * TILE;
+    let mut done = 0u16;
+    for (lx, &l) in st.live[base..base + TILE].iter().enumerate() {
+        if l == 0.0 {
+            done |= 1 << lx;
+        }
+    }
+    st.row_done[ly] = done;
+    if done == 0xFFFF {
+        *rows_live -= 1;
+    }
+}
+
+/// Half a chunk: the columns per row when two rows share one chunk.
+const HALF: usize = LANES / 2;
+
+/// [`blend_lanes`] over two rows at once: lanes 0..4 are columns `o0..o0 + 4` of row `ly`,
+/// lanes 4..8 the same columns of row `ly + 1` (same per-pixel operations). Returns whether
+/// some pixel of each row terminated.
+#[allow(clippy::too_many_arguments)]
+#[inline(always)]
+fn blend_pair<const D: bool>(
+    sp: &Splat,
+    oy: usize,
+    ly: usize,
+    pcx: &[f32; TILE],
+    o0: usize,
+    xa: usize,
+    xb: usize,
+    tag: u32,
+    st: &mut TileState,
+) -> (bool, bool) {
+    let [a, b, c] = sp.conic;
+    let o = sp.opacity;
+    let s_cut = sp.s_cut;
+    let x = sp.xy[0];
+    let [cr, cg, cb] = sp.color;
+    let z = sp.depth;
+    let dy0 = sp.xy[1] - ((oy + ly) as f32 + 0.5);
+    let dy1 = sp.xy[1] - ((oy + ly + 1) as f32 + 0.5);
+    let (xa, w) = ((xa - o0) as u32, (xb - xa) as u32);
+    let q0 = ly * TILE + o0;
+    let q1 = q0 + TILE;
+    macro_rules! gather {
+        ($f:ident) => {{
+            let mut v = [Default::default(); LANES];
+            v[..HALF].copy_from_slice(&st.$f[q0..q0 + HALF]);
+            v[HALF..].copy_from_slice(&st.$f[q1..q1 + HALF]);
+            v
+        }};
+    }
+    macro_rules! scatter {
+        ($f:ident, $v:expr) => {{
+            st.$f[q0..q0 + HALF].copy_from_slice(&$v[..HALF]);
+            st.$f[q1..q1 + HALF].copy_from_slice(&$v[HALF..]);
+        }};
+    }
+    let (mut t, mut r, mut g, mut bl): ([f32; LANES], [f32; LANES], [f32; LANES], [f32; LANES]) =
+        (gather!(t), gather!(r), gather!(g), gather!(b));
+    let mut d: [f32; LANES] = if D { gather!(d) } else { [0.0; LANES] };
+    let (mut n, mut last, mut live): ([u32; LANES], [u32; LANES], [f32; LANES]) =
+        (gather!(n), gather!(last), gather!(live));
+    let mut stop_lane = [false; LANES];
+    let (mut dyv, mut pxv, mut colv) = ([dy0; LANES], [0.0f32; LANES], [0u32; LANES]);
+    let pc4 = &pcx[o0..o0 + HALF];
+    for j in 0..HALF {
+        dyv[HALF + j] = dy1;
+        pxv[j] = pc4[j];
+        pxv[HALF + j] = pc4[j];
+        colv[j] = j as u32;
+        colv[HALF + j] = j as u32;
+    }
+    for j in 0..LANES {
+        let (dy, col) = (dyv[j], colv[j]);
+        let cyy = c * dy * dy;
+        let dx = x - pxv[j];
+        let s = 0.5 * (a * dx * dx + cyy) + b * dx * dy;
+        let vis = exp_neg(s.min(s_cut));
+        let alpha = (o * vis).min(ALPHA_MAX);
+        let inside = col.wrapping_sub(xa) <= w;
+        let ok = inside & (live[j] > 0.0) & (s >= 0.0) & (s <= s_cut) & (alpha >= ALPHA_MIN);
+        let tj = t[j];
+        let nt = tj * (1.0 - alpha);
+        let stop = ok & (nt <= T_MIN);
+        let go = ok & !stop;
+        let wt = alpha * tj;
+        r[j] = if go { r[j] + wt * cr } else { r[j] };
+        g[j] = if go { g[j] + wt * cg } else { g[j] };
+        bl[j] = if go { bl[j] + wt * cb } else { bl[j] };
+        if D {
+            d[j] = if go { d[j] + wt * z } else { d[j] };
+        }
+        t[j] = if go { nt } else { tj };
+        n[j] += go as u32;
+        last[j] = if go { tag } else { last[j] };
+        live[j] = if stop { 0.0 } else { live[j] };
+        stop_lane[j] = stop;
+    }
+    scatter!(t, t);
+    scatter!(r, r);
+    scatter!(g, g);
+    scatter!(b, bl);
+    if D {
+        scatter!(d, d);
+    }
+    scatter!(n, n);
+    scatter!(last, last);
+    scatter!(live, live);
+    (
+        stop_lane[..HALF].iter().any(|&v| v),
+        stop_lane[HALF..].iter().any(|&v| v),
+    )
 }
 
 /// How many list entries ahead the splat loops prefetch.

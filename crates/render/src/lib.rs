@@ -25,6 +25,7 @@ pub mod sh;
 pub mod sort;
 pub mod splat;
 pub mod tiles;
+mod uninit;
 
 pub use api::{
     backward, render, render_colors, ForwardState, Gradients, RenderOptions, RenderOutput,

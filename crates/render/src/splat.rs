@@ -1,10 +1,13 @@
 //! Per-Gaussian screen-space records used by the blending kernels, and their preparation.
 
+use std::mem::MaybeUninit;
+
 use rayon::prelude::*;
 
 use crate::cloud::{sigmoid, GaussianCloud};
 use crate::project::{geometry, ProjCam, ALPHA_MIN};
 use crate::sh;
+use crate::uninit;
 
 /// Hot fields of one projected Gaussian, packed for the blending loops.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
@@ -68,8 +71,9 @@ pub fn sh_color(cloud: &GaussianCloud, i: usize, centre: [f32; 3]) -> [f32; 3] {
 /// Projects all Gaussians in parallel; `colors` (N*3) replaces SH colours when given.
 pub fn prepare(cloud: &GaussianCloud, pc: &ProjCam, colors: Option<&[f32]>) -> Prepared {
     let n = cloud.len();
-    let mut splats = vec![Splat::default(); n];
-    let mut radii = vec![[0i32; 2]; n];
+    // `prepare_chunk` writes every record, so the buffers start uninitialised.
+    let mut splats = uninit::vec::<Splat>(n);
+    let mut radii = uninit::vec::<[i32; 2]>(n);
     #[cfg(target_arch = "x86_64")]
     let fast =
         std::arch::is_x86_feature_detected!("avx2") && std::arch::is_x86_feature_detected!("fma");
@@ -87,7 +91,13 @@ pub fn prepare(cloud: &GaussianCloud, pc: &ProjCam, colors: Option<&[f32]>) -> P
             }
             prepare_chunk(cloud, pc, colors, i0, sp, rd);
         });
-    Prepared { splats, radii }
+    // SAFETY: the chunks cover 0..n and `prepare_chunk` writes each of their elements.
+    unsafe {
+        Prepared {
+            splats: uninit::assume_init(splats),
+            radii: uninit::assume_init(radii),
+        }
+    }
 }
 
 /// [`prepare_chunk`] compiled for AVX2 + FMA (inline rounding, wider matrix code; Rust does not
@@ -99,8 +109,8 @@ unsafe fn prepare_chunk_avx2(
     pc: &ProjCam,
     colors: Option<&[f32]>,
     i0: usize,
-    sp: &mut [Splat],
-    rd: &mut [[i32; 2]],
+    sp: &mut [MaybeUninit<Splat>],
+    rd: &mut [MaybeUninit<[i32; 2]>],
 ) {
     prepare_chunk(cloud, pc, colors, i0, sp, rd);
 }
@@ -112,11 +122,13 @@ fn prepare_chunk(
     pc: &ProjCam,
     colors: Option<&[f32]>,
     i0: usize,
-    sp: &mut [Splat],
-    rd: &mut [[i32; 2]],
+    sp: &mut [MaybeUninit<Splat>],
+    rd: &mut [MaybeUninit<[i32; 2]>],
 ) {
     for (j, (s, r)) in sp.iter_mut().zip(rd.iter_mut()).enumerate() {
-        (*s, *r) = prepare_one(cloud, pc, colors, i0 + j);
+        let (a, b) = prepare_one(cloud, pc, colors, i0 + j);
+        s.write(a);
+        r.write(b);
     }
 }
 
