@@ -1,1 +1,23 @@
-//! The paper's avatar: canonical Gaussian avatar on the body surface, static backbones (projective, PLY import), the Garment Labeling Module and the garment asset format.
+//! The paper's avatar: canonical Gaussian avatar on the body surface, static backbones
+//! (projective, PLY import), the Garment Labeling Module and the garment asset format.
+
+// `!(x >= y)` is used on purpose: it also rejects NaN, which `x < y` would let through.
+#![allow(clippy::neg_cmp_op_on_partial_ord)]
+
+pub mod asset;
+pub mod backbone;
+pub mod canonical;
+pub mod debug;
+pub mod error;
+pub mod gaussians;
+pub mod grid;
+pub mod imaging;
+pub mod label;
+pub mod pipeline;
+pub mod sample;
+
+pub use asset::{Avatar, GarmentAsset};
+pub use canonical::{CanonicalBody, ShapeJson};
+pub use error::{AvatarError, Result};
+pub use gaussians::AvatarGaussians;
+pub use sample::{sample_canonical, SampleOptions};

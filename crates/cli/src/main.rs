@@ -9,6 +9,7 @@ mod cmd_bench_render;
 mod cmd_body;
 mod cmd_motion;
 mod cmd_parse;
+mod cmd_reconstruct;
 mod cmd_render;
 mod cmd_synth;
 mod demo;
@@ -44,6 +45,8 @@ enum Command {
     Synth(cmd_synth::SynthArgs),
     /// Parse a photo: person mask, landmarks, body fit, garment mask and description.
     Parse(cmd_parse::ParseArgs),
+    /// Photo to garment-aware Gaussian avatar (body layer + garment asset) in one `.fwr` file.
+    Reconstruct(cmd_reconstruct::ReconstructArgs),
 }
 
 fn main() -> Result<()> {
@@ -56,5 +59,6 @@ fn main() -> Result<()> {
         Command::Motion(c) => cmd_motion::run(c),
         Command::Synth(a) => cmd_synth::run(a),
         Command::Parse(a) => cmd_parse::run(a),
+        Command::Reconstruct(a) => cmd_reconstruct::run(a),
     }
 }

@@ -1,0 +1,108 @@
+//! Colours from the photo: visible Gaussians sample it (bilinear); hidden ones take the photo
+//! at their image position when the surface in front there is the same body region (the back
+//! of a leg looks like its front), else the colour of the nearest seen Gaussian of that region.
+
+use rayon::prelude::*;
+use render::mesh::NO_FACE;
+
+use crate::grid::PointGrid;
+use crate::imaging::bilinear3;
+
+/// Inputs of the colouring.
+pub struct ColourInput<'a> {
+    /// Photo as floats `[h*w*3]`.
+    pub photo: &'a [f32],
+    /// Photo width.
+    pub width: usize,
+    /// Photo height.
+    pub height: usize,
+    /// Person mask (true = person).
+    pub person: &'a [bool],
+    /// Projected image position and depth per Gaussian.
+    pub uvz: &'a [[f32; 3]],
+    /// Visibility per Gaussian.
+    pub visible: &'a [bool],
+    /// Face id of the z-buffer per pixel.
+    pub face_id: &'a [u32],
+    /// Group of every mesh face.
+    pub face_group: &'a [u8],
+    /// Group of every Gaussian.
+    pub group: &'a [u8],
+    /// Canonical centres.
+    pub canon: &'a [[f32; 3]],
+    /// Offset length per Gaussian (hull Gaussians of a loose garment copy the front).
+    pub offset_len: &'a [f32],
+}
+
+/// How a Gaussian got its colour.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[repr(u8)]
+pub enum ColourSource {
+    /// Seen: sampled from the photo.
+    Seen = 0,
+    /// Hidden: the photo at the same image position (same region in front).
+    Front = 1,
+    /// Hidden: the nearest seen Gaussian of its region.
+    Nearest = 2,
+    /// Nothing to copy from: grey.
+    Fallback = 3,
+}
+
+fn in_person(inp: &ColourInput, p: [f32; 3]) -> Option<usize> {
+    let [x, y, _] = p;
+    if !(x >= 0.0 && y >= 0.0 && (x as usize) < inp.width && (y as usize) < inp.height) {
+        return None;
+    }
+    let i = y as usize * inp.width + x as usize;
+    inp.person[i].then_some(i)
+}
+
+/// True when (x, y) and the pixels `r` away in the four directions are person pixels: colour
+/// samples there do not mix in the background.
+fn deep_in_person(inp: &ColourInput, p: [f32; 3], r: f32) -> bool {
+    [(0.0, 0.0), (r, 0.0), (-r, 0.0), (0.0, r), (0.0, -r)]
+        .iter()
+        .all(|(dx, dy)| in_person(inp, [p[0] + dx, p[1] + dy, 0.0]).is_some())
+}
+
+/// Margin (pixels) a seen Gaussian must keep from the mask border to sample the photo.
+pub const BORDER_PX: f32 = 2.0;
+
+/// Colours and their sources.
+pub fn colour_gaussians(inp: &ColourInput) -> (Vec<[f32; 3]>, Vec<ColourSource>) {
+    let n = inp.uvz.len();
+    let seen: Vec<bool> = (0..n)
+        .map(|i| inp.visible[i] && deep_in_person(inp, inp.uvz[i], BORDER_PX))
+        .collect();
+    let sample = |i: usize| {
+        let [x, y, _] = inp.uvz[i];
+        bilinear3(inp.photo, inp.width, inp.height, x, y)
+    };
+    let grid = PointGrid::new(inp.canon, 0.04, |i| seen[i]);
+    (0..n)
+        .into_par_iter()
+        .with_min_len(1024)
+        .map(|i| {
+            if seen[i] {
+                return (sample(i), ColourSource::Seen);
+            }
+            if let Some(px) =
+                in_person(inp, inp.uvz[i]).filter(|_| deep_in_person(inp, inp.uvz[i], BORDER_PX))
+            {
+                let f = inp.face_id[px];
+                let same = f != NO_FACE && inp.face_group[f as usize] == inp.group[i];
+                if same || inp.offset_len[i] > 0.02 {
+                    return (sample(i), ColourSource::Front);
+                }
+            }
+            let g = inp.group[i];
+            let near = grid
+                .nearest(inp.canon, inp.canon[i], 6, |j| inp.group[j] == g)
+                .or_else(|| grid.nearest(inp.canon, inp.canon[i], 16, |_| true));
+            match near {
+                Some((j, _)) => (sample(j), ColourSource::Nearest),
+                None => ([0.5; 3], ColourSource::Fallback),
+            }
+        })
+        .unzip()
+}

@@ -1,0 +1,195 @@
+//! Debug pictures of a reconstruction: visibility and colour sources from the photo's camera,
+//! canonical colours, labels on the canonical front/back renders, the two layers rendered apart,
+//! and the re-render from the input camera beside the photo.
+
+use std::path::Path;
+
+use render::{GaussianCloud, RenderOptions};
+
+use crate::backbone::colour::ColourSource;
+use crate::error::Result;
+use crate::imaging::{image_to_rgb, psnr_masked, rgb_to_f32, save_png};
+use crate::pipeline::Reconstruction;
+
+/// Numbers measured while drawing.
+#[derive(Clone, Debug, Default)]
+pub struct DebugNumbers {
+    /// Re-render vs photo PSNR inside the person mask (dB).
+    pub psnr_in_mask: f32,
+    /// IoU of the re-render's alpha (> 0.5) with the person mask.
+    pub silhouette_iou: f32,
+}
+
+fn side_by_side(a: &image::RgbImage, b: &image::RgbImage) -> image::RgbImage {
+    let mut out = image::RgbImage::new(a.width() + b.width(), a.height().max(b.height()));
+    image::imageops::replace(&mut out, a, 0, 0);
+    image::imageops::replace(&mut out, b, a.width() as i64, 0);
+    out
+}
+
+fn with_colours(cloud: &GaussianCloud, cols: &[[f32; 3]]) -> (GaussianCloud, Vec<f32>) {
+    (cloud.clone(), cols.iter().flatten().copied().collect())
+}
+
+/// The re-render of the posed avatar from the input camera, with the numbers.
+pub fn rerender(
+    r: &Reconstruction,
+    photo: &image::RgbImage,
+    person: &[f32],
+) -> Result<(image::RgbImage, DebugNumbers)> {
+    let cam = r
+        .avatar
+        .camera
+        .clone()
+        .unwrap_or_else(|| r.views[0].camera.clone());
+    let tr = r.body.transforms_to(&r.avatar.pose0)?;
+    let (posed, _) = r.static_avatar.gaussians.posed_cloud(&r.body, &tr)?;
+    let bg = mean_background(photo, person);
+    let out = render::render(
+        &posed,
+        &cam,
+        &RenderOptions {
+            background: bg,
+            ..Default::default()
+        },
+    )?;
+    let mask: Vec<bool> = person.iter().map(|&m| m >= 0.5).collect();
+    let alpha: Vec<bool> = out.alpha.data.iter().map(|&a| a > 0.5).collect();
+    let n = DebugNumbers {
+        psnr_in_mask: psnr_masked(&out.rgb.data, &rgb_to_f32(photo), &mask),
+        silhouette_iou: vision::segment::mask_iou(&mask, &alpha),
+    };
+    Ok((image_to_rgb(&out.rgb), n))
+}
+
+/// Mean photo colour outside the person mask.
+pub fn mean_background(photo: &image::RgbImage, person: &[f32]) -> [f32; 3] {
+    let (mut s, mut n) = ([0.0f64; 3], 0.0f64);
+    for (p, &m) in photo.pixels().zip(person) {
+        if m < 0.5 {
+            (0..3).for_each(|c| s[c] += p.0[c] as f64 / 255.0);
+            n += 1.0;
+        }
+    }
+    if n == 0.0 {
+        return [1.0; 3];
+    }
+    s.map(|v| (v / n) as f32)
+}
+
+/// Writes every debug picture into `dir`; returns the re-render numbers.
+pub fn write_debug(
+    r: &Reconstruction,
+    photo: &image::RgbImage,
+    person: &[f32],
+    dir: &Path,
+) -> Result<DebugNumbers> {
+    std::fs::create_dir_all(dir).map_err(|e| crate::AvatarError::io(dir, e))?;
+    let (rr, numbers) = rerender(r, photo, person)?;
+    save_png(
+        &side_by_side(photo, &rr),
+        &dir.join("rerender_vs_photo.png"),
+    )?;
+    let g = &r.static_avatar.gaussians;
+    let cam = r
+        .avatar
+        .camera
+        .clone()
+        .unwrap_or_else(|| r.views[0].camera.clone());
+    let tr = r.body.transforms_to(&r.avatar.pose0)?;
+    let (posed, _) = g.posed_cloud(&r.body, &tr)?;
+    let white = RenderOptions {
+        background: [1.0; 3],
+        ..Default::default()
+    };
+    let grey = RenderOptions {
+        background: [0.45, 0.5, 0.55],
+        ..Default::default()
+    };
+    // Colour sources from the input camera: seen green, front copy yellow, nearest blue, grey none.
+    let src: Vec<[f32; 3]> = r
+        .details
+        .sources
+        .iter()
+        .map(|s| match s {
+            ColourSource::Seen => [0.1, 0.75, 0.2],
+            ColourSource::Front => [0.95, 0.8, 0.1],
+            ColourSource::Nearest => [0.2, 0.35, 0.9],
+            ColourSource::Fallback => [0.5, 0.5, 0.5],
+        })
+        .collect();
+    let (c, cols) = with_colours(&posed, &src);
+    let img = render::render_colors(&c, &cols, &cam, &white)?;
+    save_png(
+        &image_to_rgb(&img.rgb),
+        &dir.join("visibility_input_view.png"),
+    )?;
+    let canon = g.canonical_cloud(&r.body);
+    let (c, cols) = with_colours(&canon, &src);
+    let mut row = Vec::new();
+    for v in &r.views {
+        let img = render::render_colors(&c, &cols, &v.camera, &white)?;
+        row.push(image_to_rgb(&img.rgb));
+    }
+    save_png(
+        &side_by_side(&row[0], &row[1]),
+        &dir.join("visibility_canonical_front_back.png"),
+    )?;
+    // Canonical colours and their segmentations.
+    save_png(
+        &side_by_side(&r.views[0].rgb, &r.views[1].rgb),
+        &dir.join("colours_canonical_front_back.png"),
+    )?;
+    save_png(
+        &side_by_side(
+            &r.views[0].segmentation.to_rgb_image(),
+            &r.views[1].segmentation.to_rgb_image(),
+        ),
+        &dir.join("segmentation_canonical_front_back.png"),
+    )?;
+    // Labels: m_i as red (garment) to grey (body).
+    let lab: Vec<[f32; 3]> = r
+        .membership
+        .iter()
+        .map(|&m| [0.55 + 0.4 * m, 0.55 - 0.45 * m, 0.55 - 0.45 * m])
+        .collect();
+    let (c, cols) = with_colours(&canon, &lab);
+    let mut row = Vec::new();
+    for v in &r.views {
+        let img = render::render_colors(&c, &cols, &v.camera, &white)?;
+        row.push(image_to_rgb(&img.rgb));
+    }
+    save_png(
+        &side_by_side(&row[0], &row[1]),
+        &dir.join("labels_canonical_front_back.png"),
+    )?;
+    let (c, cols) = with_colours(&posed, &lab);
+    let img = render::render_colors(&c, &cols, &cam, &white)?;
+    save_png(
+        &side_by_side(photo, &image_to_rgb(&img.rgb)),
+        &dir.join("labels_input_view.png"),
+    )?;
+    // The layers apart, canonical front view and input view.
+    let body_c = r.avatar.body.canonical_cloud(&r.body);
+    let garm_c = r.avatar.garments[0].gaussians.canonical_cloud(&r.body);
+    let mut row = Vec::new();
+    for cl in [&body_c, &garm_c] {
+        row.push(image_to_rgb(
+            &render::render(cl, &r.views[0].camera, &grey)?.rgb,
+        ));
+    }
+    save_png(
+        &side_by_side(&row[0], &row[1]),
+        &dir.join("layers_body_garment_canonical.png"),
+    )?;
+    let mut row = Vec::new();
+    for l in [&r.avatar.body, &r.avatar.garments[0].gaussians] {
+        let (pc, _) = l.posed_cloud(&r.body, &tr)?;
+        row.push(image_to_rgb(&render::render(&pc, &cam, &grey)?.rgb));
+    }
+    save_png(
+        &side_by_side(&row[0], &row[1]),
+        &dir.join("layers_body_garment_input_view.png"),
+    )?;
+    Ok(numbers)
+}

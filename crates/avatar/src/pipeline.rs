@@ -1,0 +1,130 @@
+//! Photo (already parsed and fitted) to avatar: the projective backbone, the Garment Labeling
+//! Module and the split into a body layer and a garment asset, with timings per stage.
+
+use std::time::Instant;
+
+use body::{BodyModel, Pose, ShapeParams};
+use render::Camera;
+use vision::describe::GarmentDescription;
+use vision::segment::GarmentSegmenter;
+
+use crate::asset::{Avatar, GarmentAsset};
+use crate::backbone::projective::{ProjectiveBackbone, ProjectiveDetails};
+use crate::backbone::{StaticAvatar, StaticInput};
+use crate::canonical::{CanonicalBody, ShapeJson};
+use crate::error::Result;
+use crate::label::{compute_cues, split, Cues, GarmentClassifier, LabelInput, ViewCue, ETA_G};
+
+/// The photo side of a reconstruction.
+pub struct PhotoInput<'a> {
+    /// The photo.
+    pub photo: &'a image::RgbImage,
+    /// Soft person mask, photo resolution.
+    pub person_mask: &'a [f32],
+    /// Garment mask of the photo in [0, 1] (from the segmentation).
+    pub garment_mask: &'a [f32],
+    /// Fitted shape.
+    pub shape: ShapeParams,
+    /// Fitted pose theta_0.
+    pub pose0: &'a Pose,
+    /// Fitted camera.
+    pub camera: &'a Camera,
+    /// Garment description tau.
+    pub description: &'a GarmentDescription,
+}
+
+/// Everything a reconstruction made, for saving and for debug pictures.
+pub struct Reconstruction<'m> {
+    /// The canonical body.
+    pub body: CanonicalBody<'m>,
+    /// The static avatar before the split.
+    pub static_avatar: StaticAvatar,
+    /// Backbone details (colour sources, offsets).
+    pub details: ProjectiveDetails,
+    /// Labelling cues.
+    pub cues: Cues,
+    /// The canonical front and back views.
+    pub views: [ViewCue; 2],
+    /// m_i per Gaussian.
+    pub membership: Vec<f32>,
+    /// Garment flag per Gaussian of the static avatar.
+    pub is_garment: Vec<bool>,
+    /// The split avatar.
+    pub avatar: Avatar,
+    /// (stage, seconds).
+    pub timings: Vec<(String, f64)>,
+}
+
+/// Runs backbone, labelling and split.
+pub fn reconstruct<'m>(
+    model: &'m BodyModel,
+    inp: &PhotoInput,
+    backbone: &ProjectiveBackbone,
+    segmenter: &dyn GarmentSegmenter,
+    classifier: &dyn GarmentClassifier,
+    progress: &dyn Fn(&str),
+) -> Result<Reconstruction<'m>> {
+    let mut timings = Vec::new();
+    let t = Instant::now();
+    let body = CanonicalBody::new(model, &inp.shape)?;
+    timings.push(("canonical body".to_string(), t.elapsed().as_secs_f64()));
+    progress("static avatar (projective backbone)");
+    let t = Instant::now();
+    let (sa, details) = backbone.build_detailed(
+        &body,
+        &StaticInput {
+            photo: inp.photo,
+            person_mask: inp.person_mask,
+            pose0: inp.pose0,
+            camera: inp.camera,
+        },
+    )?;
+    timings.push(("static avatar".to_string(), t.elapsed().as_secs_f64()));
+    for (k, v) in &sa.timings {
+        timings.push((format!("  {k}"), *v));
+    }
+    progress("garment labelling (image + canonical front/back cues)");
+    let t = Instant::now();
+    let (cues, views) = compute_cues(
+        &body,
+        &sa.gaussians,
+        &LabelInput {
+            garment_mask: inp.garment_mask,
+            camera: inp.camera,
+            pose0: inp.pose0,
+            visible: &sa.visible,
+            offset_len: &details.offset_len,
+            view_height: 512,
+        },
+        segmenter,
+    )?;
+    let membership = classifier.predict(&cues);
+    let (bi, gi) = split(&membership, ETA_G);
+    let mut is_garment = vec![false; membership.len()];
+    gi.iter().for_each(|&i| is_garment[i] = true);
+    timings.push(("labelling".to_string(), t.elapsed().as_secs_f64()));
+    let avatar = Avatar {
+        body_model: model.id.clone(),
+        shape: ShapeJson::from_params(&inp.shape),
+        pose0: inp.pose0.clone(),
+        camera: Some(inp.camera.clone()),
+        body: sa.gaussians.select(&bi),
+        garments: vec![GarmentAsset {
+            name: "garment0".into(),
+            gaussians: sa.gaussians.select(&gi),
+            description: inp.description.clone(),
+            dynamics: None,
+        }],
+    };
+    Ok(Reconstruction {
+        body,
+        static_avatar: sa,
+        details,
+        cues,
+        views,
+        membership,
+        is_garment,
+        avatar,
+        timings,
+    })
+}
