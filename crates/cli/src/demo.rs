@@ -1,8 +1,12 @@
-//! `forwardrobe demo`: the main job on the built-in default input. Until the
-//! photo-to-avatar stages land, it exercises the body and render layers end
-//! to end: the built-in body sampled as 3D Gaussians coloured by skinning
-//! region, driven by procedural motions through LBS and rendered with the
-//! CPU rasterizer, plus posed OBJ meshes.
+//! `forwardrobe demo`: the main job on the built-in default input.
+//!
+//! 1. The body layer: the built-in body sampled as 3D Gaussians coloured by
+//!    skinning region, driven by procedural motions through LBS and rendered
+//!    with the CPU rasterizer, plus posed OBJ meshes.
+//! 2. The built-in input photo: frame 0 of a synthetic subject in a skirt
+//!    (cloth simulated, rendered from the front camera), then the whole
+//!    photo -> avatar path of `forwardrobe reconstruct` on it, with debug
+//!    pictures.
 
 use anyhow::{Context, Result};
 use body::surface::{sample_surface, surface_position, surface_weights, SurfacePoint};
@@ -24,6 +28,32 @@ pub struct DemoArgs {
     /// Image size in pixels (square).
     #[arg(long, default_value_t = 512)]
     pub size: u32,
+    /// Seed of the built-in synthetic input subject.
+    #[arg(long, default_value_t = 7)]
+    pub seed: u64,
+}
+
+/// Writes the built-in input photo (frame 0, front view of a synthetic subject in a skirt).
+fn builtin_photo(seed: u64, size: u32, path: &Path) -> Result<()> {
+    let opts = synth::MakeOptions {
+        frames: 1,
+        size,
+        ..Default::default()
+    };
+    let (_, frames) =
+        synth::make_subject(seed, Some(synth::GarmentKind::Skirt), Some("twirl"), &opts)
+            .context("generating the built-in synthetic subject")?;
+    let f = frames
+        .iter()
+        .find(|f| f.frame == 0 && f.view == 0)
+        .context("the synthetic subject has no front view of frame 0")?;
+    let img = render::Image {
+        width: size as usize,
+        height: size as usize,
+        channels: 3,
+        data: f.rgb.iter().map(|&v| v as f32 / 255.0).collect(),
+    };
+    save_png(&img, path)
 }
 
 /// A colour per skinning region, for looking at the joint mapping.
@@ -211,6 +241,26 @@ pub fn run(args: DemoArgs) -> Result<()> {
         splats.means.len(),
         timings[timings.len() / 2]
     );
+
+    let photo = args.out.join("input_photo.png");
+    let t1 = Instant::now();
+    builtin_photo(args.seed, args.size, &photo)?;
+    println!(
+        "built-in input photo: {} ({:.1} s: synthetic subject in a skirt, cloth simulated)",
+        photo.display(),
+        t1.elapsed().as_secs_f64()
+    );
+    crate::cmd_reconstruct::run(crate::cmd_reconstruct::ReconstructArgs {
+        photo,
+        output: args.out.join("avatar.fwr"),
+        garment: None,
+        debug_dir: Some(args.out.join("reconstruct")),
+        gaussians: args.gaussians,
+        seed: 0x5eed,
+        label_weights: None,
+        fov: 50.0,
+        allow_multiple: false,
+    })?;
     println!(
         "outputs in {} ({:.1} s)",
         args.out.display(),

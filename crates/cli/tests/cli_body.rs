@@ -129,4 +129,16 @@ fn demo_writes_its_outputs() {
         .filter(|p| p.0.iter().any(|&c| c < 200))
         .count();
     assert!(coloured > 500 && coloured < 128 * 128 / 2, "{coloured}");
+    // The built-in photo (a synthetic subject in a skirt) reconstructs into an avatar with a
+    // body layer and a garment asset, and the file validates on load.
+    let model = body::builtin::builtin().unwrap();
+    let av = avatar::asset::Avatar::load(&dir.path().join("avatar.fwr"), model).unwrap();
+    assert_eq!(av.garments.len(), 1);
+    let n_garment = av.garments[0].gaussians.len();
+    let n_body = av.body.len();
+    assert_eq!(n_body + n_garment, 5000);
+    assert!(
+        n_garment > 250 && n_garment < 2500,
+        "garment layer {n_garment} of 5000"
+    );
 }
