@@ -123,8 +123,12 @@ impl HeuristicDescriber {
         let both_ankles = leg_hems(seg, parts)
             .iter()
             .all(|u| u.is_some_and(|u| u >= 1.8));
-        let skirt_like =
-            gap_filled && hem_split_fraction.is_none_or(|f| f < self.hem_split) && !both_ankles;
+        // Rows with the legs visibly apart that (nearly) all bridge are a long skirt or dress,
+        // which reaches the ankles too.
+        let fully_bridged = informative >= 3 && bridged * 10 >= informative * 9;
+        let skirt_like = gap_filled
+            && hem_split_fraction.is_none_or(|f| f < self.hem_split)
+            && (!both_ankles || fully_bridged);
         BridgeEvidence {
             informative_rows: informative,
             bridged_rows: bridged,
@@ -540,7 +544,8 @@ pub fn length_name(u: f32) -> &'static str {
 
 /// Position of the lower garment's hem along the leg: 0 at the hip joint, 1 at the knee, 2 at
 /// the ankle (piecewise linear in image rows), measured on the leg whose thigh looks longest
-/// in the image (the least foreshortened); the hem is that leg's lowest lower-garment row.
+/// in the image (the least foreshortened); the hem is the lowest row of that leg's lower
+/// garment (main body, see [`main_body_lowest`]).
 /// Ratios along a limb survive projection, so this holds for bent and swinging legs.
 pub fn hem_position(seg: &Segmentation, parts: &PartMap) -> Option<f32> {
     let j = |n: &str| {
@@ -555,16 +560,7 @@ pub fn hem_position(seg: &Segmentation, parts: &PartMap) -> Option<f32> {
     let &(side, hip, knee, ankle) = legs
         .iter()
         .max_by(|a, b| (a.2 - a.1).total_cmp(&(b.2 - b.1)))?;
-    let w = seg.width;
-    let mut hem: Option<usize> = None;
-    for (i, &l) in seg.labels.iter().enumerate() {
-        if l == SegLabel::Lower
-            && matches!(parts.labels[i], BodyPart::Legs | BodyPart::Feet)
-            && parts.is_left(i) == Some(side)
-        {
-            hem = Some(hem.map_or(i / w, |h| h.max(i / w)));
-        }
-    }
+    let hem = main_body_lowest(&leg_lower_counts(seg, parts, side));
     let hem = hem.or_else(|| lowest_row(seg, SegLabel::Lower))? as f32 + 0.5;
     let thigh = (knee - hip).max(1.0);
     let shin = (ankle - knee).max(1.0);
@@ -598,24 +594,15 @@ fn leg_position(parts: &PartMap, y: f32) -> f32 {
     }
 }
 
-/// Position along each leg (left, right; as [`hem_position`]) of the lowest lower-garment
-/// pixel on that leg's own pixels of the part map.
+/// Position along each leg (left, right; as [`hem_position`]) of the lowest row of the lower
+/// garment (main body) on that leg's own pixels of the part map.
 pub fn leg_hems(seg: &Segmentation, parts: &PartMap) -> [Option<f32>; 2] {
     let j = |n: &str| {
         body::joints::joint_index(n)
             .and_then(|i| parts.joints_2d.get(i))
             .map(|p| p[1])
     };
-    let w = seg.width;
-    let mut low = [None::<usize>; 2];
-    for (i, &l) in seg.labels.iter().enumerate() {
-        if l == SegLabel::Lower && matches!(parts.labels[i], BodyPart::Legs | BodyPart::Feet) {
-            if let Some(left) = parts.is_left(i) {
-                let k = (!left) as usize;
-                low[k] = Some(low[k].map_or(i / w, |h: usize| h.max(i / w)));
-            }
-        }
-    }
+    let low = [true, false].map(|left| main_body_lowest(&leg_lower_counts(seg, parts, left)));
     let mut out = [None; 2];
     for (k, side) in ["left", "right"].iter().enumerate() {
         let (Some(hip), Some(knee), Some(ankle), Some(hem)) = (
@@ -671,15 +658,41 @@ fn leg_gap(parts: &PartMap, y: usize) -> Option<(usize, usize, usize)> {
     Some((a.1 + 1, b.0, (a.1 + 1 - a.0).min(b.1 + 1 - b.0)))
 }
 
-/// Lowest image row with at least 3 pixels of `label`.
+/// Lowest row of the main body of a region given its pixel count per row: the lowest row
+/// holding at least 3 pixels and a fifth of the widest row, so a thin mislabelled strip (a
+/// pixel or two wide) trailing below the real hem does not count as hem.
+fn main_body_lowest(counts: &[usize]) -> Option<usize> {
+    let widest = counts.iter().copied().max()?;
+    let need = 3.max(widest.div_ceil(5));
+    counts.iter().rposition(|&c| c >= need)
+}
+
+/// Lowest row of the main body of `label` (see [`main_body_lowest`]).
 fn lowest_row(seg: &Segmentation, label: SegLabel) -> Option<usize> {
-    (0..seg.height).rev().find(|&y| {
-        seg.labels[y * seg.width..(y + 1) * seg.width]
-            .iter()
-            .filter(|&&l| l == label)
-            .count()
-            >= 3
-    })
+    let counts: Vec<usize> = (0..seg.height)
+        .map(|y| {
+            seg.labels[y * seg.width..(y + 1) * seg.width]
+                .iter()
+                .filter(|&&l| l == label)
+                .count()
+        })
+        .collect();
+    main_body_lowest(&counts)
+}
+
+/// Per-row counts of lower-garment pixels on the leg/foot pixels of one side.
+fn leg_lower_counts(seg: &Segmentation, parts: &PartMap, left: bool) -> Vec<usize> {
+    let w = seg.width;
+    let mut counts = vec![0usize; seg.height];
+    for (i, &l) in seg.labels.iter().enumerate() {
+        if l == SegLabel::Lower
+            && matches!(parts.labels[i], BodyPart::Legs | BodyPart::Feet)
+            && parts.is_left(i) == Some(left)
+        {
+            counts[i / w] += 1;
+        }
+    }
+    counts
 }
 
 /// Width (pixel count) of `label` in its topmost row with at least 3 pixels, a few rows down.

@@ -53,6 +53,13 @@ impl Default for ColorModelSegmenter {
     }
 }
 
+/// Squared chroma Mahalanobis distance from the skin model below which a pixel looks like skin.
+const SKIN_CHROMA_D2: f32 = 9.0;
+/// A garment part whose seeds look like skin at least this often is bare.
+const BARE_SKIN_FRACTION: f32 = 0.8;
+/// A lower part this skin-like is bare when its other seeds are the upper garment.
+const HALF_BARE_FRACTION: f32 = 0.4;
+
 /// Index of a class in [`CLASSES`].
 const SKIN: usize = 0;
 const HAIR: usize = 1;
@@ -129,7 +136,7 @@ impl ColorModelSegmenter {
         let lab = image_to_lab(rgb);
         let person_height = person_rows(&fg, w) as f32;
         let seeds = seed_classes(parts, &fg, w, h, self.seed_inset * person_height);
-        let models = self.fit_seeded(&lab, &seeds);
+        let models = self.fit_seeded(&lab, w, &seeds);
         // Nearest body part of every pixel (off-body pixels take their nearest on-body part).
         let on_body: Vec<bool> = parts
             .labels
@@ -186,8 +193,9 @@ impl ColorModelSegmenter {
     }
 
     /// Fits one mixture per class to its seeds; non-skin seeds that look like skin (bare skin
-    /// inside a garment part, up to 70 % of it) are dropped before the final fit.
-    fn fit_seeded(&self, lab: &[[f32; 3]], seeds: &[Vec<usize>; 5]) -> Vec<Option<Gmm>> {
+    /// inside a garment part, up to 70 % of it) are dropped before the final fit, and a garment
+    /// class whose seeds mostly look like skin gets no model (that garment is absent).
+    fn fit_seeded(&self, lab: &[[f32; 3]], w: usize, seeds: &[Vec<usize>; 5]) -> Vec<Option<Gmm>> {
         let fit = |idx: &[usize]| -> Option<Gmm> {
             if idx.len() < 20 {
                 return None;
@@ -215,10 +223,62 @@ impl ColorModelSegmenter {
                     .collect();
                 if keep.len() * 10 >= seeds[c].len() * 3 && keep.len() < seeds[c].len() {
                     models[c] = fit(&keep).or(models[c].take());
+                } else if keep.len() * 10 < seeds[c].len() * 3 && matches!(c, UPPER | LOWER) {
+                    // Mostly bare skin: the part is not covered by that garment (a top alone, or
+                    // a lower garment over a bare torso); a model of the skin would claim it.
+                    models[c] = None;
+                }
+            }
+        }
+        if let Some(chroma) = ChromaModel::fit(lab, &seeds[SKIN]) {
+            for c in [UPPER, LOWER] {
+                if models[c].is_some() && !self.garment_present(lab, w, seeds, &chroma, c) {
+                    models[c] = None;
                 }
             }
         }
         models
+    }
+
+    /// Whether the seeds of garment class `c` (upper or lower) show a garment rather than bare
+    /// skin. Seeds are judged by chroma (a*, b*) against the skin of the face and hands, which
+    /// shading changes much less than lightness: a part whose seeds are mostly skin-coloured is
+    /// bare, and so is a lower part that is half skin-coloured and whose lower rows are skin
+    /// (the hem of a long top, or shadow, covers only its top rows).
+    fn garment_present(
+        &self,
+        lab: &[[f32; 3]],
+        w: usize,
+        seeds: &[Vec<usize>; 5],
+        chroma: &ChromaModel,
+        c: usize,
+    ) -> bool {
+        let n = seeds[c].len();
+        if n < 20 {
+            return true;
+        }
+        let covered: Vec<usize> = seeds[c]
+            .iter()
+            .copied()
+            .filter(|&i| chroma.d2(lab[i]) >= SKIN_CHROMA_D2)
+            .collect();
+        let skin_fraction = 1.0 - covered.len() as f32 / n as f32;
+        if skin_fraction >= BARE_SKIN_FRACTION {
+            return false;
+        }
+        if c == LOWER && skin_fraction >= HALF_BARE_FRACTION {
+            // Any lower garment covers the whole seed band below the crotch; a long top's hem
+            // or the shadow of the crotch only its upper rows.
+            let mut rows: Vec<usize> = seeds[c].iter().map(|&i| i / w).collect();
+            rows.sort_unstable();
+            let mid = rows[rows.len() / 2];
+            let below = seeds[c].iter().filter(|&&i| i / w > mid).count();
+            let below_covered = covered.iter().filter(|&&i| i / w > mid).count();
+            if below >= 10 && (below - below_covered) as f32 >= BARE_SKIN_FRACTION * below as f32 {
+                return false;
+            }
+        }
+        true
     }
 
     /// Majority filtering, small-component merging and hole filling in the garments.
@@ -322,4 +382,67 @@ fn percentile(mut v: Vec<f32>, q: f32) -> f32 {
 /// Number of image rows that contain the person.
 fn person_rows(fg: &[bool], w: usize) -> usize {
     fg.chunks_exact(w).filter(|r| r.iter().any(|&f| f)).count()
+}
+
+/// A single Gaussian over chroma (a*, b*), fitted robustly (trimmed) to skin seeds.
+#[derive(Clone, Debug)]
+struct ChromaModel {
+    mean: [f32; 2],
+    inv_cov: [[f32; 2]; 2],
+}
+
+impl ChromaModel {
+    fn fit(lab: &[[f32; 3]], idx: &[usize]) -> Option<ChromaModel> {
+        if idx.len() < 20 {
+            return None;
+        }
+        let mut pts: Vec<[f32; 2]> = idx.iter().map(|&i| [lab[i][1], lab[i][2]]).collect();
+        let mut m = ChromaModel::from_points(&pts)?;
+        for _ in 0..2 {
+            let mut d: Vec<(f32, [f32; 2])> = pts.iter().map(|&p| (m.d2p(p), p)).collect();
+            d.sort_by(|a, b| a.0.total_cmp(&b.0));
+            let keep = (d.len() * 9 / 10).max(10);
+            pts = d[..keep].iter().map(|x| x.1).collect();
+            m = ChromaModel::from_points(&pts)?;
+        }
+        Some(m)
+    }
+
+    fn from_points(pts: &[[f32; 2]]) -> Option<ChromaModel> {
+        let n = pts.len() as f32;
+        if n < 2.0 {
+            return None;
+        }
+        let mean = pts
+            .iter()
+            .fold([0.0f32; 2], |a, p| [a[0] + p[0], a[1] + p[1]]);
+        let mean = [mean[0] / n, mean[1] / n];
+        let mut c = [0.0f32; 3];
+        for p in pts {
+            let (x, y) = (p[0] - mean[0], p[1] - mean[1]);
+            c[0] += x * x;
+            c[1] += x * y;
+            c[2] += y * y;
+        }
+        let floor = 1.0;
+        let (sxx, sxy, syy) = (c[0] / n + floor, c[1] / n, c[2] / n + floor);
+        let det = sxx * syy - sxy * sxy;
+        if det <= 0.0 {
+            return None;
+        }
+        Some(ChromaModel {
+            mean,
+            inv_cov: [[syy / det, -sxy / det], [-sxy / det, sxx / det]],
+        })
+    }
+
+    fn d2p(&self, p: [f32; 2]) -> f32 {
+        let (x, y) = (p[0] - self.mean[0], p[1] - self.mean[1]);
+        let m = &self.inv_cov;
+        x * (m[0][0] * x + m[0][1] * y) + y * (m[1][0] * x + m[1][1] * y)
+    }
+
+    fn d2(&self, lab: [f32; 3]) -> f32 {
+        self.d2p([lab[1], lab[2]])
+    }
 }
