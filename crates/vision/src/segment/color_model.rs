@@ -207,6 +207,11 @@ impl ColorModelSegmenter {
             )
         };
         let mut models: Vec<Option<Gmm>> = seeds.par_iter().map(|s| fit(s)).collect();
+        let chroma = ChromaModel::fit(lab, &seeds[SKIN]);
+        // A seed looks like skin only if the skin mixture and the skin chroma (with its
+        // lightness floor) both say so: face seeds can hold hair and shadow, which would make
+        // black cloth "skin" for the mixture alone.
+        let chroma_skin = |i: usize| chroma.as_ref().is_none_or(|c| c.skin_like(lab[i]));
         if let Some(skin) = models[SKIN].clone() {
             let thr = percentile(
                 seeds[SKIN]
@@ -219,7 +224,7 @@ impl ColorModelSegmenter {
                 let keep: Vec<usize> = seeds[c]
                     .iter()
                     .copied()
-                    .filter(|&i| skin.log_density(lab[i]) < thr)
+                    .filter(|&i| skin.log_density(lab[i]) < thr || !chroma_skin(i))
                     .collect();
                 if keep.len() * 10 >= seeds[c].len() * 3 && keep.len() < seeds[c].len() {
                     models[c] = fit(&keep).or(models[c].take());
@@ -230,9 +235,9 @@ impl ColorModelSegmenter {
                 }
             }
         }
-        if let Some(chroma) = ChromaModel::fit(lab, &seeds[SKIN]) {
+        if let Some(chroma) = &chroma {
             for c in [UPPER, LOWER] {
-                if models[c].is_some() && !self.garment_present(lab, w, seeds, &chroma, c) {
+                if models[c].is_some() && !self.garment_present(lab, w, seeds, chroma, c) {
                     models[c] = None;
                 }
             }
@@ -260,7 +265,7 @@ impl ColorModelSegmenter {
         let covered: Vec<usize> = seeds[c]
             .iter()
             .copied()
-            .filter(|&i| chroma.d2(lab[i]) >= SKIN_CHROMA_D2)
+            .filter(|&i| !chroma.skin_like(lab[i]))
             .collect();
         let skin_fraction = 1.0 - covered.len() as f32 / n as f32;
         if skin_fraction >= BARE_SKIN_FRACTION {
@@ -389,6 +394,9 @@ fn person_rows(fg: &[bool], w: usize) -> usize {
 struct ChromaModel {
     mean: [f32; 2],
     inv_cov: [[f32; 2]; 2],
+    /// Darkest lightness that can still be this skin (chroma of very dark pixels is near zero
+    /// whatever their colour, so black cloth must not pass as skin on chroma alone).
+    l_min: f32,
 }
 
 impl ChromaModel {
@@ -397,18 +405,22 @@ impl ChromaModel {
             return None;
         }
         let mut pts: Vec<[f32; 2]> = idx.iter().map(|&i| [lab[i][1], lab[i][2]]).collect();
-        let mut m = ChromaModel::from_points(&pts)?;
+        let mut ls: Vec<f32> = idx.iter().map(|&i| lab[i][0]).collect();
+        ls.sort_by(f32::total_cmp);
+        // 10th percentile of the skin seeds' lightness, less a margin for shadow.
+        let l_min = (ls[ls.len() / 10] - 15.0).max(12.0);
+        let mut m = ChromaModel::from_points(&pts, l_min)?;
         for _ in 0..2 {
             let mut d: Vec<(f32, [f32; 2])> = pts.iter().map(|&p| (m.d2p(p), p)).collect();
             d.sort_by(|a, b| a.0.total_cmp(&b.0));
             let keep = (d.len() * 9 / 10).max(10);
             pts = d[..keep].iter().map(|x| x.1).collect();
-            m = ChromaModel::from_points(&pts)?;
+            m = ChromaModel::from_points(&pts, l_min)?;
         }
         Some(m)
     }
 
-    fn from_points(pts: &[[f32; 2]]) -> Option<ChromaModel> {
+    fn from_points(pts: &[[f32; 2]], l_min: f32) -> Option<ChromaModel> {
         let n = pts.len() as f32;
         if n < 2.0 {
             return None;
@@ -433,6 +445,7 @@ impl ChromaModel {
         Some(ChromaModel {
             mean,
             inv_cov: [[syy / det, -sxy / det], [-sxy / det, sxx / det]],
+            l_min,
         })
     }
 
@@ -442,7 +455,8 @@ impl ChromaModel {
         x * (m[0][0] * x + m[0][1] * y) + y * (m[1][0] * x + m[1][1] * y)
     }
 
-    fn d2(&self, lab: [f32; 3]) -> f32 {
-        self.d2p([lab[1], lab[2]])
+    /// Whether a pixel looks like this skin: skin chroma and not darker than skin can be.
+    fn skin_like(&self, lab: [f32; 3]) -> bool {
+        lab[0] >= self.l_min && self.d2p([lab[1], lab[2]]) < SKIN_CHROMA_D2
     }
 }
