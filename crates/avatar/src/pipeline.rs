@@ -9,11 +9,17 @@ use vision::describe::GarmentDescription;
 use vision::segment::GarmentSegmenter;
 
 use crate::asset::{Avatar, GarmentAsset};
+use crate::backbone::colour::ColourSource;
+use crate::backbone::import::ImportBackbone;
 use crate::backbone::projective::{ProjectiveBackbone, ProjectiveDetails};
-use crate::backbone::{StaticAvatar, StaticInput};
+use crate::backbone::refine::RefineOptions;
+use crate::backbone::{StaticAvatar, StaticBackbone, StaticInput};
 use crate::canonical::{CanonicalBody, ShapeJson};
 use crate::error::Result;
-use crate::label::{compute_cues, split, Cues, GarmentClassifier, LabelInput, ViewCue, ETA_G};
+use crate::label::{
+    compute_cues, smooth_membership, split, Cues, GarmentClassifier, LabelInput, SmoothOptions,
+    ViewCue, ETA_G,
+};
 
 /// The photo side of a reconstruction.
 pub struct PhotoInput<'a> {
@@ -55,7 +61,11 @@ pub struct Reconstruction<'m> {
     pub timings: Vec<(String, f64)>,
 }
 
-/// Runs backbone, labelling and split.
+/// A static backbone as the pipeline calls it: the avatar and its per-Gaussian details.
+pub type BuildFn<'f> =
+    dyn Fn(&CanonicalBody, &StaticInput) -> Result<(StaticAvatar, ProjectiveDetails)> + 'f;
+
+/// Runs backbone (projective), labelling and split.
 pub fn reconstruct<'m>(
     model: &'m BodyModel,
     inp: &PhotoInput,
@@ -64,13 +74,97 @@ pub fn reconstruct<'m>(
     classifier: &dyn GarmentClassifier,
     progress: &dyn Fn(&str),
 ) -> Result<Reconstruction<'m>> {
+    progress("static avatar (projective backbone)");
+    reconstruct_with(
+        model,
+        inp,
+        &|b: &CanonicalBody, s: &StaticInput| backbone.build_detailed(b, s),
+        segmenter,
+        classifier,
+        progress,
+    )
+}
+
+/// Like [`reconstruct`] with an imported 3DGS avatar (PLY + the pose it was made in) as the
+/// static backbone, optionally refined against the photo.
+pub fn reconstruct_imported<'m>(
+    model: &'m BodyModel,
+    inp: &PhotoInput,
+    import: &ImportBackbone,
+    refine: &RefineOptions,
+    segmenter: &dyn GarmentSegmenter,
+    classifier: &dyn GarmentClassifier,
+    progress: &dyn Fn(&str),
+) -> Result<Reconstruction<'m>> {
+    progress("static avatar (imported PLY)");
+    reconstruct_with(
+        model,
+        inp,
+        &|b: &CanonicalBody, s: &StaticInput| {
+            let mut sa = import.build(b, s)?;
+            if refine.steps > 0 {
+                let rep = crate::backbone::refine::refine(b, &mut sa.gaussians, s, refine)?;
+                sa.timings.push((
+                    format!(
+                        "refine {} steps ({:.2} -> {:.2} dB)",
+                        refine.steps,
+                        rep.psnr.first().copied().unwrap_or(f32::NAN),
+                        rep.psnr.last().copied().unwrap_or(f32::NAN)
+                    ),
+                    rep.seconds,
+                ));
+            }
+            let g = &sa.gaussians;
+            let offset_len = (0..g.len())
+                .map(|i| {
+                    let n = b.normal(&g.anchor(i));
+                    (0..3).map(|c| n[c] * g.offsets[i][c]).sum::<f32>()
+                })
+                .collect();
+            let groups = crate::backbone::gaussian_groups(
+                g,
+                b.model,
+                &crate::backbone::vertex_groups(b.model),
+            );
+            let sources = sa
+                .visible
+                .iter()
+                .map(|&v| {
+                    if v {
+                        ColourSource::Seen
+                    } else {
+                        ColourSource::Nearest
+                    }
+                })
+                .collect();
+            let details = ProjectiveDetails {
+                sources,
+                offset_len,
+                groups,
+            };
+            Ok((sa, details))
+        },
+        segmenter,
+        classifier,
+        progress,
+    )
+}
+
+/// Runs `build` as the static backbone, then labelling and split.
+pub fn reconstruct_with<'m>(
+    model: &'m BodyModel,
+    inp: &PhotoInput,
+    build: &BuildFn,
+    segmenter: &dyn GarmentSegmenter,
+    classifier: &dyn GarmentClassifier,
+    progress: &dyn Fn(&str),
+) -> Result<Reconstruction<'m>> {
     let mut timings = Vec::new();
     let t = Instant::now();
     let body = CanonicalBody::new(model, &inp.shape)?;
     timings.push(("canonical body".to_string(), t.elapsed().as_secs_f64()));
-    progress("static avatar (projective backbone)");
     let t = Instant::now();
-    let (sa, details) = backbone.build_detailed(
+    let (sa, details) = build(
         &body,
         &StaticInput {
             photo: inp.photo,
@@ -98,7 +192,13 @@ pub fn reconstruct<'m>(
         },
         segmenter,
     )?;
-    let membership = classifier.predict(&cues);
+    // f_label, then the spatial clean-up over the canonical neighbour graph.
+    let membership = smooth_membership(
+        &sa.gaussians.canonical_means(&body),
+        &classifier.predict(&cues),
+        ETA_G,
+        &SmoothOptions::default(),
+    );
     let (bi, gi) = split(&membership, ETA_G);
     let mut is_garment = vec![false; membership.len()];
     gi.iter().for_each(|&i| is_garment[i] = true);
@@ -114,6 +214,7 @@ pub fn reconstruct<'m>(
             gaussians: sa.gaussians.select(&gi),
             description: inp.description.clone(),
             dynamics: None,
+            continuity: None,
         }],
     };
     Ok(Reconstruction {

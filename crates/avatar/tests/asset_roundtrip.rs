@@ -63,6 +63,7 @@ fn small_avatar() -> Avatar {
             gaussians: garment,
             description,
             dynamics: Some("checkpoints/skirt.ckpt".into()),
+            continuity: None,
         }],
     }
 }

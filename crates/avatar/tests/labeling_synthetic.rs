@@ -5,11 +5,14 @@
 mod common;
 
 use avatar::backbone::projective::ProjectiveBackbone;
-use avatar::backbone::StaticInput;
+use avatar::backbone::{StaticBackbone, StaticInput};
 use avatar::imaging::{psnr_masked, rgb_to_f32};
 use avatar::label::logistic::LogisticClassifier;
 use avatar::label::rule::RuleClassifier;
-use avatar::label::{compute_cues, label_scores, Cues, GarmentClassifier, LabelInput};
+use avatar::label::{
+    compute_cues, label_scores, smooth_membership, Cues, GarmentClassifier, LabelInput,
+    SmoothOptions, ETA_G,
+};
 use avatar::CanonicalBody;
 use body::ShapeParams;
 use synth::GarmentKind;
@@ -20,10 +23,15 @@ struct Case {
     truth: Vec<bool>,
     psnr_front: f32,
     psnr_back: f32,
+    /// Input-view and back-view PSNR after `REFINE_STEPS` of refinement (test subjects only).
+    psnr_refined: Option<(f32, f32)>,
+    canon: Vec<[f32; 3]>,
     name: String,
 }
 
-fn case(seed: u64, kind: GarmentKind) -> Case {
+const REFINE_STEPS: usize = 100;
+
+fn case(seed: u64, kind: GarmentKind, refine_too: bool) -> Case {
     let size = 384;
     let syn = common::synthetic(seed, kind, size);
     let s = &syn.subject;
@@ -78,19 +86,51 @@ fn case(seed: u64, kind: GarmentKind) -> Case {
     )
     .unwrap();
     let truth = common::truth_labels(s, &cb, &sa.gaussians);
+    let psnr_refined = refine_too.then(|| {
+        let mut g = sa.gaussians.clone();
+        let rep = avatar::backbone::refine::refine(
+            &cb,
+            &mut g,
+            &input,
+            &avatar::backbone::refine::RefineOptions {
+                steps: REFINE_STEPS,
+                background: Some(synth::subject::BACKGROUND),
+                ..Default::default()
+            },
+        )
+        .unwrap();
+        eprintln!(
+            "{kind:?} seed {seed}: refine {:.2} -> {:.2} dB in {:.1} s",
+            rep.psnr[0], rep.psnr[REFINE_STEPS], rep.seconds
+        );
+        let (cloud, _) = g.posed_cloud(&cb, &tr).unwrap();
+        let f = render::render(&cloud, &s.cameras[0], &ro).unwrap();
+        let b = render::render(&cloud, &s.cameras[1], &ro).unwrap();
+        (
+            psnr_masked(&f.rgb.data, &rgb_to_f32(&syn.photo), &m0),
+            psnr_masked(&b.rgb.data, &rgb_to_f32(&syn.back_photo), &syn.back_person),
+        )
+    });
+    let canon = sa.gaussians.canonical_means(&cb);
     Case {
         cues,
         truth,
         psnr_front,
         psnr_back,
+        psnr_refined,
+        canon,
         name: format!("{kind:?} seed {seed}"),
     }
 }
 
-fn scores(c: &dyn GarmentClassifier, cases: &[Case]) -> (f32, f32) {
+fn scores(c: &dyn GarmentClassifier, cases: &[Case], smooth: bool) -> (f32, f32) {
     let (mut a, mut u) = (0.0, 0.0);
     for k in cases {
-        let pred: Vec<bool> = c.predict(&k.cues).iter().map(|&m| m > 0.5).collect();
+        let mut m = c.predict(&k.cues);
+        if smooth {
+            m = smooth_membership(&k.canon, &m, ETA_G, &SmoothOptions::default());
+        }
+        let pred: Vec<bool> = m.iter().map(|&m| m > ETA_G).collect();
         let (acc, iou) = label_scores(&pred, &k.truth);
         eprintln!("  {}: accuracy {acc:.3}, garment IoU {iou:.3}", k.name);
         a += acc;
@@ -107,40 +147,110 @@ fn labels_and_rerender_on_synthetic_subjects() {
         GarmentKind::Dress,
         GarmentKind::Shorts,
     ];
-    let train: Vec<Case> = (0..4).map(|k| case(100 + k as u64, kinds[k])).collect();
-    let test: Vec<Case> = (0..4).map(|k| case(200 + k as u64, kinds[k])).collect();
+    let train: Vec<Case> = (0..4)
+        .map(|k| case(100 + k as u64, kinds[k], false))
+        .collect();
+    let test: Vec<Case> = (0..4)
+        .map(|k| case(200 + k as u64, kinds[k], true))
+        .collect();
     for c in &test {
         eprintln!(
             "{}: re-render PSNR in mask {:.2} dB (input view), {:.2} dB (back, unseen)",
             c.name, c.psnr_front, c.psnr_back
         );
+        if let Some((f, b)) = c.psnr_refined {
+            eprintln!("  after {REFINE_STEPS} refine steps: {f:.2} dB (input), {b:.2} dB (back)");
+        }
     }
     eprintln!("rule-based:");
-    let (rule_acc, rule_iou) = scores(&RuleClassifier::default(), &test);
+    let (rule_acc0, rule_iou0) = scores(&RuleClassifier::default(), &test, false);
+    eprintln!("rule-based, smoothed:");
+    let (rule_acc, rule_iou) = scores(&RuleClassifier::default(), &test, true);
     let sets: Vec<(&Cues, &[bool])> = train
         .iter()
         .map(|c| (&c.cues, c.truth.as_slice()))
         .collect();
     let lr = LogisticClassifier::train(&sets, 400, 1.0, 1e-4).unwrap();
     eprintln!("logistic (trained on 4 other subjects):");
-    let (lr_acc, lr_iou) = scores(&lr, &test);
-    eprintln!("mean: rule {rule_acc:.3} / {rule_iou:.3}, logistic {lr_acc:.3} / {lr_iou:.3}");
+    let (lr_acc0, lr_iou0) = scores(&lr, &test, false);
+    eprintln!("logistic, smoothed:");
+    let (lr_acc, lr_iou) = scores(&lr, &test, true);
+    eprintln!(
+        "mean raw: rule {rule_acc0:.3} / {rule_iou0:.3}, logistic {lr_acc0:.3} / {lr_iou0:.3}"
+    );
+    eprintln!(
+        "mean smoothed: rule {rule_acc:.3} / {rule_iou:.3}, logistic {lr_acc:.3} / {lr_iou:.3}"
+    );
     // Saved weights load back and predict the same.
     let dir = tempfile::tempdir().unwrap();
     let p = dir.path().join("label.json");
     lr.save(&p).unwrap();
     let back = LogisticClassifier::load(&p).unwrap();
     assert_eq!(back.predict(&test[0].cues), lr.predict(&test[0].cues));
-    // Measured (deterministic for these seeds): rule 0.900 / 0.739, logistic 0.936 / 0.820,
-    // input-view PSNR 22.6-25.7 dB. The bounds sit a little under, so a regression fails.
-    // The targets are accuracy >= 0.92 (met by the trained classifier) and IoU >= 0.85
-    // (not met yet).
-    assert!(lr_acc >= 0.92, "trained accuracy {lr_acc}");
-    assert!(rule_acc >= 0.88, "rule accuracy {rule_acc}");
+    // Measured (deterministic for these seeds), after the kNN smoothing: rule 0.919 / 0.776,
+    // logistic 0.943 / 0.840 (raw: 0.911 / 0.758 and 0.941 / 0.833); input-view PSNR
+    // 22.1-25.7 dB without refinement, 31.5-44.7 dB after 100 refine steps. The bounds sit a
+    // little under, so a regression fails. The targets are accuracy >= 0.92 (met by
+    // the trained classifier) and IoU >= 0.85 (not met yet: skirt and dress are at 0.70-0.76).
+    assert!(lr_acc >= 0.935, "trained accuracy {lr_acc}");
+    assert!(rule_acc >= 0.91, "rule accuracy {rule_acc}");
     assert!(
-        lr_iou >= 0.78 && rule_iou >= 0.70,
+        lr_iou >= 0.83 && rule_iou >= 0.765,
         "IoU {lr_iou} / {rule_iou}"
     );
+    let refined: Vec<(f32, f32)> = test.iter().filter_map(|c| c.psnr_refined).collect();
+    let rf = refined.iter().map(|p| p.0).sum::<f32>() / refined.len() as f32;
+    let rb = refined.iter().map(|p| p.1).sum::<f32>() / refined.len() as f32;
+    let back = test.iter().map(|c| c.psnr_back).sum::<f32>() / test.len() as f32;
+    eprintln!("mean PSNR after refine: {rf:.2} dB input view, {rb:.2} dB back (was {back:.2})");
+    assert!(
+        refined.iter().all(|p| p.0 >= 24.0) && rf >= 35.0,
+        "refined input-view PSNR {refined:?}"
+    );
+    // Refinement sees only the input view; the unseen back may lose a little, not much.
+    assert!(rb >= back - 2.0, "back view after refine {rb} vs {back}");
     let psnr = test.iter().map(|c| c.psnr_front).sum::<f32>() / test.len() as f32;
     assert!(psnr >= 23.0, "mean input-view PSNR {psnr}");
+}
+
+#[test]
+fn refine_raises_input_view_psnr() {
+    use avatar::backbone::refine::{refine, RefineOptions};
+    let syn = common::synthetic(200, GarmentKind::Skirt, 256);
+    let s = &syn.subject;
+    let model = body::builtin::builtin().unwrap();
+    let cb = CanonicalBody::new(model, &ShapeParams::Macro(s.spec.macro_sliders())).unwrap();
+    let input = StaticInput {
+        photo: &syn.photo,
+        person_mask: &syn.person,
+        pose0: &s.poses[0],
+        camera: &s.cameras[0],
+    };
+    let mut sa = ProjectiveBackbone::default().build(&cb, &input).unwrap();
+    let opts = RefineOptions {
+        steps: 40,
+        background: Some(synth::subject::BACKGROUND),
+        ..Default::default()
+    };
+    let mut g2 = sa.gaussians.clone();
+    let rep = refine(&cb, &mut sa.gaussians, &input, &opts).unwrap();
+    let curve: Vec<String> = rep
+        .psnr
+        .iter()
+        .enumerate()
+        .filter(|(k, _)| k % 5 == 0)
+        .map(|(k, p)| format!("{k}:{p:.2}"))
+        .collect();
+    eprintln!(
+        "refine PSNR by step {} ({:.2} s)",
+        curve.join(" "),
+        rep.seconds
+    );
+    let (first, last) = (rep.psnr[0], *rep.psnr.last().unwrap());
+    assert!(last > first + 1.0, "refine {first} -> {last}");
+    sa.gaussians.validate().unwrap();
+    // Deterministic.
+    refine(&cb, &mut g2, &input, &opts).unwrap();
+    assert_eq!(g2.sh, sa.gaussians.sh);
+    assert_eq!(g2.offsets, sa.gaussians.offsets);
 }

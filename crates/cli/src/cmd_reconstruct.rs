@@ -4,11 +4,13 @@
 //! and debug pictures. The avatar file is written atomically; on any error nothing is written.
 
 use anyhow::{bail, Context, Result};
+use avatar::backbone::import::ImportBackbone;
 use avatar::backbone::projective::{ProjectiveBackbone, ProjectiveOptions};
+use avatar::backbone::refine::RefineOptions;
 use avatar::label::logistic::LogisticClassifier;
 use avatar::label::rule::RuleClassifier;
 use avatar::label::GarmentClassifier;
-use avatar::pipeline::{reconstruct, PhotoInput};
+use avatar::pipeline::{reconstruct, reconstruct_imported, PhotoInput};
 use avatar::SampleOptions;
 use body::ShapeParams;
 use std::path::{Path, PathBuf};
@@ -44,6 +46,16 @@ pub struct ReconstructArgs {
     /// Prior vertical field of view of the photo's camera in degrees.
     #[arg(long, default_value_t = 50.0)]
     pub fov: f64,
+    /// Steps of photometric refinement against the photo (differentiable rasterizer; 0: none).
+    #[arg(long, default_value_t = 0)]
+    pub refine: usize,
+    /// Static backbone from a 3DGS PLY made elsewhere (e.g. LHM's export) instead of the
+    /// projective one; anchored at the nearest body surface point.
+    #[arg(long)]
+    pub import_ply: Option<PathBuf>,
+    /// The pose the imported PLY was made in (LHM-style SMPL-X JSON); default: the photo's fit.
+    #[arg(long, requires = "import_ply")]
+    pub import_pose: Option<PathBuf>,
     /// Go on (with a warning) when the photo seems to hold more than one person.
     #[arg(long)]
     pub allow_multiple: bool,
@@ -77,6 +89,24 @@ pub fn run(a: ReconstructArgs) -> Result<()> {
     let classifier: Box<dyn GarmentClassifier> = match &a.label_weights {
         Some(p) => Box::new(LogisticClassifier::load(p)?),
         None => Box::new(RuleClassifier::default()),
+    };
+    // The imported PLY (and its pose) are read before any work, so a bad file fails fast.
+    let import_pose = match &a.import_pose {
+        Some(p) => Some(
+            body::motion::lhm::load_lhm_file(p, 30.0)?
+                .poses
+                .into_iter()
+                .next()
+                .with_context(|| format!("{}: no pose", p.display()))?,
+        ),
+        None => None,
+    };
+    let mut import = match &a.import_ply {
+        Some(p) => Some(ImportBackbone::from_ply(
+            p,
+            import_pose.clone().unwrap_or_default(),
+        )?),
+        None => None,
     };
     let t0 = Instant::now();
     let mut stages: Vec<(String, f64)> = Vec::new();
@@ -122,6 +152,9 @@ pub fn run(a: ReconstructArgs) -> Result<()> {
         .collect();
     mark("segmentation + description", &mut stages);
 
+    if let (Some(imp), None) = (import.as_mut(), &import_pose) {
+        imp.pose = fit.pose.clone();
+    }
     let backbone = ProjectiveBackbone {
         opts: ProjectiveOptions {
             sample: SampleOptions {
@@ -129,25 +162,41 @@ pub fn run(a: ReconstructArgs) -> Result<()> {
                 seed: a.seed,
                 ..Default::default()
             },
+            refine: RefineOptions {
+                steps: a.refine,
+                ..Default::default()
+            },
             ..Default::default()
         },
     };
-    let rec = reconstruct(
-        model,
-        &PhotoInput {
-            photo: &photo,
-            person_mask: &parse.mask,
-            garment_mask: &gmask,
-            shape: ShapeParams::Macro(fit.sliders),
-            pose0: &fit.pose,
-            camera: &fit.camera,
-            description: &desc,
-        },
-        &backbone,
-        &segmenter,
-        classifier.as_ref(),
-        &|s| step(t0, s),
-    )
+    let pin = PhotoInput {
+        photo: &photo,
+        person_mask: &parse.mask,
+        garment_mask: &gmask,
+        shape: ShapeParams::Macro(fit.sliders),
+        pose0: &fit.pose,
+        camera: &fit.camera,
+        description: &desc,
+    };
+    let rec = match &import {
+        Some(imp) => reconstruct_imported(
+            model,
+            &pin,
+            imp,
+            &backbone.opts.refine,
+            &segmenter,
+            classifier.as_ref(),
+            &|s| step(t0, s),
+        ),
+        None => reconstruct(
+            model,
+            &pin,
+            &backbone,
+            &segmenter,
+            classifier.as_ref(),
+            &|s| step(t0, s),
+        ),
+    }
     .with_context(|| format!("{}: reconstruction", a.photo.display()))?;
     mark("avatar + labelling", &mut stages);
 

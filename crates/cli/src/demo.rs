@@ -259,6 +259,9 @@ pub fn run(args: DemoArgs) -> Result<()> {
         seed: 0x5eed,
         label_weights: None,
         fov: 50.0,
+        refine: 0,
+        import_ply: None,
+        import_pose: None,
         allow_multiple: false,
     })?;
     println!(

@@ -3,15 +3,21 @@
 use anyhow::Result;
 use clap::{Parser, Subcommand};
 
+mod cmd_animate;
 mod cmd_bench;
+mod cmd_bench_animate;
 mod cmd_bench_body;
 mod cmd_bench_render;
 mod cmd_body;
+mod cmd_eval;
 mod cmd_motion;
 mod cmd_parse;
+mod cmd_recolor;
 mod cmd_reconstruct;
 mod cmd_render;
 mod cmd_synth;
+mod cmd_tryon;
+mod cmd_wardrobe;
 mod demo;
 
 /// Command-line interface.
@@ -47,6 +53,20 @@ enum Command {
     Parse(cmd_parse::ParseArgs),
     /// Photo to garment-aware Gaussian avatar (body layer + garment asset) in one `.fwr` file.
     Reconstruct(cmd_reconstruct::ReconstructArgs),
+    /// Drive an avatar with a motion and render it (GIF, MP4 or a folder of PNGs).
+    Animate(cmd_animate::AnimateArgs),
+    /// Write one posed frame of an avatar as a 3DGS PLY (for any 3DGS viewer).
+    ExportPly(cmd_animate::ExportPlyArgs),
+    /// Recolour an avatar's garment (keeps texture and shading).
+    Recolor(cmd_recolor::RecolorArgs),
+    /// Put a garment from another avatar or the wardrobe onto an avatar (3D virtual try-on).
+    Tryon(cmd_tryon::TryOnArgs),
+    /// A folder of garment assets: add, list, show.
+    #[command(subcommand)]
+    Wardrobe(cmd_wardrobe::WardrobeCommand),
+    /// Evaluations (`eval continuity`: skirt split and garment PSNR/SSIM, baseline vs ablations).
+    #[command(subcommand)]
+    Eval(cmd_eval::EvalCommand),
 }
 
 fn main() -> Result<()> {
@@ -60,5 +80,11 @@ fn main() -> Result<()> {
         Command::Synth(a) => cmd_synth::run(a),
         Command::Parse(a) => cmd_parse::run(a),
         Command::Reconstruct(a) => cmd_reconstruct::run(a),
+        Command::Animate(a) => cmd_animate::run_animate(a),
+        Command::ExportPly(a) => cmd_animate::run_export_ply(a),
+        Command::Recolor(a) => cmd_recolor::run(a),
+        Command::Tryon(a) => cmd_tryon::run(a),
+        Command::Wardrobe(c) => cmd_wardrobe::run(c),
+        Command::Eval(c) => cmd_eval::run(c),
     }
 }

@@ -39,6 +39,8 @@ pub struct GarmentAsset {
     pub description: GarmentDescription,
     /// Reference (path or id) of the Garment Dynamic Module checkpoint, once trained.
     pub dynamics: Option<String>,
+    /// What the continuity initialisation (Eq. 6-9) did, `None` until it has run.
+    pub continuity: Option<crate::continuity::ContinuityRecord>,
 }
 
 /// A garment-aware avatar: body layer G^b, garment assets, and the photo pose and camera.
@@ -77,6 +79,9 @@ pub struct LayerHeader {
     /// Dynamic module reference (garment layers).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub dynamics: Option<String>,
+    /// Continuity initialisation record (garment layers, once it has run).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub continuity: Option<crate::continuity::ContinuityRecord>,
 }
 
 /// theta_0 in the header.
@@ -124,6 +129,7 @@ fn garment_layer(g: &GarmentAsset) -> LayerHeader {
         feature_dim: g.gaussians.feature_dim,
         tau: serde_json::to_value(&g.description).ok(),
         dynamics: g.dynamics.clone(),
+        continuity: g.continuity.clone(),
     }
 }
 
@@ -273,6 +279,7 @@ fn load_garment_layer(
         gaussians,
         description,
         dynamics: l.dynamics.clone(),
+        continuity: l.continuity.clone(),
     })
 }
 
@@ -361,6 +368,7 @@ impl Avatar {
             feature_dim: self.body.feature_dim,
             tau: None,
             dynamics: None,
+            continuity: None,
         });
         h.layers.extend(self.garments.iter().map(garment_layer));
         h

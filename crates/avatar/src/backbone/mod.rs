@@ -4,7 +4,9 @@
 
 pub mod colour;
 pub mod hull;
+pub mod import;
 pub mod projective;
+pub mod refine;
 pub mod scales;
 pub mod silhouette;
 pub mod visibility;

@@ -30,6 +30,8 @@ pub struct ProjectiveOptions {
     pub opacity: f32,
     /// Tangential standard deviation as a fraction of the neighbour spacing.
     pub scale_factor: f32,
+    /// Photometric refinement after the colouring (`--refine N`; 0 steps: none).
+    pub refine: super::refine::RefineOptions,
 }
 
 impl Default for ProjectiveOptions {
@@ -40,6 +42,7 @@ impl Default for ProjectiveOptions {
             fit_offsets: true,
             opacity: 0.97,
             scale_factor: 0.85,
+            refine: Default::default(),
         }
     }
 }
@@ -201,6 +204,21 @@ impl ProjectiveBackbone {
             g.set_base_colour(i, *c);
         }
         lap("visibility + colour", &mut timings);
+        if o.refine.steps > 0 {
+            let rep = super::refine::refine(body, &mut g, input, &o.refine)?;
+            let first = rep.psnr.first().copied().unwrap_or(f32::NAN);
+            let last = rep.psnr.last().copied().unwrap_or(f32::NAN);
+            lap(
+                &format!(
+                    "refine {} steps ({first:.2} -> {last:.2} dB)",
+                    o.refine.steps
+                ),
+                &mut timings,
+            );
+            for ((l, d), n) in offset_len.iter_mut().zip(&g.offsets).zip(&canon_normals) {
+                *l = d[0] * n[0] + d[1] * n[1] + d[2] * n[2];
+            }
+        }
 
         let seen = sources.iter().map(|s| *s == ColourSource::Seen).collect();
         Ok((

@@ -131,3 +131,124 @@ pub fn label_scores(pred: &[bool], truth: &[bool]) -> (f32, f32) {
         },
     )
 }
+
+/// Settings of the spatial clean-up of memberships over the canonical neighbour graph.
+#[derive(Clone, Debug, PartialEq)]
+pub struct SmoothOptions {
+    /// Neighbours per Gaussian.
+    pub k: usize,
+    /// Neighbours farther than this (metres, canonical centres) are ignored.
+    pub radius: f32,
+    /// Rounds of neighbour averaging.
+    pub iters: usize,
+    /// Weight a Gaussian keeps of its own m_i per round.
+    pub self_weight: f32,
+    /// Connected garment (or body) regions with fewer Gaussians than this fraction of all of
+    /// them are flipped to the label around them.
+    pub min_region: f32,
+}
+
+impl Default for SmoothOptions {
+    fn default() -> Self {
+        SmoothOptions {
+            k: 8,
+            radius: 0.03,
+            iters: 3,
+            self_weight: 0.4,
+            min_region: 0.004,
+        }
+    }
+}
+
+/// The k nearest neighbours (within `radius`) of every point, sorted by distance then index.
+pub fn knn_graph(pts: &[[f32; 3]], k: usize, radius: f32) -> Vec<Vec<u32>> {
+    use rayon::prelude::*;
+    let grid = crate::grid::PointGrid::new(pts, radius, |_| true);
+    let r2 = radius * radius;
+    (0..pts.len())
+        .into_par_iter()
+        .with_min_len(1024)
+        .map(|i| {
+            let mut near: Vec<(f32, u32)> = Vec::new();
+            grid.for_near(pts[i], 1, |j| {
+                if j != i {
+                    let d = crate::grid::dist2(pts[i], pts[j]);
+                    if d <= r2 {
+                        near.push((d, j as u32));
+                    }
+                }
+            });
+            near.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
+            near.truncate(k);
+            near.into_iter().map(|x| x.1).collect()
+        })
+        .collect()
+}
+
+/// Cleans memberships spatially: a few rounds of averaging over the canonical kNN graph of
+/// the centres `canon`, then connected regions (same side of `eta`, linked by graph edges)
+/// smaller than `min_region` of all Gaussians take the label around them. Stray skin Gaussians
+/// labelled garment (and garment specks labelled skin) go; region borders stay where they were.
+pub fn smooth_membership(canon: &[[f32; 3]], m: &[f32], eta: f32, o: &SmoothOptions) -> Vec<f32> {
+    let n = m.len().min(canon.len());
+    if n == 0 {
+        return m.to_vec();
+    }
+    let graph = knn_graph(&canon[..n], o.k, o.radius);
+    let mut cur = m[..n].to_vec();
+    for _ in 0..o.iters {
+        cur = (0..n)
+            .map(|i| {
+                let nb = &graph[i];
+                if nb.is_empty() {
+                    return cur[i];
+                }
+                let mean = nb.iter().map(|&j| cur[j as usize]).sum::<f32>() / nb.len() as f32;
+                o.self_weight * cur[i] + (1.0 - o.self_weight) * mean
+            })
+            .collect();
+    }
+    // Connected regions of equal label (edges made symmetric).
+    let label: Vec<bool> = cur.iter().map(|&v| v > eta).collect();
+    let mut adj: Vec<Vec<u32>> = vec![Vec::new(); n];
+    for (i, nb) in graph.iter().enumerate() {
+        for &j in nb {
+            if label[i] == label[j as usize] {
+                adj[i].push(j);
+                adj[j as usize].push(i as u32);
+            }
+        }
+    }
+    let min = (o.min_region * n as f32).ceil() as usize;
+    let mut region = vec![u32::MAX; n];
+    let mut stack = Vec::new();
+    let mut members = Vec::new();
+    for s in 0..n {
+        if region[s] != u32::MAX {
+            continue;
+        }
+        members.clear();
+        region[s] = s as u32;
+        stack.push(s);
+        while let Some(i) = stack.pop() {
+            members.push(i);
+            for &j in &adj[i] {
+                if region[j as usize] == u32::MAX {
+                    region[j as usize] = s as u32;
+                    stack.push(j as usize);
+                }
+            }
+        }
+        if members.len() < min {
+            for &i in &members {
+                cur[i] = if label[i] {
+                    cur[i].min(eta - 0.05)
+                } else {
+                    cur[i].max(eta + 0.05)
+                };
+            }
+        }
+    }
+    cur.extend_from_slice(&m[n..]);
+    cur
+}

@@ -1,0 +1,349 @@
+//! Animation: the body layer and the garment assets driven by a motion through LBS (Eq. 15,
+//! with the dynamic residual as an optional hook), composition at the garment-body junctions,
+//! and camera paths for rendering frames.
+
+pub mod cameras;
+pub mod fixture;
+pub mod output;
+
+use std::ops::Range;
+use std::time::Instant;
+
+use body::{BodyModel, Pose, SkinWeights};
+use glam::Quat;
+use rayon::prelude::*;
+use render::GaussianCloud;
+
+use crate::asset::Avatar;
+use crate::canonical::{CanonicalBody, ShapeJson};
+use crate::compose::{ComposeOptions, Composition};
+use crate::continuity::{initialise_avatar, ContinuityOptions, ContinuityRecord};
+use crate::error::{AvatarError, Result};
+use crate::gaussians::{orthonormal, SH_C0};
+
+pub use cameras::CameraPath;
+
+/// Switches of an [`Animator`] (the ablation variants flip these).
+#[derive(Clone, Copy, Debug, PartialEq, Default)]
+pub struct AnimatorOptions {
+    /// Continuity init for garments whose asset has not had it yet (applied in memory).
+    pub continuity: ContinuityOptions,
+    /// Garment-body composition on/off.
+    pub composition: bool,
+    /// Composition parameters.
+    pub compose: ComposeOptions,
+}
+
+impl AnimatorOptions {
+    /// The full method: continuity init and composition on.
+    pub fn full() -> Self {
+        AnimatorOptions {
+            continuity: ContinuityOptions::ALL,
+            composition: true,
+            compose: ComposeOptions::default(),
+        }
+    }
+}
+
+/// Per-frame residuals of the Garment Dynamic Module (Eq. 12-16) for all garment Gaussians of
+/// the avatar, in layer order (garment 0 first). Empty vectors mean "no residual of that kind".
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct GarmentResidual {
+    /// Canonical position residual lambda_x dx (Eq. 15), metres.
+    pub dx: Vec<[f32; 3]>,
+    /// Added to the opacity logits.
+    pub d_logit_opacity: Vec<f32>,
+    /// Added to the log-scales.
+    pub d_log_scale: Vec<[f32; 3]>,
+    /// Added to the canonical quaternions (wxyz) before normalisation.
+    pub d_rotation: Vec<[f32; 4]>,
+    /// Added to the SH coefficients (already scaled by lambda_SH), `[N * K * 3]`.
+    pub d_sh: Vec<f32>,
+    /// Shading gain g in [g_min, 1] per Gaussian: the rendered colour is scaled by g (Eq. 16).
+    pub shading_gain: Vec<f32>,
+}
+
+/// Wall time of the stages of one frame, milliseconds.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct FrameTimings {
+    /// Residual and composition (canonical displacements before LBS).
+    pub composition_ms: f64,
+    /// Forward kinematics + LBS of centres and frames + rotations.
+    pub lbs_ms: f64,
+    /// Copying scales, opacities and SH (with the residual's refinements) into the frame.
+    pub assemble_ms: f64,
+}
+
+/// An avatar ready to animate: canonical body, all layers concatenated (body first, then the
+/// garments) with continuity-initialised garments and composition-blended junction weights.
+pub struct Animator<'m> {
+    /// The canonical body of the avatar's shape.
+    pub body: CanonicalBody<'m>,
+    /// Options it was built with.
+    pub options: AnimatorOptions,
+    /// Per garment: the continuity record in effect (from the file, or applied here).
+    pub continuity: Vec<Option<ContinuityRecord>>,
+    /// The photo pose theta_0.
+    pub pose0: Pose,
+    /// The photo camera.
+    pub camera: Option<render::Camera>,
+    n_body: usize,
+    garment_ranges: Vec<Range<usize>>,
+    canon: Vec<[f32; 3]>,
+    skin: SkinWeights,
+    template: GaussianCloud,
+    composition: Composition,
+}
+
+impl<'m> Animator<'m> {
+    /// Prepares `avatar` (made for `model`) for animation.
+    pub fn new(model: &'m BodyModel, avatar: &Avatar, opts: &AnimatorOptions) -> Result<Self> {
+        if model.id != avatar.body_model {
+            return Err(AvatarError::Invalid(format!(
+                "avatar made for body model {:?}, animating with {:?}",
+                avatar.body_model, model.id
+            )));
+        }
+        let body = CanonicalBody::new(model, &ShapeJson::to_params(&avatar.shape))?;
+        Self::with_body(body, avatar, opts)
+    }
+
+    /// As [`Animator::new`] with an already built canonical body of the avatar's shape.
+    pub fn with_body(
+        body: CanonicalBody<'m>,
+        avatar: &Avatar,
+        opts: &AnimatorOptions,
+    ) -> Result<Self> {
+        let mut av = avatar.clone();
+        let applied = initialise_avatar(&mut av, &body, &opts.continuity)?;
+        let continuity = av.garments.iter().map(|g| g.continuity.clone()).collect();
+        let _ = applied;
+        let mut all = av.body.clone();
+        let n_body = all.len();
+        let mut garment_ranges = Vec::new();
+        for g in &av.garments {
+            let s = all.len();
+            all.extend(&g.gaussians)?;
+            garment_ranges.push(s..all.len());
+        }
+        let mut canon = all.canonical_means(&body);
+        let nj = body.model.num_joints();
+        let mut skin = all.skin.clone();
+        let composition = if opts.composition && n_body > 0 && all.len() > n_body {
+            let c = Composition::build(&canon[..n_body], &canon[n_body..], &opts.compose);
+            if opts.compose.blend_skin && !c.is_empty() {
+                let garments = all.select(&(n_body..all.len()).collect::<Vec<_>>());
+                let body_g = av.body.clone();
+                let blended = c.blend_skin(&body_g.skin, &garments.skin, nj);
+                let mut merged = blended;
+                let base = merged.joints.len() as u32;
+                merged.joints.extend_from_slice(&garments.skin.joints);
+                merged.weights.extend_from_slice(&garments.skin.weights);
+                merged
+                    .offsets
+                    .extend(garments.skin.offsets.iter().skip(1).map(|o| o + base));
+                skin = merged;
+            }
+            c
+        } else {
+            Composition {
+                offsets: vec![0],
+                ..Default::default()
+            }
+        };
+        canon.shrink_to_fit();
+        let template = GaussianCloud {
+            means: canon.clone(),
+            quats: all
+                .quats
+                .iter()
+                .map(|q| {
+                    let n = q.iter().map(|x| x * x).sum::<f32>().sqrt();
+                    q.map(|x| x / n)
+                })
+                .collect(),
+            log_scales: all.log_scales.clone(),
+            logit_opacities: all.logit_opacities.clone(),
+            sh: all.sh.clone(),
+            sh_degree: all.sh_degree,
+        };
+        Ok(Animator {
+            body,
+            options: *opts,
+            continuity,
+            pose0: av.pose0.clone(),
+            camera: av.camera.clone(),
+            n_body,
+            garment_ranges,
+            canon,
+            skin,
+            template,
+            composition,
+        })
+    }
+
+    /// Total Gaussians.
+    pub fn len(&self) -> usize {
+        self.canon.len()
+    }
+
+    /// True when there are no Gaussians.
+    pub fn is_empty(&self) -> bool {
+        self.canon.is_empty()
+    }
+
+    /// Index range of the body layer in the frame clouds.
+    pub fn body_range(&self) -> Range<usize> {
+        0..self.n_body
+    }
+
+    /// Index ranges of the garments in the frame clouds.
+    pub fn garment_ranges(&self) -> &[Range<usize>] {
+        &self.garment_ranges
+    }
+
+    /// Number of garment Gaussians (the length of a [`GarmentResidual`]'s vectors).
+    pub fn num_garment(&self) -> usize {
+        self.canon.len() - self.n_body
+    }
+
+    /// Canonical centres of all Gaussians (garments after continuity init).
+    pub fn canonical_means(&self) -> &[[f32; 3]] {
+        &self.canon
+    }
+
+    /// The skinning weights used (garments re-queried, junction body rows blended).
+    pub fn skin(&self) -> &SkinWeights {
+        &self.skin
+    }
+
+    /// The composition neighbour lists (empty when composition is off).
+    pub fn composition(&self) -> &Composition {
+        &self.composition
+    }
+
+    /// The canonical avatar (Da-pose) as a cloud.
+    pub fn canonical_cloud(&self) -> &GaussianCloud {
+        &self.template
+    }
+
+    /// The posed avatar at `pose` with the optional dynamic residual.
+    pub fn frame(&self, pose: &Pose, residual: Option<&GarmentResidual>) -> Result<GaussianCloud> {
+        let mut out = self.template.clone();
+        self.frame_into(pose, residual, &mut out)?;
+        Ok(out)
+    }
+
+    /// As [`Animator::frame`] into a reused cloud (allocation-free after the first frame);
+    /// returns the stage timings.
+    pub fn frame_into(
+        &self,
+        pose: &Pose,
+        residual: Option<&GarmentResidual>,
+        out: &mut GaussianCloud,
+    ) -> Result<FrameTimings> {
+        let t0 = Instant::now();
+        let n = self.len();
+        let ng = self.num_garment();
+        if let Some(r) = residual {
+            check_residual(r, ng, self.template.sh_k())?;
+        }
+        let mut canon = std::mem::take(&mut out.means);
+        canon.clear();
+        canon.extend_from_slice(&self.canon);
+        if let Some(r) = residual.filter(|r| !r.dx.is_empty()) {
+            for (m, d) in canon[self.n_body..].iter_mut().zip(&r.dx) {
+                for c in 0..3 {
+                    m[c] += d[c];
+                }
+            }
+            self.composition.apply(&r.dx, &mut canon[..self.n_body])?;
+        }
+        let t1 = Instant::now();
+        let transforms = self.body.transforms_to(pose)?;
+        let mut means = vec![[0.0f32; 3]; n];
+        let mut frames = vec![[0.0f32; 9]; n];
+        body::lbs::skin_points_and_frames(&transforms, &canon, &self.skin, &mut means, &mut frames)
+            .map_err(AvatarError::from)?;
+        out.quats.resize(n, [1.0, 0.0, 0.0, 0.0]);
+        let dq = residual.map(|r| r.d_rotation.as_slice()).unwrap_or(&[]);
+        let nb = self.n_body;
+        out.quats
+            .par_iter_mut()
+            .zip(frames.par_iter())
+            .enumerate()
+            .with_min_len(2048)
+            .for_each(|(i, (q, f))| {
+                let mut q0 = self.template.quats[i];
+                if i >= nb && !dq.is_empty() {
+                    let d = dq[i - nb];
+                    q0 = [q0[0] + d[0], q0[1] + d[1], q0[2] + d[2], q0[3] + d[3]];
+                }
+                let q0 = Quat::from_xyzw(q0[1], q0[2], q0[3], q0[0]).normalize();
+                let qq = (Quat::from_mat3(&orthonormal(f)) * q0).normalize();
+                *q = [qq.w, qq.x, qq.y, qq.z];
+            });
+        out.means = means;
+        let t2 = Instant::now();
+        copy_attributes(&self.template, out, nb, residual);
+        let t3 = Instant::now();
+        Ok(FrameTimings {
+            composition_ms: (t1 - t0).as_secs_f64() * 1e3,
+            lbs_ms: (t2 - t1).as_secs_f64() * 1e3,
+            assemble_ms: (t3 - t2).as_secs_f64() * 1e3,
+        })
+    }
+}
+
+fn check_residual(r: &GarmentResidual, ng: usize, k: usize) -> Result<()> {
+    let lens = [
+        ("dx", r.dx.len(), ng),
+        ("d_logit_opacity", r.d_logit_opacity.len(), ng),
+        ("d_log_scale", r.d_log_scale.len(), ng),
+        ("d_rotation", r.d_rotation.len(), ng),
+        ("d_sh", r.d_sh.len(), ng * k * 3),
+        ("shading_gain", r.shading_gain.len(), ng),
+    ];
+    for (name, got, want) in lens {
+        if got != 0 && got != want {
+            return Err(AvatarError::Invalid(format!(
+                "garment residual {name} has {got} values, the avatar's garments need {want}"
+            )));
+        }
+    }
+    Ok(())
+}
+
+/// Scales, opacities and SH from the template, with the residual's refinements on the garment.
+fn copy_attributes(
+    t: &GaussianCloud,
+    out: &mut GaussianCloud,
+    nb: usize,
+    residual: Option<&GarmentResidual>,
+) {
+    out.sh_degree = t.sh_degree;
+    out.log_scales.clone_from(&t.log_scales);
+    out.logit_opacities.clone_from(&t.logit_opacities);
+    out.sh.clone_from(&t.sh);
+    let Some(r) = residual else { return };
+    for (s, d) in out.log_scales[nb..].iter_mut().zip(&r.d_log_scale) {
+        for c in 0..3 {
+            s[c] += d[c];
+        }
+    }
+    for (o, d) in out.logit_opacities[nb..].iter_mut().zip(&r.d_logit_opacity) {
+        *o += d;
+    }
+    let k3 = t.sh_k() * 3;
+    for (s, d) in out.sh[nb * k3..].iter_mut().zip(&r.d_sh) {
+        *s += d;
+    }
+    for (i, &g) in r.shading_gain.iter().enumerate() {
+        let s = &mut out.sh[(nb + i) * k3..(nb + i + 1) * k3];
+        // colour = g (SH + 0.5): every coefficient scaled, the DC also shifted.
+        s.iter_mut().for_each(|x| *x *= g);
+        for x in &mut s[..3] {
+            *x += (g - 1.0) * 0.5 / SH_C0;
+        }
+    }
+}

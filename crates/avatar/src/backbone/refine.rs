@@ -1,0 +1,302 @@
+//! `--refine N`: N steps of photometric optimisation of a static avatar against its photo with
+//! the differentiable rasterizer. Adam on the base colour (SH DC), the opacity, the log-scales
+//! and the offset length along the canonical normal; the loss is L1 inside the person mask plus
+//! a small L2 term pulling the rendered alpha to the mask. Posing goes through the fixed LBS
+//! transforms of theta_0: the posed centre is `A_i x_i + b_i` with the blended 3x3 frame `A_i`,
+//! so the offset gradient is `dL/dmean . (A_i n_i)`. Deterministic (the rasterizer's backward
+//! reduces in a fixed order; everything here is sequential or per-Gaussian).
+
+use glam::{Mat3, Vec3};
+use rayon::prelude::*;
+
+use super::StaticInput;
+use crate::canonical::CanonicalBody;
+use crate::error::{AvatarError, Result};
+use crate::gaussians::AvatarGaussians;
+use crate::imaging::rgb_to_f32;
+
+/// Settings of the refinement.
+#[derive(Clone, Debug, PartialEq)]
+pub struct RefineOptions {
+    /// Number of Adam steps.
+    pub steps: usize,
+    /// Learning rate of the SH DC coefficients.
+    pub lr_colour: f32,
+    /// Learning rate of the logit opacities.
+    pub lr_opacity: f32,
+    /// Learning rate of the log-scales.
+    pub lr_scale: f32,
+    /// Learning rate of the offset length along the normal (metres).
+    pub lr_offset: f32,
+    /// Weight of the alpha-vs-mask L2 term.
+    pub alpha_weight: f32,
+    /// Offset lengths are kept in `[min, max]` metres.
+    pub offset_range: [f32; 2],
+    /// Log-scales are kept at most this.
+    pub max_log_scale: f32,
+    /// Render background; `None`: the photo's mean colour outside the person mask.
+    pub background: Option<[f32; 3]>,
+    /// Photos with more pixels are refined at an integer box-downscaled resolution with at
+    /// most this many pixels (0: always full resolution).
+    pub max_pixels: usize,
+}
+
+impl Default for RefineOptions {
+    fn default() -> Self {
+        RefineOptions {
+            steps: 0,
+            lr_colour: 0.02,
+            lr_opacity: 0.05,
+            lr_scale: 0.005,
+            lr_offset: 2e-4,
+            alpha_weight: 0.2,
+            offset_range: [-0.01, 0.2],
+            max_log_scale: (0.05f32).ln(),
+            background: None,
+            max_pixels: 400_000,
+        }
+    }
+}
+
+/// One Adam state over a flat parameter vector.
+struct Adam {
+    m: Vec<f32>,
+    v: Vec<f32>,
+    lr: f32,
+}
+
+impl Adam {
+    fn new(n: usize, lr: f32) -> Self {
+        Adam {
+            m: vec![0.0; n],
+            v: vec![0.0; n],
+            lr,
+        }
+    }
+
+    /// One step at time `t` (1-based).
+    fn step(&mut self, x: &mut [f32], g: &[f32], t: usize) {
+        const B1: f32 = 0.9;
+        const B2: f32 = 0.999;
+        let c1 = 1.0 - B1.powi(t as i32);
+        let c2 = 1.0 - B2.powi(t as i32);
+        let lr = self.lr;
+        x.par_iter_mut()
+            .zip(self.m.par_iter_mut())
+            .zip(self.v.par_iter_mut())
+            .zip(g.par_iter())
+            .with_min_len(4096)
+            .for_each(|(((x, m), v), &g)| {
+                *m = B1 * *m + (1.0 - B1) * g;
+                *v = B2 * *v + (1.0 - B2) * g * g;
+                *x -= lr * (*m / c1) / ((*v / c2).sqrt() + 1e-15);
+            });
+    }
+}
+
+/// Result of a refinement.
+#[derive(Clone, Debug, Default)]
+pub struct RefineReport {
+    /// PSNR inside the person mask before step k (k = 0..steps) and after the last one.
+    pub psnr: Vec<f32>,
+    /// Loss before each step.
+    pub loss: Vec<f32>,
+    /// Seconds in all.
+    pub seconds: f64,
+}
+
+/// Refines `g` in place against the photo of `input` (posed by `input.pose0` on `body`).
+pub fn refine(
+    body: &CanonicalBody,
+    g: &mut AvatarGaussians,
+    input: &StaticInput,
+    opts: &RefineOptions,
+) -> Result<RefineReport> {
+    let t0 = std::time::Instant::now();
+    super::projective::check_input(input)?;
+    let n = g.len();
+    let mut report = RefineReport::default();
+    if opts.steps == 0 || n == 0 {
+        return Ok(report);
+    }
+    let (w0, h0) = (input.camera.width as usize, input.camera.height as usize);
+    let f = if opts.max_pixels > 0 && w0 * h0 > opts.max_pixels {
+        ((w0 * h0) as f64 / opts.max_pixels as f64).sqrt().ceil() as usize
+    } else {
+        1
+    };
+    let (photo, soft, cam_small) =
+        downscale(&rgb_to_f32(input.photo), input.person_mask, input.camera, f);
+    let cam = &cam_small;
+    let (w, h) = (cam.width as usize, cam.height as usize);
+    let mask: Vec<bool> = soft.iter().map(|&m| m >= 0.5).collect();
+    let n_mask = mask.iter().filter(|&&m| m).count();
+    if n_mask == 0 {
+        return Err(AvatarError::Invalid(
+            "refine: the person mask is empty".into(),
+        ));
+    }
+
+    // Fixed posing: posed centre of the current state and d(posed)/d(offset length).
+    let transforms = body.transforms_to(input.pose0)?;
+    let (mut cloud, _) = g.posed_cloud(body, &transforms)?;
+    let canon = g.canonical_means(body);
+    let mut frames = vec![[0.0f32; 9]; n];
+    let mut posed0 = vec![[0.0f32; 3]; n];
+    body::lbs::skin_points_and_frames(&transforms, &canon, &g.skin, &mut posed0, &mut frames)?;
+    let normals: Vec<Vec3> = (0..n)
+        .into_par_iter()
+        .with_min_len(2048)
+        .map(|i| Vec3::from(body.normal(&g.anchor(i))))
+        .collect();
+    let dirs: Vec<Vec3> = frames
+        .par_iter()
+        .zip(&normals)
+        .with_min_len(2048)
+        .map(|(f, nrm)| Mat3::from_cols_array(f).transpose() * *nrm)
+        .collect();
+    let len0: Vec<f32> = g
+        .offsets
+        .iter()
+        .zip(&normals)
+        .map(|(d, nrm)| Vec3::from(*d).dot(*nrm))
+        .collect();
+    // Any tangential part of the offsets is kept as it is.
+    let tangential: Vec<Vec3> = g
+        .offsets
+        .iter()
+        .zip(&normals)
+        .zip(&len0)
+        .map(|((d, nrm), l)| Vec3::from(*d) - *nrm * *l)
+        .collect();
+
+    let k3 = g.sh_k() * 3;
+    let mut dc: Vec<f32> = (0..n)
+        .flat_map(|i| [g.sh[i * k3], g.sh[i * k3 + 1], g.sh[i * k3 + 2]])
+        .collect();
+    let mut op = g.logit_opacities.clone();
+    let mut sc: Vec<f32> = g.log_scales.iter().flatten().copied().collect();
+    let mut len = len0.clone();
+    let mut a_dc = Adam::new(3 * n, opts.lr_colour);
+    let mut a_op = Adam::new(n, opts.lr_opacity);
+    let mut a_sc = Adam::new(3 * n, opts.lr_scale);
+    let mut a_len = Adam::new(n, opts.lr_offset);
+    let ro = render::RenderOptions {
+        background: opts
+            .background
+            .unwrap_or_else(|| crate::debug::mean_background(input.photo, input.person_mask)),
+        ..Default::default()
+    };
+    let inv = 1.0 / (3.0 * n_mask as f32);
+    let inv_a = opts.alpha_weight / (w * h) as f32;
+    let mut g_dc = vec![0.0f32; 3 * n];
+    let mut g_sc = vec![0.0f32; 3 * n];
+    let mut g_len = vec![0.0f32; n];
+    for t in 0..=opts.steps {
+        // Write the parameters into the posed cloud.
+        for i in 0..n {
+            let s = &mut cloud.sh[i * k3..i * k3 + 3];
+            s.copy_from_slice(&dc[i * 3..i * 3 + 3]);
+            cloud.log_scales[i] = [sc[i * 3], sc[i * 3 + 1], sc[i * 3 + 2]];
+            let p = Vec3::from(posed0[i]) + dirs[i] * (len[i] - len0[i]);
+            cloud.means[i] = p.to_array();
+        }
+        cloud.logit_opacities.copy_from_slice(&op);
+        let out = render::render(&cloud, cam, &ro)?;
+        let rgb = &out.rgb.data;
+        let alpha = &out.alpha.data;
+        let mut dl_rgb = vec![0.0f32; w * h * 3];
+        let mut dl_a = vec![0.0f32; w * h];
+        let (mut l1, mut la, mut se) = (0.0f64, 0.0f64, 0.0f64);
+        for p in 0..w * h {
+            let target = mask[p] as u8 as f32;
+            let da = alpha[p] - target;
+            la += (da * da) as f64;
+            dl_a[p] = 2.0 * inv_a * da;
+            if mask[p] {
+                for c in 0..3 {
+                    let d = rgb[p * 3 + c] - photo[p * 3 + c];
+                    l1 += d.abs() as f64;
+                    se += (d * d) as f64;
+                    dl_rgb[p * 3 + c] = inv * d.signum();
+                }
+            }
+        }
+        let mse = se / (3 * n_mask) as f64;
+        report
+            .psnr
+            .push((10.0 * (1.0 / mse.max(1e-12)).log10()) as f32);
+        report
+            .loss
+            .push((l1 * inv as f64 + la * inv_a as f64) as f32);
+        if t == opts.steps {
+            break;
+        }
+        let gr = render::backward(&cloud, cam, &out.state, &dl_rgb, &dl_a)?;
+        for i in 0..n {
+            g_dc[i * 3..i * 3 + 3].copy_from_slice(&gr.sh[i * k3..i * k3 + 3]);
+            g_sc[i * 3..i * 3 + 3].copy_from_slice(&gr.log_scales[i]);
+            g_len[i] = Vec3::from(gr.means[i]).dot(dirs[i]);
+        }
+        let step = t + 1;
+        a_dc.step(&mut dc, &g_dc, step);
+        a_op.step(&mut op, &gr.logit_opacities, step);
+        a_sc.step(&mut sc, &g_sc, step);
+        a_len.step(&mut len, &g_len, step);
+        sc.iter_mut().for_each(|s| *s = s.min(opts.max_log_scale));
+        op.iter_mut().for_each(|o| *o = o.clamp(-8.0, 8.0));
+        len.iter_mut()
+            .for_each(|l| *l = l.clamp(opts.offset_range[0], opts.offset_range[1]));
+    }
+    for i in 0..n {
+        g.sh[i * k3..i * k3 + 3].copy_from_slice(&dc[i * 3..i * 3 + 3]);
+        g.log_scales[i] = [sc[i * 3], sc[i * 3 + 1], sc[i * 3 + 2]];
+        g.offsets[i] = (tangential[i] + normals[i] * len[i]).to_array();
+    }
+    g.logit_opacities.copy_from_slice(&op);
+    report.seconds = t0.elapsed().as_secs_f64();
+    Ok(report)
+}
+
+/// Box-downscales photo `[h*w*3]` and mask by the integer factor `f` (edge pixels dropped)
+/// and scales the camera to match: pixel (i', j') covers source pixels [f i', f i' + f).
+pub fn downscale(
+    photo: &[f32],
+    mask: &[f32],
+    cam: &render::Camera,
+    f: usize,
+) -> (Vec<f32>, Vec<f32>, render::Camera) {
+    if f <= 1 {
+        return (photo.to_vec(), mask.to_vec(), cam.clone());
+    }
+    let (w, h) = (cam.width as usize, cam.height as usize);
+    let (ws, hs) = ((w / f).max(1), (h / f).max(1));
+    let mut p = vec![0.0f32; ws * hs * 3];
+    let mut m = vec![0.0f32; ws * hs];
+    let inv = 1.0 / (f * f) as f32;
+    for i in 0..hs {
+        for j in 0..ws {
+            let o = i * ws + j;
+            for y in i * f..((i + 1) * f).min(h) {
+                for x in j * f..((j + 1) * f).min(w) {
+                    let k = y * w + x;
+                    m[o] += mask[k] * inv;
+                    for c in 0..3 {
+                        p[o * 3 + c] += photo[k * 3 + c] * inv;
+                    }
+                }
+            }
+        }
+    }
+    let s = 1.0 / f as f32;
+    let c = render::Camera {
+        width: ws as u32,
+        height: hs as u32,
+        fx: cam.fx * s,
+        fy: cam.fy * s,
+        cx: cam.cx * s,
+        cy: cam.cy * s,
+        viewmat: cam.viewmat,
+    };
+    (p, m, c)
+}

@@ -1,0 +1,173 @@
+//! Garment continuity initialisation (paper Eq. 6-9), applied once when a garment asset is
+//! built: for skirt-like garments, seam closing moves inner-thigh garment Gaussians toward the
+//! canonical mid-plane ([`seam`]) and the skinning weights of every garment Gaussian are
+//! re-queried from the diffused skinning field at 13 samples over its extent ([`requery`]).
+//! Non-skirt-like garments keep their positions and weights. Which steps ran is recorded in the
+//! asset ([`ContinuityRecord`], stored in the file header), so ablations can switch them off.
+
+pub mod requery;
+pub mod seam;
+
+use body::skinning_field::{cache_dir, field_for_body, FieldOptions, SkinningField};
+use serde::{Deserialize, Serialize};
+
+use crate::asset::{Avatar, GarmentAsset};
+use crate::canonical::CanonicalBody;
+use crate::error::{AvatarError, Result};
+
+pub use requery::requery_weights;
+pub use seam::{close_seam, SeamGeometry};
+
+/// Which continuity steps to run (ablation switches; both on by default).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+pub struct ContinuityOptions {
+    /// Seam closing (Eq. 6-7) for skirt-like garments.
+    pub seam_closing: bool,
+    /// Skinning re-query from the diffused field (Eq. 9) for skirt-like garments.
+    pub skin_requery: bool,
+}
+
+impl ContinuityOptions {
+    /// Both steps (the paper's method).
+    pub const ALL: ContinuityOptions = ContinuityOptions {
+        seam_closing: true,
+        skin_requery: true,
+    };
+    /// Neither step ("w/o continuity init").
+    pub const NONE: ContinuityOptions = ContinuityOptions {
+        seam_closing: false,
+        skin_requery: false,
+    };
+}
+
+impl Default for ContinuityOptions {
+    fn default() -> Self {
+        Self::ALL
+    }
+}
+
+/// What the continuity initialisation did to one garment (stored in the asset header).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct ContinuityRecord {
+    /// The switches it ran with.
+    pub options: ContinuityOptions,
+    /// Whether the garment was skirt-like (tau) when it ran.
+    pub skirt_like: bool,
+    /// Seam closing was applied (skirt-like and switched on).
+    pub seam_closed: bool,
+    /// Skinning weights were re-queried (skirt-like and switched on).
+    pub skin_requeried: bool,
+    /// Garment Gaussians that seam closing moved (gamma > 0).
+    pub moved: usize,
+    /// Largest seam-closing displacement in metres.
+    pub max_shift: f32,
+}
+
+/// The diffused skinning field of `body`'s shape in the Da-pose, from the on-disk cache
+/// (`body::skinning_field::cache_dir()`) when present, else built and cached.
+pub fn skinning_field(body: &CanonicalBody) -> Result<SkinningField> {
+    let dir = cache_dir();
+    let (field, _) = field_for_body(
+        body.model,
+        &body.shape,
+        &FieldOptions::default(),
+        Some(&dir),
+    )
+    .map_err(AvatarError::from)?;
+    Ok(field)
+}
+
+/// Applies the continuity initialisation to one garment in place: moves its canonical centres
+/// (stored as offsets from the unchanged anchors) and replaces its skinning weights, as `opts`
+/// and its description tau say; records what ran in `garment.continuity` and returns it.
+/// `field` is needed only when re-query runs (skirt-like and switched on); pass `None` to have
+/// it loaded from the cache. Errors when the garment was already initialised.
+pub fn initialise_garment(
+    body: &CanonicalBody,
+    garment: &mut GarmentAsset,
+    field: Option<&SkinningField>,
+    opts: &ContinuityOptions,
+) -> Result<ContinuityRecord> {
+    if garment.continuity.is_some() {
+        return Err(AvatarError::Invalid(format!(
+            "garment {}: the continuity initialisation has already been applied",
+            garment.name
+        )));
+    }
+    let skirt_like = garment.description.skirt_like;
+    let g = &mut garment.gaussians;
+    let mut rec = ContinuityRecord {
+        options: *opts,
+        skirt_like,
+        seam_closed: false,
+        skin_requeried: false,
+        moved: 0,
+        max_shift: 0.0,
+    };
+    if !skirt_like || g.is_empty() {
+        garment.continuity = Some(rec.clone());
+        return Ok(rec);
+    }
+    let means = g.canonical_means(body);
+    let closed = if opts.seam_closing {
+        let geom = SeamGeometry::new(body, &means);
+        let closed = close_seam(&geom, &means);
+        for ((o, a), b) in g.offsets.iter_mut().zip(&means).zip(&closed) {
+            let d = [b[0] - a[0], b[1] - a[1], b[2] - a[2]];
+            let len = (d[0] * d[0] + d[1] * d[1] + d[2] * d[2]).sqrt();
+            if len > 0.0 {
+                rec.moved += 1;
+                rec.max_shift = rec.max_shift.max(len);
+            }
+            for c in 0..3 {
+                o[c] += d[c];
+            }
+        }
+        rec.seam_closed = true;
+        closed
+    } else {
+        means
+    };
+    if opts.skin_requery {
+        let owned;
+        let field = match field {
+            Some(f) => f,
+            None => {
+                owned = skinning_field(body)?;
+                &owned
+            }
+        };
+        g.skin = requery_weights(field, &closed, &g.quats, &g.log_scales)?;
+        rec.skin_requeried = true;
+    }
+    garment.continuity = Some(rec.clone());
+    Ok(rec)
+}
+
+/// [`initialise_garment`] for every garment of `avatar` not yet initialised (the field is loaded
+/// once, only when needed). Returns one record per garment, `None` for those left alone.
+pub fn initialise_avatar(
+    avatar: &mut Avatar,
+    body: &CanonicalBody,
+    opts: &ContinuityOptions,
+) -> Result<Vec<Option<ContinuityRecord>>> {
+    let need_field = opts.skin_requery
+        && avatar
+            .garments
+            .iter()
+            .any(|g| g.continuity.is_none() && g.description.skirt_like && !g.gaussians.is_empty());
+    let field = if need_field {
+        Some(skinning_field(body)?)
+    } else {
+        None
+    };
+    let mut out = Vec::new();
+    for g in &mut avatar.garments {
+        if g.continuity.is_some() {
+            out.push(None);
+        } else {
+            out.push(Some(initialise_garment(body, g, field.as_ref(), opts)?));
+        }
+    }
+    Ok(out)
+}

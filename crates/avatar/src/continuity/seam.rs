@@ -1,0 +1,154 @@
+//! Seam closing (Eq. 6-7): x~ = x + gamma (Pi_mid(x) - x) with Pi_mid the projection onto the
+//! canonical mid-plane x = 0 (the body is mirror-symmetric), for inner-thigh garment Gaussians.
+//!
+//! Geometry: in the Da-pose the legs are spread by +/-pi/9, so below the crotch each leg's
+//! garment Gaussians sit on a tube around the leg's centre line c(y) (hip -> knee -> ankle
+//! joints). Inner-thigh Gaussians are those between that centre line and the mid-plane. At each
+//! height the leg's inner surface i(y) is measured on the mesh; |x| in [i, c] is mapped linearly
+//! onto [0.015 c, c] and [0, i] (Gaussians the backbone already put in the gap) onto [0, 0.015 c],
+//! so the inner surface lands next to the mid-plane, the centre line stays, and the map is
+//! monotone (no folding). That is gamma = 1 - target / |x|,
+//! 1 at the seam and falling to 0 at the leg's centre line, times a smooth ramp that is 0 above
+//! the crotch and 1 a few centimetres below it.
+
+use crate::canonical::CanonicalBody;
+
+/// SMPL-X joint indices used here (left = +x).
+const LEG_JOINTS: [[usize; 3]; 2] = [[1, 4, 7], [2, 5, 8]];
+/// Height bin for the inner-extent profile (m).
+const BIN: f32 = 0.02;
+/// Vertical ramp below the crotch (m).
+const RAMP: f32 = 0.04;
+/// Where the leg's inner surface lands, as a fraction of the centre line's |x|.
+const EPS: f32 = 0.015;
+
+/// The seam geometry of one body and garment.
+#[derive(Clone, Debug, PartialEq)]
+pub struct SeamGeometry {
+    /// Crotch height: the lowest Da-pose vertex on the mid-plane (m).
+    pub crotch_y: f32,
+    /// Hip, knee, ankle joint positions of the left (+x) and right leg, Da-pose.
+    pub legs: [[[f32; 3]; 3]; 2],
+    /// Lowest height of the profile bins.
+    pub y0: f32,
+    /// Inner surface |x| of each leg per height bin (Da-pose mesh; infinite where none).
+    pub inner: [Vec<f32>; 2],
+}
+
+fn smoothstep(t: f32) -> f32 {
+    let t = t.clamp(0.0, 1.0);
+    t * t * (3.0 - 2.0 * t)
+}
+
+impl SeamGeometry {
+    /// Measures the seam geometry of `body` (`means`, the garment centres, are not needed by
+    /// the current construction but kept for garment-aware variants).
+    pub fn new(body: &CanonicalBody, means: &[[f32; 3]]) -> SeamGeometry {
+        let verts = &body.da.vertices;
+        let joints = &body.da.kinematics.joints;
+        let legs = LEG_JOINTS.map(|js| js.map(|j| joints[j]));
+        let hip_y = 0.5 * (legs[0][0][1] + legs[1][0][1]);
+        let half_gap = 0.25 * (legs[0][0][0] - legs[1][0][0]).abs().max(0.02);
+        // Only vertices the faces use (the model may carry helper vertices).
+        let crotch_y = body
+            .model
+            .faces
+            .iter()
+            .flatten()
+            .map(|&k| verts[k as usize])
+            .filter(|v| v[0].abs() < half_gap.min(0.015) && v[1] < hip_y + 0.05)
+            .map(|v| v[1])
+            .fold(f32::INFINITY, f32::min);
+        let crotch_y = if crotch_y.is_finite() {
+            crotch_y
+        } else {
+            hip_y - 0.08
+        };
+        let y0 = legs[0][2][1].min(legs[1][2][1]) - 0.1;
+        let nb = (((crotch_y - y0) / BIN).ceil().max(1.0)) as usize;
+        let mut g = SeamGeometry {
+            crotch_y,
+            legs,
+            y0,
+            inner: [vec![f32::INFINITY; nb], vec![f32::INFINITY; nb]],
+        };
+        // Inner surface of each leg per height: the smallest |x| of the leg's mesh vertices.
+        for f in &body.model.faces {
+            for &k in f {
+                let p = verts[k as usize];
+                if p[1] >= crotch_y || p[1] < y0 || p[0] == 0.0 {
+                    continue;
+                }
+                let side = if p[0] > 0.0 { 0 } else { 1 };
+                let b = (((p[1] - y0) / BIN) as usize).min(nb - 1);
+                if p[0].abs() < g.centre_x(side, p[1]) {
+                    g.inner[side][b] = g.inner[side][b].min(p[0].abs());
+                }
+            }
+        }
+        let _ = means;
+        g
+    }
+
+    /// |x| of the leg centre line on `side` (0 left, 1 right) at height `y`.
+    pub fn centre_x(&self, side: usize, y: f32) -> f32 {
+        let [h, k, a] = self.legs[side];
+        let seg = |p: [f32; 3], q: [f32; 3]| {
+            let t = if (q[1] - p[1]).abs() > 1e-6 {
+                ((y - p[1]) / (q[1] - p[1])).clamp(0.0, 1.0)
+            } else {
+                0.0
+            };
+            (p[0] + t * (q[0] - p[0])).abs()
+        };
+        if y >= k[1] {
+            seg(h, k)
+        } else {
+            seg(k, a)
+        }
+    }
+
+    /// Inner extent of the garment on `side` at height `y` (infinite where none was seen).
+    pub fn inner_x(&self, side: usize, y: f32) -> f32 {
+        let nb = self.inner[side].len();
+        if y < self.y0 || nb == 0 {
+            return f32::INFINITY;
+        }
+        self.inner[side][(((y - self.y0) / BIN) as usize).min(nb - 1)]
+    }
+
+    /// gamma of Eq. 6 for a garment Gaussian at `p` (0 for everything but inner-thigh ones).
+    pub fn gamma(&self, p: [f32; 3]) -> f32 {
+        let ramp = smoothstep((self.crotch_y - p[1]) / RAMP);
+        if ramp <= 0.0 || p[1] < self.y0 {
+            return 0.0;
+        }
+        let side = if p[0] >= 0.0 { 0 } else { 1 };
+        let ax = p[0].abs();
+        let c = self.centre_x(side, p[1]);
+        let i = self.inner_x(side, p[1]).min(0.95 * c);
+        if !(ax < c) || !i.is_finite() || ax <= 0.0 {
+            return 0.0;
+        }
+        // [i, c] -> [EPS c, c] and [0, i] -> [0, EPS c], both linear: monotone, continuous.
+        let target = if ax >= i {
+            c * (EPS + (1.0 - EPS) * (ax - i) / (c - i))
+        } else {
+            EPS * c * ax / i.max(1e-6)
+        };
+        let g = (1.0 - target / ax).clamp(0.0, 1.0);
+        ramp * g
+    }
+}
+
+/// Eq. 6 over all garment centres: the closed centres x~ (others unchanged).
+pub fn close_seam(geom: &SeamGeometry, means: &[[f32; 3]]) -> Vec<[f32; 3]> {
+    means
+        .iter()
+        .map(|&p| {
+            let g = geom.gamma(p);
+            // Pi_mid(p) = (0, y, z).
+            [p[0] - g * p[0], p[1], p[2]]
+        })
+        .collect()
+}

@@ -1,0 +1,217 @@
+//! 3D virtual try-on: the target avatar's garment Gaussians are removed and a source garment is
+//! inserted through the shared canonical anchors. The anchors (face + barycentrics on the one
+//! body template) are re-evaluated on the target's canonical body, so the garment follows the
+//! target's shape; each offset and rotation is carried from the source's local surface frame
+//! into the target's, so offsets stand off along the target's normals. The garment keeps its
+//! appearance, skinning, z_i and dynamic-module reference; the target keeps its body layer,
+//! theta_0 and camera. Body surface the removed garment covered and the new one does not is
+//! filled ([`fill`]).
+
+pub mod fill;
+
+use body::BodyModel;
+use glam::{Mat3, Quat, Vec3};
+
+use crate::asset::{Avatar, GarmentAsset};
+use crate::canonical::{CanonicalBody, ShapeJson};
+use crate::error::{AvatarError, Result};
+use crate::gaussians::AvatarGaussians;
+use crate::grid::PointGrid;
+pub use fill::FillColour;
+
+/// Options of a try-on.
+#[derive(Clone, Debug, PartialEq)]
+pub struct TryOnOptions {
+    /// Colour of exposed body surface.
+    pub fill: FillColour,
+    /// Names of the target's garment layers to remove (None: all of them).
+    pub remove: Option<Vec<String>>,
+    /// A removed-garment point counts as covered when a new-garment anchor lies this close
+    /// (metres, canonical target body).
+    pub cover_radius: f32,
+}
+
+impl Default for TryOnOptions {
+    fn default() -> Self {
+        TryOnOptions {
+            fill: FillColour::Skin,
+            remove: None,
+            cover_radius: 0.03,
+        }
+    }
+}
+
+/// What a try-on did.
+#[derive(Clone, Debug, PartialEq)]
+pub struct TryOnReport {
+    /// Garment layers removed from the target.
+    pub removed_layers: Vec<String>,
+    /// Their Gaussians.
+    pub removed_gaussians: usize,
+    /// Removed Gaussians turned into body fill (exposed surface).
+    pub filled: usize,
+    /// The fill colour used.
+    pub fill_colour: [f32; 3],
+    /// Gaussians of the inserted garment.
+    pub inserted: usize,
+}
+
+/// The garment `g` made on `src`'s shape, carried onto `dst`'s shape: same anchors, offsets and
+/// rotations moved from the source's face frame to the target's.
+pub fn retarget_garment(
+    g: &AvatarGaussians,
+    src: &CanonicalBody,
+    dst: &CanonicalBody,
+) -> AvatarGaussians {
+    let mut out = g.clone();
+    for i in 0..g.len() {
+        let f = g.anchor_face[i];
+        let (fs, fd) = (src.face_frame(f), dst.face_frame(f));
+        let r: Mat3 = fd * fs.transpose();
+        let o = r * Vec3::from(g.offsets[i]);
+        out.offsets[i] = o.to_array();
+        let q = g.quats[i];
+        let q0 = Quat::from_xyzw(q[1], q[2], q[3], q[0]).normalize();
+        let qq = (Quat::from_mat3(&r) * q0).normalize();
+        out.quats[i] = [qq.w, qq.x, qq.y, qq.z];
+    }
+    out
+}
+
+/// Dresses `target` in `garment` (made on a body of shape `garment_shape`, same body model).
+/// Errors when the avatar was made for another body model or the garment is empty.
+pub fn try_on(
+    model: &BodyModel,
+    target: &Avatar,
+    garment: &GarmentAsset,
+    garment_shape: &ShapeJson,
+    opts: &TryOnOptions,
+) -> Result<(Avatar, TryOnReport)> {
+    if target.body_model != model.id {
+        return Err(AvatarError::Invalid(format!(
+            "try-on: the target avatar is for body model {:?}, the loaded model is {:?}",
+            target.body_model, model.id
+        )));
+    }
+    if garment.gaussians.is_empty() {
+        return Err(AvatarError::Invalid(format!(
+            "try-on: garment {:?} has no Gaussians",
+            garment.name
+        )));
+    }
+    if !(opts.cover_radius > 0.0) {
+        return Err(AvatarError::Invalid(
+            "try-on: cover radius must be positive".into(),
+        ));
+    }
+    let src = CanonicalBody::new(model, &garment_shape.to_params())?;
+    let dst = CanonicalBody::new(model, &target.shape.to_params())?;
+    let mut new_g = retarget_garment(&garment.gaussians, &src, &dst);
+    // Weights that came from the source's diffused field are re-queried from the target's.
+    if garment
+        .continuity
+        .as_ref()
+        .is_some_and(|r| r.skin_requeried)
+    {
+        let field = crate::continuity::skinning_field(&dst)?;
+        let means = new_g.canonical_means(&dst);
+        new_g.skin =
+            crate::continuity::requery_weights(&field, &means, &new_g.quats, &new_g.log_scales)?;
+    }
+
+    let (removed, kept): (Vec<&GarmentAsset>, Vec<&GarmentAsset>) =
+        target.garments.iter().partition(|g| match &opts.remove {
+            None => true,
+            Some(names) => names.contains(&g.name),
+        });
+    if let Some(names) = &opts.remove {
+        for n in names {
+            if !removed.iter().any(|g| &g.name == n) {
+                return Err(AvatarError::Invalid(format!(
+                    "try-on: the target has no garment layer {n:?}"
+                )));
+            }
+        }
+    }
+    let fill_colour = match opts.fill {
+        FillColour::Fixed(c) => c,
+        FillColour::Skin => fill::skin_colour(&dst, &target.body).unwrap_or(fill::DEFAULT_SKIN),
+    };
+
+    // Exposed: removed-garment Gaussians whose anchor has no new-garment anchor nearby.
+    let new_anchors = new_g.anchors(&dst);
+    let grid = PointGrid::new(&new_anchors, opts.cover_radius, |_| true);
+    let r2 = opts.cover_radius * opts.cover_radius;
+    let mut body = target.body.clone();
+    let mut removed_n = 0;
+    let mut filled = 0;
+    for g in &removed {
+        removed_n += g.gaussians.len();
+        let anchors = g.gaussians.anchors(&dst);
+        let exposed: Vec<usize> = (0..g.gaussians.len())
+            .filter(|&i| {
+                grid.nearest(&new_anchors, anchors[i], 1, |_| true)
+                    .is_none_or(|(_, d)| d > r2)
+            })
+            .collect();
+        filled += exposed.len();
+        let mut fill_g = fill::to_body_fill(&dst, &g.gaussians.select(&exposed), fill_colour);
+        // The body layer's SH degree and z_i size rule.
+        fill_g = match_layout(fill_g, body.sh_degree, body.feature_dim);
+        body.extend(&fill_g)?;
+    }
+
+    let mut name = garment.name.clone();
+    let taken: Vec<&str> = kept.iter().map(|g| g.name.as_str()).collect();
+    let mut k = 0;
+    while taken.contains(&name.as_str()) || name == "body" {
+        name = format!("garment{k}");
+        k += 1;
+    }
+    let mut garments: Vec<GarmentAsset> = kept.into_iter().cloned().collect();
+    garments.push(GarmentAsset {
+        name,
+        gaussians: new_g,
+        description: garment.description.clone(),
+        dynamics: garment.dynamics.clone(),
+        continuity: garment.continuity.clone(),
+    });
+    let report = TryOnReport {
+        removed_layers: removed.iter().map(|g| g.name.clone()).collect(),
+        removed_gaussians: removed_n,
+        filled,
+        fill_colour,
+        inserted: garment.gaussians.len(),
+    };
+    Ok((
+        Avatar {
+            body_model: target.body_model.clone(),
+            shape: target.shape.clone(),
+            pose0: target.pose0.clone(),
+            camera: target.camera.clone(),
+            body,
+            garments,
+        },
+        report,
+    ))
+}
+
+/// `g` with SH degree `deg` (bands added as zero or dropped) and z_i of size `dim` (zeros).
+pub fn match_layout(mut g: AvatarGaussians, deg: u32, dim: usize) -> AvatarGaussians {
+    if g.sh_degree != deg {
+        let (k_old, k_new) = (g.sh_k(), ((deg + 1) * (deg + 1)) as usize);
+        let mut sh = vec![0.0f32; g.len() * k_new * 3];
+        for i in 0..g.len() {
+            let k = k_old.min(k_new) * 3;
+            sh[i * k_new * 3..i * k_new * 3 + k]
+                .copy_from_slice(&g.sh[i * k_old * 3..i * k_old * 3 + k]);
+        }
+        g.sh = sh;
+        g.sh_degree = deg;
+    }
+    if g.feature_dim != dim {
+        g.features = vec![0.0; g.len() * dim];
+        g.feature_dim = dim;
+    }
+    g
+}

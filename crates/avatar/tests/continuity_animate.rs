@@ -1,0 +1,168 @@
+//! Continuity init (seam closing, skin re-query), composition and the animator.
+
+use avatar::animate::fixture::skirt_avatar;
+use avatar::continuity::{initialise_garment, skinning_field, ContinuityOptions, SeamGeometry};
+use avatar::{Animator, AnimatorOptions, CanonicalBody, GarmentResidual};
+use body::motion::resolve_motion;
+use body::ShapeParams;
+
+const N: usize = 12_000;
+
+#[test]
+fn seam_closing_moves_only_inner_thigh_gaussians_of_skirts() {
+    let model = body::builtin::builtin().unwrap();
+    let body = CanonicalBody::new(model, &ShapeParams::Neutral).unwrap();
+    let av = skirt_avatar(model, N, true).unwrap();
+    let before = av.garments[0].gaussians.canonical_means(&body);
+    let geom = SeamGeometry::new(&body, &before);
+    let mut g = av.garments[0].clone();
+    let opts = ContinuityOptions {
+        seam_closing: true,
+        skin_requery: false,
+    };
+    let rec = initialise_garment(&body, &mut g, None, &opts).unwrap();
+    assert!(rec.seam_closed && !rec.skin_requeried);
+    let after = g.gaussians.canonical_means(&body);
+    let mut moved = 0;
+    for (a, b) in before.iter().zip(&after) {
+        let d = (0..3).map(|c| (a[c] - b[c]).abs()).fold(0.0f32, f32::max);
+        if d > 0.0 {
+            moved += 1;
+            // Only x changes, toward the mid-plane, never across it.
+            assert!((a[1] - b[1]).abs() < 1e-5 && (a[2] - b[2]).abs() < 1e-5);
+            assert!(b[0].abs() <= a[0].abs() + 1e-6 && a[0] * b[0] >= 0.0);
+            // Inner-thigh: below the crotch and between the leg's centre line and the mid-plane.
+            assert!(a[1] < geom.crotch_y, "moved a Gaussian above the crotch");
+            let side = if a[0] >= 0.0 { 0 } else { 1 };
+            assert!(a[0].abs() < geom.centre_x(side, a[1]));
+        }
+    }
+    assert_eq!(moved, rec.moved);
+    assert!(moved > 200, "only {moved} moved");
+    assert!(rec.max_shift > 0.05, "max shift {}", rec.max_shift);
+    // The gap closes: some garment Gaussian now lies within 1 cm of the mid-plane half-way
+    // between crotch and hem.
+    let y = geom.crotch_y - 0.12;
+    assert!(after
+        .iter()
+        .any(|p| (p[1] - y).abs() < 0.02 && p[0].abs() < 0.01 && p[2] > 0.0));
+    assert!(!before
+        .iter()
+        .any(|p| (p[1] - y).abs() < 0.02 && p[0].abs() < 0.03));
+
+    // Identity for non-skirt garments and with the switches off.
+    let shorts = skirt_avatar(model, N, false).unwrap();
+    let mut s = shorts.garments[0].clone();
+    let rec = initialise_garment(&body, &mut s, None, &ContinuityOptions::ALL).unwrap();
+    assert!(!rec.seam_closed && !rec.skin_requeried && rec.moved == 0);
+    assert_eq!(s.gaussians, shorts.garments[0].gaussians);
+    let mut off = av.garments[0].clone();
+    initialise_garment(&body, &mut off, None, &ContinuityOptions::NONE).unwrap();
+    assert_eq!(off.gaussians, av.garments[0].gaussians);
+    // Twice is an error.
+    assert!(initialise_garment(&body, &mut off, None, &ContinuityOptions::ALL).is_err());
+}
+
+#[test]
+fn requeried_weights_sum_to_one_and_are_symmetric_on_the_mid_plane() {
+    let model = body::builtin::builtin().unwrap();
+    let body = CanonicalBody::new(model, &ShapeParams::Neutral).unwrap();
+    let field = skinning_field(&body).unwrap();
+    let av = skirt_avatar(model, N, true).unwrap();
+    let mut g = av.garments[0].clone();
+    let rec = initialise_garment(&body, &mut g, Some(&field), &ContinuityOptions::ALL).unwrap();
+    assert!(rec.skin_requeried);
+    let sk = &g.gaussians.skin;
+    assert_eq!(sk.num_points(), g.gaussians.len());
+    for i in 0..sk.num_points() {
+        let r = sk.offsets[i] as usize..sk.offsets[i + 1] as usize;
+        let s: f32 = sk.weights[r.clone()].iter().sum();
+        assert!((s - 1.0).abs() < 1e-4, "row {i} sums to {s}");
+        assert!(sk.weights[r].iter().all(|&w| w >= 0.0));
+    }
+    // On the mid-plane between the legs, left and right hips/knees weigh the same.
+    let geom = SeamGeometry::new(&body, &[]);
+    let q = [1.0, 0.0, 0.0, 0.0];
+    for dy in [0.05f32, 0.12, 0.2] {
+        let p = [0.0, geom.crotch_y - dy, 0.0];
+        let w = avatar::continuity::requery_weights(&field, &[p], &[q], &[[-4.0; 3]]).unwrap();
+        let get = |j: u16| {
+            (0..w.joints.len())
+                .find(|&e| w.joints[e] == j)
+                .map(|e| w.weights[e])
+                .unwrap_or(0.0)
+        };
+        let (l, r) = (get(1) + get(4), get(2) + get(5));
+        assert!(l + r > 0.2, "hips/knees weigh {l} + {r} at {p:?}");
+        assert!(
+            (l - r).abs() < 0.05 * (l + r),
+            "left {l} vs right {r} at {p:?}"
+        );
+    }
+}
+
+fn dist(a: [f32; 3], b: [f32; 3]) -> f32 {
+    (0..3).map(|c| (a[c] - b[c]).powi(2)).sum::<f32>().sqrt()
+}
+
+#[test]
+fn composition_closes_the_junction_and_leaves_the_rest_alone() {
+    let model = body::builtin::builtin().unwrap();
+    let av = skirt_avatar(model, N, true).unwrap();
+    let on = Animator::new(model, &av, &AnimatorOptions::full()).unwrap();
+    let off = Animator::new(
+        model,
+        &av,
+        &AnimatorOptions {
+            composition: false,
+            ..AnimatorOptions::full()
+        },
+    )
+    .unwrap();
+    let kick = resolve_motion("kick", 30.0).unwrap();
+    let pose = kick.frame(kick.num_frames() / 2);
+    let ng = on.num_garment();
+    // A dynamic residual pushing the garment 3 cm outward (forward + down).
+    let res = GarmentResidual {
+        dx: vec![[0.0, -0.02, 0.02]; ng],
+        ..Default::default()
+    };
+    let a = on.frame(&pose, Some(&res)).unwrap();
+    let a0 = on.frame(&pose, None).unwrap();
+    let b = off.frame(&pose, Some(&res)).unwrap();
+    let comp = on.composition();
+    assert!(comp.len() > 50, "{} junction body Gaussians", comp.len());
+    let mut junction = vec![false; on.body_range().len()];
+    comp.body.iter().for_each(|&i| junction[i as usize] = true);
+    // Far from the garment, the body is untouched by composition and residual.
+    for i in on.body_range() {
+        if !junction[i] {
+            assert_eq!(a.means[i], a0.means[i]);
+            assert_eq!(a.means[i], b.means[i]);
+        }
+    }
+    // At the junction: distance from each strongly attached body Gaussian to its nearest
+    // garment neighbour, after the kick frame, with and without composition.
+    let canon = on.canonical_means();
+    let nb = on.body_range().len();
+    let (mut worst_on, mut worst_off) = (0.0f32, 0.0f32);
+    for k in 0..comp.len() {
+        if comp.strength(k) < 0.8 {
+            continue;
+        }
+        let bi = comp.body[k] as usize;
+        let row = comp.offsets[k] as usize..comp.offsets[k + 1] as usize;
+        let gi = nb + comp.garment[row.start] as usize;
+        let d0 = dist(canon[bi], canon[gi]);
+        worst_on = worst_on.max(dist(a.means[bi], a.means[gi]) - d0);
+        worst_off = worst_off.max(dist(b.means[bi], b.means[gi]) - d0);
+    }
+    assert!(
+        worst_on < 0.012,
+        "junction opens by {worst_on} m with composition"
+    );
+    assert!(
+        worst_off > 0.02,
+        "junction opens by only {worst_off} m without composition"
+    );
+}

@@ -1,0 +1,182 @@
+//! Recolouring and try-on on avatars reconstructed from synthetic subjects (true fit).
+//! Set `FWR_LOOK_DIR` to get the renders (original | recoloured | try-on) as PNGs.
+
+mod common;
+
+use avatar::backbone::projective::{ProjectiveBackbone, ProjectiveOptions};
+use avatar::label::rule::RuleClassifier;
+use avatar::pipeline::{reconstruct, PhotoInput};
+use avatar::recolor::{base_lab, recolor_avatar, srgb_to_lab, Recolor};
+use avatar::tryon::{try_on, TryOnOptions};
+use avatar::{Avatar, CanonicalBody, SampleOptions, ShapeJson};
+use body::ShapeParams;
+use synth::GarmentKind;
+use vision::describe::GarmentDescription;
+
+fn avatar_of(seed: u64, kind: GarmentKind, cat: &str) -> (Avatar, [f32; 3]) {
+    let s = common::synthetic(seed, kind, 256);
+    let model = body::builtin::builtin().unwrap();
+    let desc = GarmentDescription {
+        category: cat.into(),
+        skirt_like: GarmentDescription::category_is_skirt_like(cat),
+        colour: "x".into(),
+        colour_rgb: [0, 0, 0],
+        texture: "solid".into(),
+        material: "cotton".into(),
+        length: Some("knee".into()),
+        source: "test".into(),
+    };
+    let rec = reconstruct(
+        model,
+        &PhotoInput {
+            photo: &s.photo,
+            person_mask: &s.person,
+            garment_mask: &s.garment,
+            shape: ShapeParams::Macro(s.subject.spec.macro_sliders()),
+            pose0: &s.subject.poses[0],
+            camera: &s.subject.cameras[0],
+            description: &desc,
+        },
+        &ProjectiveBackbone {
+            opts: ProjectiveOptions {
+                sample: SampleOptions {
+                    count: 12_000,
+                    ..Default::default()
+                },
+                ..Default::default()
+            },
+        },
+        &vision::segment::ColorModelSegmenter::default(),
+        &RuleClassifier::default(),
+        &|_| {},
+    )
+    .unwrap();
+    (rec.avatar, s.subject.spec.skin)
+}
+
+fn render(av: &Avatar) -> image::RgbImage {
+    let model = body::builtin::builtin().unwrap();
+    let cb = CanonicalBody::new(model, &av.shape.to_params()).unwrap();
+    let mut all = av.body.clone();
+    for g in &av.garments {
+        all.extend(&g.gaussians).unwrap();
+    }
+    let tr = cb.transforms_to(&av.pose0).unwrap();
+    let (cloud, _) = all.posed_cloud(&cb, &tr).unwrap();
+    let out = render::render(
+        &cloud,
+        av.camera.as_ref().unwrap(),
+        &render::RenderOptions {
+            background: [0.92; 3],
+            ..Default::default()
+        },
+    )
+    .unwrap();
+    avatar::imaging::image_to_rgb(&out.rgb)
+}
+
+fn look(name: &str, imgs: &[image::RgbImage]) {
+    let Ok(dir) = std::env::var("FWR_LOOK_DIR") else {
+        return;
+    };
+    let (w, h) = imgs[0].dimensions();
+    let mut out = image::RgbImage::new(w * imgs.len() as u32, h);
+    for (k, im) in imgs.iter().enumerate() {
+        image::imageops::replace(&mut out, im, (k as u32 * w) as i64, 0);
+    }
+    std::fs::create_dir_all(&dir).unwrap();
+    out.save(std::path::Path::new(&dir).join(name)).unwrap();
+}
+
+#[test]
+fn recolour_moves_the_base_and_keeps_the_shading() {
+    let (av, _) = avatar_of(11, GarmentKind::Skirt, "skirt");
+    let mut red = av.clone();
+    let target = avatar::recolor::parse_hex_colour("#8a1c3d").unwrap();
+    let rep = recolor_avatar(&mut red, None, Recolor::Target(target)).unwrap();
+    assert_eq!(rep[0].count, av.garments[0].gaussians.len());
+    assert_eq!(red.body, av.body, "the body layer is untouched");
+    let (g0, g1) = (&av.garments[0].gaussians, &red.garments[0].gaussians);
+    assert_eq!(g0.offsets, g1.offsets);
+    // The new base is the target (within Lab rounding/clipping).
+    let (b1, t) = (base_lab(g1), srgb_to_lab(target));
+    let de = ((b1[0] - t[0]).powi(2) + (b1[1] - t[1]).powi(2) + (b1[2] - t[2]).powi(2)).sqrt();
+    assert!(de < 3.0, "base after {b1:?} vs target {t:?} (dE {de})");
+    // Shading: per-Gaussian lightness offsets keep their order and most of their spread.
+    let l0: Vec<f32> = (0..g0.len())
+        .map(|i| srgb_to_lab(g0.base_colour(i))[0])
+        .collect();
+    let l1: Vec<f32> = (0..g1.len())
+        .map(|i| srgb_to_lab(g1.base_colour(i))[0])
+        .collect();
+    let corr = correlation(&l0, &l1);
+    assert!(corr > 0.95, "lightness correlation {corr}");
+    let (s0, s1) = (std(&l0), std(&l1));
+    assert!(s1 > 0.5 * s0 && s1 > 1.0, "lightness spread {s0} -> {s1}");
+    assert_eq!(red.garments[0].description.colour_rgb, [0x8a, 0x1c, 0x3d]);
+    // A flat overwrite would have spread 0: make sure we are not that.
+    let mut hue = av.clone();
+    recolor_avatar(&mut hue, None, Recolor::HueShift(120.0)).unwrap();
+    look("recolor.png", &[render(&av), render(&red), render(&hue)]);
+    // No garment, or an unknown layer: clear errors.
+    let mut bare = av.clone();
+    bare.garments.clear();
+    let e = recolor_avatar(&mut bare, None, Recolor::Target(target)).unwrap_err();
+    assert!(e.to_string().contains("no garment"), "{e}");
+    let e = recolor_avatar(&mut red, Some("nope"), Recolor::Target(target)).unwrap_err();
+    assert!(e.to_string().contains("nope"), "{e}");
+}
+
+#[test]
+fn try_on_moves_a_skirt_onto_a_trousers_avatar() {
+    let model = body::builtin::builtin().unwrap();
+    let (alice, _) = avatar_of(11, GarmentKind::Skirt, "skirt");
+    let (bob, bob_skin) = avatar_of(12, GarmentKind::Trousers, "trousers");
+    let skirt = &alice.garments[0];
+    let (out, rep) = try_on(model, &bob, skirt, &alice.shape, &TryOnOptions::default()).unwrap();
+    assert_eq!(out.garments.len(), 1);
+    assert_eq!(out.garments[0].description.category, "skirt");
+    assert_eq!(
+        out.garments[0].gaussians.anchor_face,
+        skirt.gaussians.anchor_face
+    );
+    assert_eq!(
+        out.garments[0].gaussians.sh, skirt.gaussians.sh,
+        "appearance kept"
+    );
+    assert_eq!(out.pose0, bob.pose0);
+    assert_eq!(out.shape, bob.shape);
+    assert_eq!(rep.removed_layers, vec!["garment0".to_string()]);
+    assert!(rep.filled > 0, "trousers below a skirt leave exposed legs");
+    assert_eq!(out.body.len(), bob.body.len() + rep.filled);
+    // The fill is the target's skin (the subject's true skin albedo, within shading).
+    let d: f32 = (0..3)
+        .map(|c| (rep.fill_colour[c] - bob_skin[c]).abs())
+        .sum();
+    assert!(d < 0.35, "fill {:?} vs skin {bob_skin:?}", rep.fill_colour);
+    // Saves and loads.
+    let bytes = out.to_bytes(model).unwrap();
+    let back = Avatar::from_bytes(std::path::Path::new("mem.fwr"), &bytes, model).unwrap();
+    assert_eq!(back.total(), out.total());
+    look("tryon.png", &[render(&alice), render(&bob), render(&out)]);
+    // A garment made on another body model is refused.
+    let mut other = bob.clone();
+    other.body_model = "smplx-neutral".into();
+    let e = try_on(model, &other, skirt, &alice.shape, &TryOnOptions::default()).unwrap_err();
+    assert!(e.to_string().contains("body model"), "{e}");
+    let _ = ShapeJson::Neutral;
+}
+
+fn std(v: &[f32]) -> f32 {
+    let m = v.iter().sum::<f32>() / v.len() as f32;
+    (v.iter().map(|x| (x - m).powi(2)).sum::<f32>() / v.len() as f32).sqrt()
+}
+
+fn correlation(a: &[f32], b: &[f32]) -> f32 {
+    let (ma, mb) = (
+        a.iter().sum::<f32>() / a.len() as f32,
+        b.iter().sum::<f32>() / b.len() as f32,
+    );
+    let cov: f32 = a.iter().zip(b).map(|(x, y)| (x - ma) * (y - mb)).sum();
+    cov / (std(a) * std(b) * a.len() as f32)
+}

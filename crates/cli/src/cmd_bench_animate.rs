@@ -1,0 +1,105 @@
+//! `forwardrobe bench animate`: per-frame timings of animating and rendering an avatar (LBS,
+//! composition, frame assembly, render) at 512x512, printed as JSON with per-stage medians.
+
+use std::path::PathBuf;
+use std::time::Instant;
+
+use anyhow::{Context, Result};
+use avatar::animate::cameras::CameraPath;
+use avatar::animate::fixture::skirt_avatar;
+use avatar::{Animator, AnimatorOptions, Avatar, GarmentResidual};
+use render::RenderOptions;
+use serde_json::json;
+
+/// Arguments of `bench animate`.
+#[derive(clap::Args)]
+pub struct BenchAnimateArgs {
+    /// Avatar to animate (default: a synthetic 40K-Gaussian avatar in a skirt).
+    #[arg(long)]
+    pub avatar: Option<PathBuf>,
+    /// Gaussians of the synthetic avatar.
+    #[arg(long, default_value_t = 40_000)]
+    pub gaussians: usize,
+    /// Motion.
+    #[arg(long, default_value = "kick")]
+    pub motion: String,
+    /// Frames timed (cycling through the motion).
+    #[arg(long, default_value_t = 60)]
+    pub frames: usize,
+    /// Image size.
+    #[arg(long, default_value_t = 512)]
+    pub size: u32,
+    /// Also time with a (synthetic) garment residual, so composition carries displacements.
+    #[arg(long)]
+    pub residual: bool,
+}
+
+fn median(v: &mut [f64]) -> f64 {
+    v.sort_by(f64::total_cmp);
+    v[v.len() / 2]
+}
+
+/// Runs the benchmark.
+pub fn run(a: BenchAnimateArgs) -> Result<()> {
+    let model = body::builtin::builtin().context("loading the built-in body")?;
+    let t = Instant::now();
+    let av = match &a.avatar {
+        Some(p) => Avatar::load(p, model)?,
+        None => skirt_avatar(model, a.gaussians, true)?,
+    };
+    let anim = Animator::new(model, &av, &AnimatorOptions::full())?;
+    let setup_ms = t.elapsed().as_secs_f64() * 1e3;
+    let m = body::motion::resolve_motion(&a.motion, 30.0)?;
+    let mut cloud = anim.frame(&m.frame(0), None)?;
+    let (centre, height) = crate::cmd_animate::framing(&cloud);
+    let path = CameraPath::front(centre, height, [a.size, a.size])?;
+    let cam = path.camera(0, 1)?;
+    let opts = RenderOptions::default();
+    let ng = anim.num_garment();
+    let residual = a.residual.then(|| GarmentResidual {
+        dx: (0..ng)
+            .map(|i| [0.0, 0.0, 0.005 * ((i % 7) as f32 / 7.0)])
+            .collect(),
+        ..Default::default()
+    });
+    let (mut lbs, mut comp, mut asm, mut ren, mut total) =
+        (Vec::new(), Vec::new(), Vec::new(), Vec::new(), Vec::new());
+    for k in 0..a.frames.max(1) + 3 {
+        let pose = m.frame(k % m.num_frames());
+        let t0 = Instant::now();
+        let ft = anim.frame_into(&pose, residual.as_ref(), &mut cloud)?;
+        let t1 = Instant::now();
+        let _ = std::hint::black_box(render::render(&cloud, &cam, &opts)?);
+        let t2 = Instant::now();
+        if k < 3 {
+            continue; // warm-up
+        }
+        lbs.push(ft.lbs_ms);
+        comp.push(ft.composition_ms);
+        asm.push(ft.assemble_ms);
+        ren.push((t2 - t1).as_secs_f64() * 1e3);
+        total.push((t2 - t0).as_secs_f64() * 1e3);
+    }
+    let report = json!({
+        "benchmark": "animate",
+        "threads": rayon::current_num_threads(),
+        "gaussians": anim.len(),
+        "garment_gaussians": ng,
+        "junction_body_gaussians": anim.composition().len(),
+        "resolution": a.size,
+        "motion": a.motion,
+        "frames": lbs.len(),
+        "residual": a.residual,
+        "setup_ms": setup_ms,
+        "median_ms": {
+            "lbs": median(&mut lbs),
+            "composition": median(&mut comp),
+            "assemble": median(&mut asm),
+            "render": median(&mut ren),
+            "frame_total": median(&mut total),
+        },
+        "budget_ms": 20.0,
+    });
+    println!("{}", serde_json::to_string_pretty(&report)?);
+    Ok(())
+}

@@ -1,0 +1,263 @@
+//! `forwardrobe eval continuity [--subjects N] [--json]`: synthetic skirt and dress subjects
+//! under kick and walk, an avatar from each frame-0 photo on the true fit (true shape, pose,
+//! camera and masks, so the continuity effect is isolated from fitting errors), animated with
+//! the baseline and each ablation, compared with the true frames.
+
+use std::path::PathBuf;
+use std::time::Instant;
+
+use anyhow::{bail, Context, Result};
+use avatar::eval::continuity::{evaluate, Case, ContinuityEvalOptions, TruthFrame, Variant};
+use body::ShapeParams;
+use synth::{GarmentKind, MakeOptions};
+use vision::describe::GarmentDescription;
+
+/// Evaluation subcommands.
+#[derive(clap::Subcommand)]
+pub enum EvalCommand {
+    /// Skirt split between the legs and garment-region PSNR/SSIM: baseline vs ablations vs full.
+    Continuity(ContinuityArgs),
+}
+
+/// Arguments of `eval continuity`.
+#[derive(clap::Args)]
+pub struct ContinuityArgs {
+    /// Number of subjects (cycling skirt/kick, dress/kick, skirt/walk, dress/walk).
+    #[arg(long, default_value_t = 4)]
+    pub subjects: usize,
+    /// Frames per subject.
+    #[arg(long, default_value_t = 36)]
+    pub frames: usize,
+    /// Image size in pixels.
+    #[arg(long, default_value_t = 256)]
+    pub size: u32,
+    /// Gaussians per avatar.
+    #[arg(long, default_value_t = 20_000)]
+    pub gaussians: usize,
+    /// First subject seed.
+    #[arg(long, default_value_t = 1)]
+    pub seed: u64,
+    /// Motions to use (comma-separated procedural names).
+    #[arg(long, default_value = "kick,walk")]
+    pub motions: String,
+    /// Machine-readable rows keyed by variant name.
+    #[arg(long)]
+    pub json: bool,
+    /// Write baseline / full frames of each subject here (PNG strips).
+    #[arg(long)]
+    pub debug_dir: Option<PathBuf>,
+}
+
+fn description(kind: GarmentKind, spec: &synth::SubjectSpec) -> GarmentDescription {
+    let d = spec.description();
+    let cat = match kind {
+        GarmentKind::Dress => "dress",
+        _ => "skirt",
+    };
+    GarmentDescription {
+        category: cat.into(),
+        skirt_like: true,
+        colour: d.colour.clone(),
+        colour_rgb: d
+            .colour_rgb
+            .map(|v| (v.clamp(0.0, 1.0) * 255.0).round() as u8),
+        texture: "solid".into(),
+        material: d.material.clone(),
+        length: Some(d.length.clone()),
+        source: "synthetic truth".into(),
+    }
+}
+
+/// Builds case `i`.
+fn make_case(i: usize, a: &ContinuityArgs, motions: &[String]) -> Result<Case> {
+    let kinds = [GarmentKind::Skirt, GarmentKind::Dress];
+    let kind = kinds[i % 2];
+    let motion = &motions[(i / 2) % motions.len()];
+    let seed = a.seed + i as u64;
+    let (s, frames) = synth::make_subject(
+        seed,
+        Some(kind),
+        Some(motion),
+        &MakeOptions {
+            frames: a.frames,
+            size: a.size,
+            ramp: 6,
+            ..Default::default()
+        },
+    )
+    .with_context(|| format!("synthetic subject {seed} ({kind:?}, {motion})"))?;
+    let f0 = frames
+        .iter()
+        .find(|f| f.view == 0 && f.frame == 0)
+        .context("no frames")?;
+    let photo = image::RgbImage::from_raw(a.size, a.size, f0.rgb.clone()).context("photo")?;
+    let truth = (0..s.cameras.len())
+        .map(|v| {
+            frames
+                .iter()
+                .filter(|f| f.view == v)
+                .map(|f| TruthFrame {
+                    rgb: f.rgb.iter().map(|&x| x as f32 / 255.0).collect(),
+                    garment: f.garment.iter().map(|&x| x > 127).collect(),
+                })
+                .collect()
+        })
+        .collect();
+    Ok(Case {
+        label: format!("{kind:?}/{motion}/seed {seed}").to_lowercase(),
+        motion: motion.clone(),
+        photo,
+        person_mask: f0.person.iter().map(|&v| v as f32 / 255.0).collect(),
+        garment_mask: f0.garment.iter().map(|&v| v as f32 / 255.0).collect(),
+        shape: ShapeParams::Macro(s.spec.macro_sliders()),
+        poses: s.poses.clone(),
+        cameras: s.cameras.clone(),
+        truth,
+        background: synth::subject::BACKGROUND,
+        description: description(kind, &s.spec),
+    })
+}
+
+/// Runs an eval subcommand.
+pub fn run(c: EvalCommand) -> Result<()> {
+    match c {
+        EvalCommand::Continuity(a) => continuity(a),
+    }
+}
+
+fn continuity(a: ContinuityArgs) -> Result<()> {
+    if a.subjects == 0 || a.frames < 2 || a.size < 32 || a.gaussians == 0 {
+        bail!("need --subjects >= 1, --frames >= 2, --size >= 32 and --gaussians >= 1");
+    }
+    let motions: Vec<String> = a
+        .motions
+        .split(',')
+        .map(|m| m.trim().to_string())
+        .filter(|m| !m.is_empty())
+        .collect();
+    if motions.is_empty() {
+        bail!("--motions: no motion named");
+    }
+    for m in &motions {
+        body::motion::resolve_motion(m, 30.0).with_context(|| format!("--motions: {m:?}"))?;
+    }
+    let t0 = Instant::now();
+    let model = body::builtin::builtin()?;
+    eprintln!(
+        "[{:6.1} s] generating {} synthetic subjects",
+        0.0, a.subjects
+    );
+    let cases: Vec<Case> = {
+        use rayon::prelude::*;
+        (0..a.subjects)
+            .into_par_iter()
+            .map(|i| make_case(i, &a, &motions))
+            .collect::<Result<_>>()?
+    };
+    let opts = ContinuityEvalOptions {
+        gaussians: a.gaussians,
+        ..Default::default()
+    };
+    if let Some(d) = &a.debug_dir {
+        std::fs::create_dir_all(d).with_context(|| format!("cannot create {}", d.display()))?;
+    }
+    let size = a.size as usize;
+    // Strips of (truth | baseline | full) for a few frames, per case.
+    let mut strips: Vec<Vec<(usize, Variant, Vec<f32>)>> = vec![Vec::new(); cases.len()];
+    let pick = |k: usize| k.is_multiple_of(6);
+    let table = evaluate(
+        model,
+        &cases,
+        &opts,
+        &|s| eprintln!("[{:6.1} s] {s}", t0.elapsed().as_secs_f64()),
+        &mut |ci, v, vi, k, rgb, _| {
+            if vi == 1
+                && a.debug_dir.is_some()
+                && pick(k)
+                && matches!(v, Variant::Baseline | Variant::Full)
+            {
+                strips[ci].push((k, v, rgb.to_vec()));
+            }
+        },
+    )?;
+    if let Some(d) = &a.debug_dir {
+        for (ci, case) in cases.iter().enumerate() {
+            let ks: Vec<usize> = (0..case.poses.len())
+                .filter(|&k| k >= 1 && pick(k))
+                .collect();
+            let (w, h) = (size * ks.len(), size * 3);
+            let mut img = image::RgbImage::new(w as u32, h as u32);
+            for (col, &k) in ks.iter().enumerate() {
+                let put = |img: &mut image::RgbImage, row: usize, src: &[f32]| {
+                    for y in 0..size {
+                        for x in 0..size {
+                            let i = (y * size + x) * 3;
+                            let px = [0, 1, 2].map(|c| (src[i + c].clamp(0.0, 1.0) * 255.0) as u8);
+                            img.put_pixel(
+                                (col * size + x) as u32,
+                                (row * size + y) as u32,
+                                image::Rgb(px),
+                            );
+                        }
+                    }
+                };
+                put(&mut img, 0, &case.truth[1.min(case.truth.len() - 1)][k].rgb);
+                for (kk, v, rgb) in &strips[ci] {
+                    if *kk == k {
+                        put(&mut img, if *v == Variant::Baseline { 1 } else { 2 }, rgb);
+                    }
+                }
+            }
+            let p = d.join(format!("continuity_{ci}.png"));
+            img.save(&p)
+                .with_context(|| format!("writing {}", p.display()))?;
+        }
+        eprintln!(
+            "debug strips (view 1; rows: truth, baseline, full) in {}",
+            d.display()
+        );
+    }
+    if a.json {
+        let mut out = serde_json::Map::new();
+        for (m, rows) in &table {
+            let mut o = serde_json::Map::new();
+            for (v, r) in rows {
+                o.insert(v.name().into(), serde_json::to_value(r)?);
+            }
+            out.insert(m.clone(), serde_json::Value::Object(o));
+        }
+        // Top-level variant keys: the rows over all subjects and motions.
+        if let Some((_, rows)) = table.iter().find(|(m, _)| m == "all") {
+            for (v, r) in rows {
+                out.insert(v.name().into(), serde_json::to_value(r)?);
+            }
+        }
+        println!("{}", serde_json::to_string_pretty(&out)?);
+    } else {
+        for (m, rows) in &table {
+            let base = rows[0].1.split_fraction;
+            println!("motion {m}:");
+            println!(
+                "  {:<16} {:>14} {:>14} {:>13} {:>12}",
+                "variant", "split_fraction", "vs baseline", "garment_psnr", "garment_ssim"
+            );
+            for (v, r) in rows {
+                let red = if base > 0.0 {
+                    format!("{:+.1} %", 100.0 * (r.split_fraction - base) / base)
+                } else {
+                    "-".into()
+                };
+                println!(
+                    "  {:<16} {:>14.4} {:>14} {:>13.2} {:>12.4}",
+                    v.name(),
+                    r.split_fraction,
+                    red,
+                    r.garment_psnr,
+                    r.garment_ssim
+                );
+            }
+        }
+    }
+    eprintln!("{:.1} s in all", t0.elapsed().as_secs_f64());
+    Ok(())
+}

@@ -1,0 +1,110 @@
+//! `forwardrobe tryon bob.fwr --garment alice.fwr -o bob_in_skirt.fwr`: removes the target's
+//! garments and inserts the source garment through the shared canonical anchors, re-evaluated
+//! on the target's body shape; exposed body surface gets the target's skin colour.
+
+use std::path::{Path, PathBuf};
+
+use anyhow::{bail, Context, Result};
+use avatar::asset::GarmentAsset;
+use avatar::recolor::parse_hex_colour;
+use avatar::tryon::{try_on, FillColour, TryOnOptions};
+use avatar::{Avatar, ShapeJson};
+
+/// Arguments of `tryon`.
+#[derive(clap::Args)]
+pub struct TryOnArgs {
+    /// The target avatar (`.fwr`): keeps its body and motion.
+    pub target: PathBuf,
+    /// The source garment: an avatar (`.fwr`, its first garment or --layer) or a garment asset (`.fwg`).
+    #[arg(long)]
+    pub garment: PathBuf,
+    /// Which garment layer of a source avatar to take.
+    #[arg(long)]
+    pub layer: Option<String>,
+    /// Fill exposed body with this colour (`#rrggbb`) instead of the target's skin.
+    #[arg(long)]
+    pub fill: Option<String>,
+    /// Output avatar file.
+    #[arg(short = 'o', long = "output")]
+    pub output: PathBuf,
+}
+
+/// Loads a garment from an avatar or a garment file; returns it and the shape it was made in.
+pub fn load_garment(
+    path: &Path,
+    layer: Option<&str>,
+    model: &body::BodyModel,
+) -> Result<(GarmentAsset, ShapeJson)> {
+    if !path.is_file() {
+        bail!("{}: no such file", path.display());
+    }
+    // A garment file first; when the header says it is an avatar, take its layer.
+    match GarmentAsset::load(path, model) {
+        Ok(g) => {
+            if layer.is_some_and(|l| l != g.0.name) {
+                bail!(
+                    "{}: the garment file holds layer {:?}, not {:?}",
+                    path.display(),
+                    g.0.name,
+                    layer.unwrap_or_default()
+                );
+            }
+            Ok(g)
+        }
+        Err(e) if e.to_string().contains("forwardrobe.avatar") => {
+            let av = Avatar::load(path, model)?;
+            let names: Vec<&str> = av.garments.iter().map(|g| g.name.as_str()).collect();
+            let g = match layer {
+                Some(l) => av.garments.iter().find(|g| g.name == l).with_context(|| {
+                    format!(
+                        "{}: no garment layer {l:?} (it has {names:?})",
+                        path.display()
+                    )
+                })?,
+                None => av.garments.first().with_context(|| {
+                    format!("{}: the avatar has no garment layer", path.display())
+                })?,
+            };
+            Ok((g.clone(), av.shape.clone()))
+        }
+        Err(e) => Err(e.into()),
+    }
+}
+
+/// Runs `tryon`.
+pub fn run(a: TryOnArgs) -> Result<()> {
+    let fill = match &a.fill {
+        Some(c) => FillColour::Fixed(parse_hex_colour(c).context("--fill")?),
+        None => FillColour::Skin,
+    };
+    let model = body::builtin::builtin()?;
+    let target = Avatar::load(&a.target, model)?;
+    let (garment, shape) = load_garment(&a.garment, a.layer.as_deref(), model)?;
+    let (out, rep) = try_on(
+        model,
+        &target,
+        &garment,
+        &shape,
+        &TryOnOptions {
+            fill,
+            ..Default::default()
+        },
+    )?;
+    out.save(&a.output, model)
+        .with_context(|| format!("writing {}", a.output.display()))?;
+    let c = rep.fill_colour.map(|v| (v * 255.0).round() as u8);
+    eprintln!(
+        "removed {:?} ({} Gaussians), filled {} exposed with #{:02x}{:02x}{:02x}, inserted {} ({}, {})",
+        rep.removed_layers,
+        rep.removed_gaussians,
+        rep.filled,
+        c[0],
+        c[1],
+        c[2],
+        rep.inserted,
+        garment.name,
+        garment.description.category
+    );
+    eprintln!("{} -> {}", a.target.display(), a.output.display());
+    Ok(())
+}

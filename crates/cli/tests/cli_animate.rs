@@ -1,0 +1,113 @@
+//! `forwardrobe animate` / `export-ply`: output frame count and bad inputs.
+
+use std::process::Command;
+
+fn forwardrobe() -> Command {
+    Command::new(env!("CARGO_BIN_EXE_forwardrobe"))
+}
+
+fn fixture(dir: &std::path::Path) -> std::path::PathBuf {
+    let model = body::builtin::builtin().unwrap();
+    let av = avatar::animate::fixture::skirt_avatar(model, 6000, true).unwrap();
+    let p = dir.join("a.fwr");
+    av.save(&p, model).unwrap();
+    p
+}
+
+#[test]
+fn animate_writes_a_gif_with_the_right_frame_count_and_export_ply_works() {
+    let dir = tempfile::tempdir().unwrap();
+    let av = fixture(dir.path());
+    let gif = dir.path().join("out.gif");
+    let out = forwardrobe()
+        .args([
+            "animate",
+            av.to_str().unwrap(),
+            "--motion",
+            "kick",
+            "--frames",
+            "5",
+        ])
+        .args([
+            "--size",
+            "64",
+            "--camera",
+            "turntable",
+            "-o",
+            gif.to_str().unwrap(),
+        ])
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let bytes = std::fs::read(&gif).unwrap();
+    assert_eq!(avatar::animate::output::gif_frame_count(&bytes).unwrap(), 5);
+
+    let ply = dir.path().join("f.ply");
+    let out = forwardrobe()
+        .args([
+            "export-ply",
+            av.to_str().unwrap(),
+            "--motion",
+            "kick",
+            "--frame",
+            "12",
+        ])
+        .args(["-o", ply.to_str().unwrap()])
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let cloud = render::read_ply(&ply).unwrap();
+    assert_eq!(cloud.means.len(), 6000);
+}
+
+#[test]
+fn animate_rejects_unknown_motions_and_unwritable_outputs() {
+    let dir = tempfile::tempdir().unwrap();
+    let av = fixture(dir.path());
+    let gif = dir.path().join("out.gif");
+    let out = forwardrobe()
+        .args(["animate", av.to_str().unwrap(), "--motion", "moonwalk"])
+        .args(["-o", gif.to_str().unwrap()])
+        .output()
+        .unwrap();
+    assert!(!out.status.success());
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        err.contains("moonwalk") && err.contains("procedural"),
+        "{err}"
+    );
+    assert!(!gif.exists());
+
+    let bad = dir.path().join("no/such/folder/out.gif");
+    let out = forwardrobe()
+        .args(["animate", av.to_str().unwrap(), "--motion", "walk"])
+        .args(["-o", bad.to_str().unwrap()])
+        .output()
+        .unwrap();
+    assert!(!out.status.success());
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.contains("does not exist"), "{err}");
+
+    let out = forwardrobe()
+        .args([
+            "export-ply",
+            av.to_str().unwrap(),
+            "--motion",
+            "kick",
+            "--frame",
+            "100000",
+        ])
+        .args(["-o", dir.path().join("f.ply").to_str().unwrap()])
+        .output()
+        .unwrap();
+    assert!(!out.status.success());
+    assert!(String::from_utf8_lossy(&out.stderr).contains("frames"));
+}
