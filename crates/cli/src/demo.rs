@@ -7,6 +7,8 @@
 //!    (cloth simulated, rendered from the front camera), then the whole
 //!    photo -> avatar path of `forwardrobe reconstruct` on it, with debug
 //!    pictures.
+//! 3. The avatar animated (kick), its garment recoloured and animated again
+//!    (twirl), as GIFs with contact sheets.
 
 use anyhow::{Context, Result};
 use body::surface::{sample_surface, surface_position, surface_weights, SurfacePoint};
@@ -264,6 +266,48 @@ pub fn run(args: DemoArgs) -> Result<()> {
         import_pose: None,
         allow_multiple: false,
     })?;
+    let out = |name: &str| args.out.join(name).to_string_lossy().to_string();
+    let t2 = Instant::now();
+    crate::run_words(&[
+        "animate",
+        &out("avatar.fwr"),
+        "--motion",
+        "kick",
+        "--frames",
+        "30",
+        "--size",
+        "384",
+        "-o",
+        &out("avatar_kick.gif"),
+        "--sheet",
+        &out("avatar_kick_sheet.png"),
+    ])?;
+    crate::run_words(&[
+        "recolor",
+        &out("avatar.fwr"),
+        "--color",
+        "#8a1c3d",
+        "-o",
+        &out("avatar_red.fwr"),
+    ])?;
+    crate::run_words(&[
+        "animate",
+        &out("avatar_red.fwr"),
+        "--motion",
+        "twirl",
+        "--frames",
+        "30",
+        "--size",
+        "384",
+        "-o",
+        &out("avatar_red_twirl.gif"),
+        "--sheet",
+        &out("avatar_red_twirl_sheet.png"),
+    ])?;
+    println!(
+        "animated and recoloured the avatar ({:.1} s): avatar_kick.gif, avatar_red_twirl.gif",
+        t2.elapsed().as_secs_f64()
+    );
     println!(
         "outputs in {} ({:.1} s)",
         args.out.display(),

@@ -70,8 +70,18 @@ enum Command {
 }
 
 fn main() -> Result<()> {
-    let cli = Cli::parse();
-    match cli.command {
+    dispatch(Cli::parse().command)
+}
+
+/// Runs a command line given as words (without the program name), in this process; the demo
+/// chains commands this way.
+pub fn run_words(words: &[&str]) -> Result<()> {
+    let cli = Cli::try_parse_from(std::iter::once("forwardrobe").chain(words.iter().copied()))?;
+    dispatch(cli.command)
+}
+
+fn dispatch(command: Command) -> Result<()> {
+    match command {
         Command::Demo(a) => demo::run(a),
         Command::Body(c) => cmd_body::run(c),
         Command::Render(a) => cmd_render::run(a),
