@@ -166,3 +166,79 @@ fn composition_closes_the_junction_and_leaves_the_rest_alone() {
         "junction opens by only {worst_off} m without composition"
     );
 }
+
+/// Covariance R diag(exp(2 log s)) R^T of a stored Gaussian.
+fn covariance(q: [f32; 4], ls: [f32; 3]) -> glam::Mat3 {
+    let r = glam::Mat3::from_quat(glam::Quat::from_xyzw(q[1], q[2], q[3], q[0]).normalize());
+    r * glam::Mat3::from_diagonal(glam::Vec3::from(ls.map(|x| (2.0 * x).exp()))) * r.transpose()
+}
+
+#[test]
+fn seam_closing_stretches_the_moved_gaussians_and_requery_keeps_surface_weights_on_the_body() {
+    // The x-stretch is the covariance pushed through diag(k, 1, 1).
+    let q = glam::Quat::from_euler(glam::EulerRot::XYZ, 0.3, -0.7, 1.1);
+    let (quat, ls) = ([q.w, q.x, q.y, q.z], [-4.0f32, -4.5, -6.0]);
+    let (q2, ls2) = avatar::continuity::stretch_gaussian_x(quat, ls, 2.5);
+    let j = glam::Mat3::from_diagonal(glam::Vec3::new(2.5, 1.0, 1.0));
+    let d = j * covariance(quat, ls) * j - covariance(q2, ls2);
+    assert!(d.abs().to_cols_array().iter().all(|&e| e < 1e-8), "{d:?}");
+
+    let model = body::builtin::builtin().unwrap();
+    let body = CanonicalBody::new(model, &ShapeParams::Neutral).unwrap();
+    let field = skinning_field(&body).unwrap();
+    let av = skirt_avatar(model, N, true).unwrap();
+    let g0 = &av.garments[0].gaussians;
+    let means = g0.canonical_means(&body);
+    let geom = SeamGeometry::new(&body, &means);
+    let mut g = av.garments[0].clone();
+    initialise_garment(&body, &mut g, Some(&field), &ContinuityOptions::ALL).unwrap();
+    let closed = g.gaussians.canonical_means(&body);
+    let share = avatar::continuity::field_share(&body, &geom, &means, &closed);
+    let (mut widened, mut kept, mut to_field) = (0, 0, 0);
+    for i in 0..means.len() {
+        let k = geom.stretch(means[i]).clamp(0.25, 4.0);
+        let (a, b) = (
+            covariance(g0.quats[i], g0.log_scales[i]),
+            covariance(g.gaussians.quats[i], g.gaussians.log_scales[i]),
+        );
+        if geom.gamma(means[i]) == 0.0 {
+            assert_eq!(g.gaussians.quats[i], g0.quats[i]);
+            assert_eq!(g.gaussians.log_scales[i], g0.log_scales[i]);
+        } else {
+            // Only the x extent changes, by the slope of the seam map.
+            assert!((b.x_axis.x - k * k * a.x_axis.x).abs() <= 1e-3 * a.x_axis.x + 1e-9);
+            assert!((b.y_axis.y - a.y_axis.y).abs() <= 1e-3 * a.y_axis.y + 1e-9);
+            widened += (k > 1.2) as usize;
+        }
+        let row = |s: &body::SkinWeights| {
+            let r = s.offsets[i] as usize..s.offsets[i + 1] as usize;
+            s.joints[r.clone()]
+                .iter()
+                .copied()
+                .zip(s.weights[r].iter().copied())
+                .collect::<Vec<_>>()
+        };
+        if share[i] == 0.0 {
+            // On the body and untouched by the seam: exactly the surface weights.
+            let (a, b) = (row(&g0.skin), row(&g.gaussians.skin));
+            assert_eq!(a.len(), b.len());
+            for (x, y) in a.iter().zip(&b) {
+                assert!(
+                    x.0 == y.0 && (x.1 - y.1).abs() < 1e-5,
+                    "row {i}: {a:?} vs {b:?}"
+                );
+            }
+            kept += 1;
+        } else if share[i] == 1.0 {
+            to_field += 1;
+        }
+    }
+    assert!(
+        widened > 100,
+        "only {widened} Gaussians widened across the legs"
+    );
+    assert!(
+        kept > 500 && to_field > 100,
+        "kept {kept}, field {to_field}"
+    );
+}

@@ -15,8 +15,13 @@ use crate::asset::{Avatar, GarmentAsset};
 use crate::canonical::CanonicalBody;
 use crate::error::{AvatarError, Result};
 
-pub use requery::requery_weights;
-pub use seam::{close_seam, SeamGeometry};
+pub use requery::{blend_weights, requery_weights};
+pub use seam::{close_seam, stretch_gaussian_x, SeamGeometry};
+
+/// Bounds of the x-stretch applied to the Gaussians that seam closing moves.
+const MIN_STRETCH: f32 = 0.25;
+/// See [`MIN_STRETCH`].
+const MAX_STRETCH: f32 = 4.0;
 
 /// Which continuity steps to run (ablation switches; both on by default).
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
@@ -109,9 +114,19 @@ pub fn initialise_garment(
         return Ok(rec);
     }
     let means = g.canonical_means(body);
+    let geom = SeamGeometry::new(body, &means);
     let closed = if opts.seam_closing {
-        let geom = SeamGeometry::new(body, &means);
         let closed = close_seam(&geom, &means);
+        // The map stretches (and, in the gap, squeezes) the garment across the legs: the
+        // Gaussians' extent along x follows its slope, so the closed garment stays covered.
+        for (i, p) in means.iter().enumerate() {
+            let k = geom.stretch(*p).clamp(MIN_STRETCH, MAX_STRETCH);
+            if k != 1.0 {
+                let (q, s) = stretch_gaussian_x(g.quats[i], g.log_scales[i], k);
+                g.quats[i] = q;
+                g.log_scales[i] = s;
+            }
+        }
         for ((o, a), b) in g.offsets.iter_mut().zip(&means).zip(&closed) {
             let d = [b[0] - a[0], b[1] - a[1], b[2] - a[2]];
             let len = (d[0] * d[0] + d[1] * d[1] + d[2] * d[2]).sqrt();
@@ -126,7 +141,7 @@ pub fn initialise_garment(
         rec.seam_closed = true;
         closed
     } else {
-        means
+        means.clone()
     };
     if opts.skin_requery {
         let owned;
@@ -137,11 +152,51 @@ pub fn initialise_garment(
                 &owned
             }
         };
-        g.skin = requery_weights(field, &closed, &g.quats, &g.log_scales)?;
+        let queried = requery_weights(field, &closed, &g.quats, &g.log_scales)?;
+        let b = field_share(body, &geom, &means, &closed);
+        g.skin = blend_weights(&g.skin, &queried, &b, body.model.num_joints())?;
         rec.skin_requeried = true;
     }
     garment.continuity = Some(rec.clone());
     Ok(rec)
+}
+
+/// Distance from the Da-pose body surface below which a re-queried Gaussian keeps its surface
+/// weights (m), and the distance over which it hands over to the field's.
+const SURFACE_NEAR: f32 = 0.01;
+/// See [`SURFACE_NEAR`].
+const SURFACE_RAMP: f32 = 0.03;
+
+/// How much of each garment Gaussian's re-queried weights comes from the field (the rest from
+/// its surface weights): `max(gamma, ramp(distance of the closed centre from the body))`.
+///
+/// The diffused field is what makes the weights continuous between the legs and off the body,
+/// but at the surface it is a blurred copy of the surface weights (trilinear over ~1.6 cm
+/// voxels, f16, top-8; `body/tests/skinning_field_builtin.rs` measures 1-15 % total-variation
+/// error there). Gaussians lying on the body (waist, upper skirt, outer thigh) therefore keep
+/// their exact surface weights, the ones seam closing moved (gamma, 1 at the seam) and the
+/// ones standing off the body (flare, hem, the closed gap) take the field's.
+pub fn field_share(
+    body: &CanonicalBody,
+    geom: &SeamGeometry,
+    means: &[[f32; 3]],
+    closed: &[[f32; 3]],
+) -> Vec<f32> {
+    let verts = &body.da.vertices;
+    let reach = SURFACE_NEAR + SURFACE_RAMP;
+    let grid = crate::grid::PointGrid::new(verts, reach, |_| true);
+    means
+        .iter()
+        .zip(closed)
+        .map(|(&p, &q)| {
+            let d = grid
+                .nearest(verts, q, 1, |_| true)
+                .map_or(f32::INFINITY, |h| crate::grid::dist2(verts[h.0], q).sqrt());
+            let t = ((d - SURFACE_NEAR) / SURFACE_RAMP).clamp(0.0, 1.0);
+            let ramp = t * t * (3.0 - 2.0 * t);
+            geom.gamma(p).max(ramp)
+        })
+        .collect()
 }
 
 /// [`initialise_garment`] for every garment of `avatar` not yet initialised (the field is loaded

@@ -82,3 +82,48 @@ pub fn sparse_row(dense: &[f32]) -> Vec<(u16, f32)> {
     v.iter_mut().for_each(|e| e.1 /= s);
     v
 }
+
+/// Per Gaussian, `(1 - b) surface + b field` (rows renormalised and kept sparse): the surface
+/// weights where `b = 0`, the re-queried field weights where `b = 1`.
+pub fn blend_weights(
+    surface: &SkinWeights,
+    field: &SkinWeights,
+    b: &[f32],
+    num_joints: usize,
+) -> Result<SkinWeights> {
+    let n = b.len();
+    if surface.num_points() != n || field.num_points() != n {
+        return Err(AvatarError::Invalid(
+            "skin blend: weights and blend factors differ in length".into(),
+        ));
+    }
+    let mut out = SkinWeights {
+        offsets: vec![0],
+        joints: Vec::new(),
+        weights: Vec::new(),
+    };
+    let mut dense = vec![0.0f32; num_joints];
+    for (i, &t) in b.iter().enumerate() {
+        let t = t.clamp(0.0, 1.0);
+        if t == 0.0 {
+            // Exactly the surface row (no re-sparsification).
+            let r = surface.offsets[i] as usize..surface.offsets[i + 1] as usize;
+            out.joints.extend_from_slice(&surface.joints[r.clone()]);
+            out.weights.extend_from_slice(&surface.weights[r]);
+            out.offsets.push(out.joints.len() as u32);
+            continue;
+        }
+        dense.iter_mut().for_each(|x| *x = 0.0);
+        for (s, f) in [(surface, 1.0 - t), (field, t)] {
+            for e in s.offsets[i] as usize..s.offsets[i + 1] as usize {
+                dense[s.joints[e] as usize] += f * s.weights[e];
+            }
+        }
+        for (j, w) in sparse_row(&dense) {
+            out.joints.push(j);
+            out.weights.push(w);
+        }
+        out.offsets.push(out.joints.len() as u32);
+    }
+    Ok(out)
+}

@@ -119,25 +119,45 @@ impl SeamGeometry {
 
     /// gamma of Eq. 6 for a garment Gaussian at `p` (0 for everything but inner-thigh ones).
     pub fn gamma(&self, p: [f32; 3]) -> f32 {
+        self.gamma_and_stretch(p).0
+    }
+
+    /// d|x~|/d|x| of the seam map at `p`: how much Eq. 6 stretches the garment across the
+    /// legs there (1 where nothing moves). Closing maps the band [i, c] of each leg onto
+    /// [EPS c, c], so the inner-thigh Gaussians spread over a wider band (up to ~3x below the
+    /// knee); their extent along x must follow or the closed skirt is full of holes.
+    pub fn stretch(&self, p: [f32; 3]) -> f32 {
+        self.gamma_and_stretch(p).1
+    }
+
+    fn gamma_and_stretch(&self, p: [f32; 3]) -> (f32, f32) {
         let ramp = smoothstep((self.crotch_y - p[1]) / RAMP);
         if ramp <= 0.0 || p[1] < self.y0 {
-            return 0.0;
+            return (0.0, 1.0);
         }
         let side = if p[0] >= 0.0 { 0 } else { 1 };
         let ax = p[0].abs();
         let c = self.centre_x(side, p[1]);
         let i = self.inner_x(side, p[1]).min(0.95 * c);
         if !(ax < c) || !i.is_finite() || ax <= 0.0 {
-            return 0.0;
+            return (0.0, 1.0);
         }
         // [i, c] -> [EPS c, c] and [0, i] -> [0, EPS c], both linear: monotone, continuous.
-        let target = if ax >= i {
-            c * (EPS + (1.0 - EPS) * (ax - i) / (c - i))
+        let (target, slope) = if ax >= i {
+            let k = (1.0 - EPS) * c / (c - i);
+            (c * EPS + k * (ax - i), k)
         } else {
-            EPS * c * ax / i.max(1e-6)
+            let k = EPS * c / i.max(1e-6);
+            (k * ax, k)
         };
         let g = (1.0 - target / ax).clamp(0.0, 1.0);
-        ramp * g
+        // x~ = (1 - ramp g) x = (1 - ramp) x + ramp target (where g is not clamped).
+        let stretch = if g > 0.0 && g < 1.0 {
+            (1.0 - ramp) + ramp * slope
+        } else {
+            1.0 - ramp * g
+        };
+        (ramp * g, stretch)
     }
 }
 
@@ -151,4 +171,79 @@ pub fn close_seam(geom: &SeamGeometry, means: &[[f32; 3]]) -> Vec<[f32; 3]> {
             [p[0] - g * p[0], p[1], p[2]]
         })
         .collect()
+}
+
+/// The Gaussian (rotation wxyz `quat`, `log_scale`) stretched by `k` along the canonical x axis:
+/// covariance J Sigma J with J = diag(k, 1, 1), re-factored into a rotation and log-scales
+/// (Jacobi eigen-decomposition of the 3x3 covariance). `k = 1` returns the input unchanged.
+pub fn stretch_gaussian_x(quat: [f32; 4], log_scale: [f32; 3], k: f32) -> ([f32; 4], [f32; 3]) {
+    if k == 1.0 || !k.is_finite() || k <= 0.0 {
+        return (quat, log_scale);
+    }
+    use glam::{DMat3, DQuat, DVec3};
+    let q = DQuat::from_xyzw(
+        quat[1] as f64,
+        quat[2] as f64,
+        quat[3] as f64,
+        quat[0] as f64,
+    )
+    .normalize();
+    let r = DMat3::from_quat(q);
+    let s = DVec3::new(
+        (2.0 * log_scale[0] as f64).exp(),
+        (2.0 * log_scale[1] as f64).exp(),
+        (2.0 * log_scale[2] as f64).exp(),
+    );
+    let j = DMat3::from_diagonal(DVec3::new(k as f64, 1.0, 1.0));
+    let cov = j * r * DMat3::from_diagonal(s) * r.transpose() * j;
+    let mut a = [[0.0f64; 3]; 3];
+    for (c, row) in a.iter_mut().enumerate() {
+        for (l, v) in row.iter_mut().enumerate() {
+            *v = cov.col(l)[c];
+        }
+    }
+    let mut v = [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0f64]];
+    for _ in 0..32 {
+        let off = a[0][1].abs() + a[0][2].abs() + a[1][2].abs();
+        if off < 1e-18 {
+            break;
+        }
+        for (p, qq) in [(0usize, 1usize), (0, 2), (1, 2)] {
+            if a[p][qq].abs() < 1e-30 {
+                continue;
+            }
+            let theta = (a[qq][qq] - a[p][p]) / (2.0 * a[p][qq]);
+            let sign = if theta >= 0.0 { 1.0 } else { -1.0 };
+            let t = sign / (theta.abs() + (theta * theta + 1.0).sqrt());
+            let cs = 1.0 / (t * t + 1.0).sqrt();
+            let sn = t * cs;
+            for row in a.iter_mut() {
+                let (x, y) = (row[p], row[qq]);
+                row[p] = cs * x - sn * y;
+                row[qq] = sn * x + cs * y;
+            }
+            let (rp, rq) = (a[p], a[qq]);
+            for l in 0..3 {
+                a[p][l] = cs * rp[l] - sn * rq[l];
+                a[qq][l] = sn * rp[l] + cs * rq[l];
+            }
+            for row in v.iter_mut() {
+                let (x, y) = (row[p], row[qq]);
+                row[p] = cs * x - sn * y;
+                row[qq] = sn * x + cs * y;
+            }
+        }
+    }
+    // Columns of v are the eigenvectors; make it a proper rotation.
+    let mut m = DMat3::from_cols(
+        DVec3::new(v[0][0], v[1][0], v[2][0]),
+        DVec3::new(v[0][1], v[1][1], v[2][1]),
+        DVec3::new(v[0][2], v[1][2], v[2][2]),
+    );
+    if m.determinant() < 0.0 {
+        m = DMat3::from_cols(m.x_axis, m.y_axis, -m.z_axis);
+    }
+    let nq = DQuat::from_mat3(&m).normalize();
+    let ls = [0, 1, 2].map(|c| (0.5 * a[c][c].max(1e-24).ln()) as f32);
+    ([nq.w as f32, nq.x as f32, nq.y as f32, nq.z as f32], ls)
 }
