@@ -170,7 +170,7 @@ fn labels_and_rerender_on_synthetic_subjects() {
         .iter()
         .map(|c| (&c.cues, c.truth.as_slice()))
         .collect();
-    let lr = LogisticClassifier::train(&sets, 400, 1.0, 1e-4).unwrap();
+    let lr = LogisticClassifier::train(&sets, 1000, 1.0, 1e-4).unwrap();
     eprintln!("logistic (trained on 4 other subjects):");
     let (lr_acc0, lr_iou0) = scores(&lr, &test, false);
     eprintln!("logistic, smoothed:");
@@ -188,14 +188,15 @@ fn labels_and_rerender_on_synthetic_subjects() {
     let back = LogisticClassifier::load(&p).unwrap();
     assert_eq!(back.predict(&test[0].cues), lr.predict(&test[0].cues));
     // Measured (deterministic for these seeds), after the kNN smoothing: rule 0.919 / 0.776,
-    // logistic 0.943 / 0.840 (raw: 0.911 / 0.758 and 0.941 / 0.833); input-view PSNR
-    // 22.1-25.7 dB without refinement, 31.5-44.7 dB after 100 refine steps. The bounds sit a
-    // little under, so a regression fails. The targets are accuracy >= 0.92 (met by
-    // the trained classifier) and IoU >= 0.85 (not met yet: skirt and dress are at 0.70-0.76).
-    assert!(lr_acc >= 0.935, "trained accuracy {lr_acc}");
+    // logistic 0.965 / 0.890 (raw: 0.911 / 0.758 and 0.962 / 0.876; per subject, smoothed,
+    // skirt 0.935 / 0.789, trousers 0.989 / 0.966, dress 0.950 / 0.864, shorts 0.988 / 0.939);
+    // input-view PSNR 22.1-25.7 dB without refinement, 31.5-44.7 dB after 100 refine steps.
+    // The bounds sit a little under, so a regression fails. The targets, accuracy
+    // >= 0.92 and IoU >= 0.85, are met by the trained classifier (not by the rule).
+    assert!(lr_acc >= 0.96, "trained accuracy {lr_acc}");
     assert!(rule_acc >= 0.91, "rule accuracy {rule_acc}");
     assert!(
-        lr_iou >= 0.83 && rule_iou >= 0.765,
+        lr_iou >= 0.885 && rule_iou >= 0.765,
         "IoU {lr_iou} / {rule_iou}"
     );
     let refined: Vec<(f32, f32)> = test.iter().filter_map(|c| c.psnr_refined).collect();

@@ -101,7 +101,24 @@ fn frame_out_of_range_fails_cleanly_without_output() {
 fn demo_writes_its_outputs() {
     let dir = tempfile::tempdir().unwrap();
     let out = forwardrobe()
-        .args(["demo", "--gaussians", "5000", "--size", "128", "--out"])
+        .args([
+            "demo",
+            "--gaussians",
+            "5000",
+            "--size",
+            "128",
+            "--frames",
+            "6",
+        ])
+        .args([
+            "--eval-frames",
+            "8",
+            "--eval-size",
+            "96",
+            "--eval-gaussians",
+            "3000",
+        ])
+        .arg("--out")
         .arg(dir.path())
         .output()
         .unwrap();
@@ -110,11 +127,22 @@ fn demo_writes_its_outputs() {
         "{}",
         String::from_utf8_lossy(&out.stderr)
     );
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    let index = dir.path().join("index.html");
+    assert!(
+        stdout.contains(&index.display().to_string()),
+        "the demo does not print where its report is: {stdout}"
+    );
     for f in [
         "body_rest_regions.png",
         "walk_008.png",
         "kick_030.png",
         "kick_030.obj",
+        "input_skirt.png",
+        "input_trousers.png",
+        "reconstruct_skirt/labels_input_view.png",
+        "reconstruct_trousers/labels_input_view.png",
+        "continuity.json",
     ] {
         let p = dir.path().join(f);
         assert!(p.exists(), "{f} missing");
@@ -129,10 +157,11 @@ fn demo_writes_its_outputs() {
         .filter(|p| p.0.iter().any(|&c| c < 200))
         .count();
     assert!(coloured > 500 && coloured < 128 * 128 / 2, "{coloured}");
-    // The built-in photo (a synthetic subject in a skirt) reconstructs into an avatar with a
-    // body layer and a garment asset, and the file validates on load.
+    // The built-in skirt photo reconstructs into an avatar with a body layer and a garment
+    // asset, and the file validates on load.
     let model = body::builtin::builtin().unwrap();
-    let av = avatar::asset::Avatar::load(&dir.path().join("avatar.fwr"), model).unwrap();
+    let load = |name: &str| avatar::asset::Avatar::load(&dir.path().join(name), model).unwrap();
+    let av = load("skirt.fwr");
     assert_eq!(av.garments.len(), 1);
     let n_garment = av.garments[0].gaussians.len();
     let n_body = av.body.len();
@@ -141,4 +170,46 @@ fn demo_writes_its_outputs() {
         n_garment > 250 && n_garment < 2500,
         "garment layer {n_garment} of 5000"
     );
+    // The garments swapped both ways: each swapped avatar loads and wears the other's garment.
+    for (name, category) in [
+        ("trousers_person_in_skirt.fwr", "skirt"),
+        ("skirt_person_in_trousers.fwr", "trousers"),
+    ] {
+        let av = load(name);
+        assert_eq!(av.garments.len(), 1, "{name}");
+        assert_eq!(av.garments[0].description.category, category, "{name}");
+        assert!(!av.body.is_empty(), "{name}");
+    }
+    // The report links every animation (GIF and contact sheet), and they exist.
+    let html = std::fs::read_to_string(&index).unwrap();
+    for stem in [
+        "skirt_kick",
+        "trousers_walk",
+        "skirt_red_twirl",
+        "trousers_person_in_skirt_kick",
+        "skirt_person_in_trousers_walk",
+    ] {
+        for f in [format!("{stem}.gif"), format!("{stem}_sheet.png")] {
+            assert!(
+                html.contains(&format!("src=\"{f}\"")),
+                "index.html lacks {f}"
+            );
+            assert!(dir.path().join(&f).is_file(), "{f} missing");
+        }
+    }
+    let gif = std::fs::read(dir.path().join("skirt_kick.gif")).unwrap();
+    assert!(gif.starts_with(b"GIF8"), "skirt_kick.gif is not a GIF");
+    // The continuity table is in the report, one row per variant.
+    for row in [
+        "baseline",
+        "no_seam_closing",
+        "no_skin_requery",
+        "no_composition",
+        "full",
+    ] {
+        assert!(
+            html.contains(&format!("<tr><td>{row}</td>")),
+            "no {row} row"
+        );
+    }
 }

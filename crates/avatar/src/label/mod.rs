@@ -20,6 +20,11 @@ pub use views::ViewCue;
 /// The garment membership threshold eta_g of Eq. 5.
 pub const ETA_G: f32 = 0.5;
 
+/// Neighbours per Gaussian of the neighbourhood cues.
+const NB_K: usize = 16;
+/// Radius (metres, canonical) of the neighbourhood cues.
+const NB_RADIUS: f32 = 0.05;
+
 /// A classifier f_label: cues to memberships m_i in [0, 1].
 pub trait GarmentClassifier {
     /// m_i for every Gaussian.
@@ -95,6 +100,40 @@ pub fn compute_cues(
     let height = ys.iter().map(|y| (y - lo) / (hi - lo).max(1e-6)).collect();
     let colour: Vec<[f32; 3]> = (0..n).map(|i| g.base_colour(i)).collect();
     let colour_affinity = cues::colour_affinity(&colour, &m_img, inp.visible);
+    // Mid-plane: the centre of the canonical hips' x range, scaled by half their width.
+    let (xlo, xhi) = cloud
+        .means
+        .iter()
+        .zip(&part)
+        .filter(|(_, &p)| p == 6)
+        .fold((f32::INFINITY, f32::NEG_INFINITY), |a, (q, _)| {
+            (a.0.min(q[0]), a.1.max(q[0]))
+        });
+    let (cx, hw) = if xhi > xlo {
+        (0.5 * (xlo + xhi), (0.5 * (xhi - xlo)).max(1e-3))
+    } else {
+        (0.0, 1.0)
+    };
+    let mid = cloud.means.iter().map(|q| (q[0] - cx) / hw).collect();
+    let view: Vec<f32> = (0..n)
+        .map(|i| {
+            cues::view_vote(
+                front.mask[i],
+                front.visible[i],
+                back.mask[i],
+                back.visible[i],
+            )
+        })
+        .collect();
+    let graph = knn_graph(&cloud.means, NB_K, NB_RADIUS);
+    let nb = cues::neighbourhood(
+        &graph,
+        &m_img,
+        inp.visible,
+        &colour_affinity,
+        &view,
+        &colour,
+    );
     let c = Cues {
         m_img,
         vis_img: inp.visible.to_vec(),
@@ -107,6 +146,8 @@ pub fn compute_cues(
         colour,
         colour_affinity,
         offset: inp.offset_len.to_vec(),
+        mid,
+        nb,
     };
     Ok((c, [front, back]))
 }
