@@ -181,6 +181,21 @@ fn labels_and_rerender_on_synthetic_subjects() {
     eprintln!(
         "mean smoothed: rule {rule_acc:.3} / {rule_iou:.3}, logistic {lr_acc:.3} / {lr_iou:.3}"
     );
+    // The shipped default weights: regenerated from this training run on request, and in any
+    // case they must meet the targets on the test subjects.
+    let shipped_path =
+        std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("assets/label_logistic.json");
+    if std::env::var_os("FORWARDROBE_WRITE_LABEL_WEIGHTS").is_some() {
+        lr.save(&shipped_path).unwrap();
+    }
+    let shipped = LogisticClassifier::load(&shipped_path).unwrap();
+    assert_eq!(shipped, LogisticClassifier::shipped().unwrap());
+    eprintln!("shipped weights, smoothed:");
+    let (sh_acc, sh_iou) = scores(&shipped, &test, true);
+    assert!(
+        sh_acc >= 0.92 && sh_iou >= 0.85,
+        "shipped weights: accuracy {sh_acc}, IoU {sh_iou}"
+    );
     // Saved weights load back and predict the same.
     let dir = tempfile::tempdir().unwrap();
     let p = dir.path().join("label.json");

@@ -40,9 +40,12 @@ pub struct ReconstructArgs {
     /// Random seed of the sampling.
     #[arg(long, default_value_t = 0x5eed)]
     pub seed: u64,
-    /// Trained labelling weights (JSON from the logistic classifier); default: the rule-based one.
+    /// Trained labelling weights (JSON from the logistic classifier); default: the shipped ones.
     #[arg(long)]
     pub label_weights: Option<PathBuf>,
+    /// Use the rule-based labeller instead of the shipped trained weights.
+    #[arg(long, conflicts_with = "label_weights")]
+    pub rule_labels: bool,
     /// Prior vertical field of view of the photo's camera in degrees.
     #[arg(long, default_value_t = 50.0)]
     pub fov: f64,
@@ -88,7 +91,8 @@ pub fn run(a: ReconstructArgs) -> Result<()> {
     let describer = describer(&a.garment)?;
     let classifier: Box<dyn GarmentClassifier> = match &a.label_weights {
         Some(p) => Box::new(LogisticClassifier::load(p)?),
-        None => Box::new(RuleClassifier::default()),
+        None if a.rule_labels => Box::new(RuleClassifier::default()),
+        None => Box::new(LogisticClassifier::shipped()?),
     };
     // The imported PLY (and its pose) are read before any work, so a bad file fails fast.
     let import_pose = match &a.import_pose {

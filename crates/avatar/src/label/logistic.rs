@@ -23,6 +23,9 @@ pub struct LogisticClassifier {
 /// Format tag of the weights file.
 pub const LOGISTIC_FORMAT: &str = "forwardrobe.label.logistic";
 
+/// The shipped weights (JSON).
+const SHIPPED: &str = include_str!("../../assets/label_logistic.json");
+
 fn sigmoid(x: f32) -> f32 {
     1.0 / (1.0 + (-x).exp())
 }
@@ -73,7 +76,19 @@ impl LogisticClassifier {
     /// Reads and checks a weights file.
     pub fn load(path: &Path) -> Result<Self> {
         let s = std::fs::read_to_string(path).map_err(|e| AvatarError::io(path, e))?;
-        let c: LogisticClassifier = serde_json::from_str(&s)
+        Self::from_json_str(&s, path)
+    }
+
+    /// The weights shipped with the project (`assets/label_logistic.json`), trained on
+    /// synthetic subjects by `tests/labeling_synthetic.rs` (regenerate with
+    /// `FORWARDROBE_WRITE_LABEL_WEIGHTS=1 cargo test --release -p avatar --test labeling_synthetic`).
+    pub fn shipped() -> Result<Self> {
+        Self::from_json_str(SHIPPED, Path::new("<embedded label_logistic.json>"))
+    }
+
+    /// Parses and checks weights JSON; `path` names the source in errors.
+    pub fn from_json_str(s: &str, path: &Path) -> Result<Self> {
+        let c: LogisticClassifier = serde_json::from_str(s)
             .map_err(|e| AvatarError::format(path, format!("classifier JSON: {e}")))?;
         if c.format != LOGISTIC_FORMAT {
             return Err(AvatarError::format(

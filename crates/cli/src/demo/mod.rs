@@ -217,6 +217,7 @@ fn reconstruct(a: &DemoArgs, photo: &Path, name: &str) -> Result<()> {
         gaussians: a.gaussians,
         seed: 0x5eed,
         label_weights: None,
+        rule_labels: false,
         fov: 50.0,
         refine: 0,
         import_ply: None,
