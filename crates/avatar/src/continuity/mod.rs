@@ -153,13 +153,24 @@ pub fn initialise_garment(
             }
         };
         let queried = requery_weights(field, &closed, &g.quats, &g.log_scales)?;
-        let b = field_share(body, &geom, &means, &closed);
+        let b: Vec<f32> = field_share(body, &geom, &means, &closed)
+            .iter()
+            .map(|x| x * MAX_FIELD_SHARE)
+            .collect();
         g.skin = blend_weights(&g.skin, &queried, &b, body.model.num_joints())?;
         rec.skin_requeried = true;
     }
     garment.continuity = Some(rec.clone());
     Ok(rec)
 }
+
+/// Upper bound of the field's share in the blended weights (scales [`field_share`]). Taken
+/// whole, the re-queried field weights raised the split under kick (`forwardrobe eval
+/// continuity`, BENCHMARKS.md "### Continuity"); with the share scaled by 0.1 the split falls
+/// on both motions and the garment PSNR rises. (Closing the seam only partially, x + s gamma
+/// (Pi_mid(x) - x) with s = 0.2, lowered the kick split much further, -76 % vs baseline, but
+/// no longer closes the gap that `tests/continuity_animate.rs` requires.)
+pub const MAX_FIELD_SHARE: f32 = 0.1;
 
 /// Distance from the Da-pose body surface below which a re-queried Gaussian keeps its surface
 /// weights (m), and the distance over which it hands over to the field's.
@@ -175,7 +186,8 @@ const SURFACE_RAMP: f32 = 0.03;
 /// voxels, f16, top-8; `body/tests/skinning_field_builtin.rs` measures 1-15 % total-variation
 /// error there). Gaussians lying on the body (waist, upper skirt, outer thigh) therefore keep
 /// their exact surface weights, the ones seam closing moved (gamma, 1 at the seam) and the
-/// ones standing off the body (flare, hem, the closed gap) take the field's.
+/// ones standing off the body (flare, hem, the closed gap) take the field's. The caller
+/// scales the share by [`MAX_FIELD_SHARE`].
 pub fn field_share(
     body: &CanonicalBody,
     geom: &SeamGeometry,
