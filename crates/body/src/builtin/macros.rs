@@ -78,8 +78,8 @@ impl MacroVar {
         }
     }
 
-    /// Parses a file-name token (`None` for an unknown token).
-    pub fn from_token(t: &str) -> Option<Self> {
+    /// Every value, in declaration order.
+    pub const ALL: [MacroVar; 16] = {
         use MacroVar::*;
         [
             Female,
@@ -99,8 +99,11 @@ impl MacroVar {
             UncommonProportions,
             IdealProportions,
         ]
-        .into_iter()
-        .find(|v| v.token() == t)
+    };
+
+    /// Parses a file-name token (`None` for an unknown token).
+    pub fn from_token(t: &str) -> Option<Self> {
+        Self::ALL.into_iter().find(|v| v.token() == t)
     }
 
     /// The slider group this value belongs to (0 gender, 1 age, 2 muscle,
