@@ -117,7 +117,7 @@ pub fn initialise_garment(
     let geom = SeamGeometry::new(body, &means);
     let closed = if opts.seam_closing {
         let closed = close_seam(&geom, &means);
-        // The map stretches (and, in the gap, squeezes) the garment across the legs: the
+        // The map stretches the garment's inner-thigh band across the gap: the
         // Gaussians' extent along x follows its slope, so the closed garment stays covered.
         for (i, p) in means.iter().enumerate() {
             let k = geom.stretch(*p).clamp(MIN_STRETCH, MAX_STRETCH);
@@ -164,12 +164,11 @@ pub fn initialise_garment(
     Ok(rec)
 }
 
-/// Upper bound of the field's share in the blended weights (scales [`field_share`]). Taken
-/// whole, the re-queried field weights raised the split under kick (`forwardrobe eval
-/// continuity`, BENCHMARKS.md "### Continuity"); with the share scaled by 0.1 the split falls
-/// on both motions and the garment PSNR rises. (Closing the seam only partially, x + s gamma
-/// (Pi_mid(x) - x) with s = 0.2, lowered the kick split much further, -76 % vs baseline, but
-/// no longer closes the gap that `tests/continuity_animate.rs` requires.)
+/// Upper bound of the field's share in the blended weights (scales [`field_share`]). Measured
+/// by `forwardrobe eval continuity --subjects 2 --motions kick` (BENCHMARKS.md "###
+/// Continuity"): kick split of `full` at share 0.1 / 0.3 / 1.0 = 0.0009 / 0.0013 / 0.0041
+/// (baseline 0.0098), garment PSNR 12.43 / 12.30 / 11.94 dB. Taken whole, the field's weights
+/// (blurred across the 1.6 cm voxels between the thighs) drag the sheet between the legs apart.
 pub const MAX_FIELD_SHARE: f32 = 0.1;
 
 /// Distance from the Da-pose body surface below which a re-queried Gaussian keeps its surface

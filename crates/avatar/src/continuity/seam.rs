@@ -5,9 +5,13 @@
 //! garment Gaussians sit on a tube around the leg's centre line c(y) (hip -> knee -> ankle
 //! joints). Inner-thigh Gaussians are those between that centre line and the mid-plane. At each
 //! height the leg's inner surface i(y) is measured on the mesh; |x| in [i, c] is mapped linearly
-//! onto [0.015 c, c] and [0, i] (Gaussians the backbone already put in the gap) onto [0, 0.015 c],
-//! so the inner surface lands next to the mid-plane, the centre line stays, and the map is
-//! monotone (no folding). That is gamma = 1 - target / |x|,
+//! onto [0.015 c, c], so the inner surface lands next to the mid-plane, the centre line stays,
+//! and the map is monotone on each leg's inner half. Gaussians the backbone already put in the
+//! gap (|x| < i, covering it from the photo's silhouette) stay where they are: squeezing them
+//! onto [0, 0.015 c] as well (an earlier version) crushed exactly the Gaussians that cover the
+//! gap into a sliver at the mid-plane, and the kick tore holes there (`forwardrobe eval
+//! continuity`: kick split +38 % vs the baseline, -91 % with them kept; BENCHMARKS.md).
+//! That is gamma = 1 - target / |x|,
 //! 1 at the seam and falling to 0 at the leg's centre line, times a smooth ramp that is 0 above
 //! the crotch and 1 a few centimetres below it.
 
@@ -142,14 +146,13 @@ impl SeamGeometry {
         if !(ax < c) || !i.is_finite() || ax <= 0.0 {
             return (0.0, 1.0);
         }
-        // [i, c] -> [EPS c, c] and [0, i] -> [0, EPS c], both linear: monotone, continuous.
-        let (target, slope) = if ax >= i {
-            let k = (1.0 - EPS) * c / (c - i);
-            (c * EPS + k * (ax - i), k)
-        } else {
-            let k = EPS * c / i.max(1e-6);
-            (k * ax, k)
-        };
+        if ax < i {
+            // Already in the gap (the backbone covered it from the photo): left where it is.
+            return (0.0, 1.0);
+        }
+        // [i, c] -> [EPS c, c], linear: monotone and continuous on each leg's inner half.
+        let k = (1.0 - EPS) * c / (c - i);
+        let (target, slope) = (c * EPS + k * (ax - i), k);
         let g = (1.0 - target / ax).clamp(0.0, 1.0);
         // x~ = (1 - ramp g) x = (1 - ramp) x + ramp target (where g is not clamped).
         let stretch = if g > 0.0 && g < 1.0 {
