@@ -30,6 +30,10 @@ pub struct DriveArgs {
     /// Turn garment-body composition off (ablation).
     #[arg(long)]
     pub no_composition: bool,
+    /// Animate the monolithic baseline instead (LHM's behaviour: one layer, nearest-vertex
+    /// skinning, no seam closing, no composition), for comparisons.
+    #[arg(long)]
+    pub baseline: bool,
 }
 
 impl DriveArgs {
@@ -39,7 +43,7 @@ impl DriveArgs {
                 seam_closing: !self.no_seam_closing,
                 skin_requery: !self.no_skin_requery,
             },
-            composition: !self.no_composition,
+            composition: !self.no_composition && !self.baseline,
             ..AnimatorOptions::full()
         }
     }
@@ -91,9 +95,14 @@ pub struct ExportPlyArgs {
     pub output: PathBuf,
 }
 
-fn load(path: &Path) -> Result<(&'static BodyModel, Avatar)> {
+fn load(path: &Path, drive: &DriveArgs) -> Result<(&'static BodyModel, Avatar)> {
     let model = body::builtin::builtin().context("loading the built-in body")?;
     let av = Avatar::load(path, model)?;
+    if drive.baseline {
+        let body = avatar::CanonicalBody::new(model, &av.shape.to_params())?;
+        let base = avatar::eval::baseline::monolithic_avatar(&body, &av)?;
+        return Ok((model, base));
+    }
     Ok((model, av))
 }
 
@@ -181,7 +190,7 @@ pub fn run_animate(a: AnimateArgs) -> Result<()> {
     if let Some(s) = &a.sheet {
         output::check_writable(s, OutputKind::Gif)?;
     }
-    let (model, av) = load(&a.avatar)?;
+    let (model, av) = load(&a.avatar, &a.drive)?;
     let anim = Animator::new(model, &av, &a.drive.options())?;
     if let Some(d) = &a.debug_dir {
         debug_views(model, &av, &anim, d)?;
@@ -343,7 +352,7 @@ pub fn run_export_ply(a: ExportPlyArgs) -> Result<()> {
         );
     }
     output::check_writable(&a.output, OutputKind::Gif)?;
-    let (model, av) = load(&a.avatar)?;
+    let (model, av) = load(&a.avatar, &a.drive)?;
     let anim = Animator::new(model, &av, &a.drive.options())?;
     let cloud = anim.frame(&pose_at(&m, a.frame, &anim.pose0), None)?;
     render::write_ply(&a.output, &cloud)

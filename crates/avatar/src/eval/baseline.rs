@@ -58,3 +58,17 @@ pub fn monolithic(body: &CanonicalBody, avatar: &Avatar) -> Result<AvatarGaussia
     all.skin = nearest_vertex_skin(body, &means);
     Ok(all)
 }
+
+/// The baseline as an [`Avatar`] with no garment layer: [`monolithic`]'s single layer as its
+/// body, for animating and rendering the baseline through the same [`crate::Animator`]
+/// (`forwardrobe animate --baseline`). Animate it with composition off (there is no junction).
+pub fn monolithic_avatar(body: &CanonicalBody, avatar: &Avatar) -> Result<Avatar> {
+    Ok(Avatar {
+        body_model: avatar.body_model.clone(),
+        shape: avatar.shape.clone(),
+        pose0: avatar.pose0.clone(),
+        camera: avatar.camera.clone(),
+        body: monolithic(body, avatar)?,
+        garments: Vec::new(),
+    })
+}

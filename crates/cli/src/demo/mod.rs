@@ -42,7 +42,7 @@ pub struct DemoArgs {
     #[arg(long, default_value_t = 30)]
     pub frames: usize,
     /// Seed of the built-in synthetic subjects (skirt: SEED, trousers: SEED + 1).
-    #[arg(long, default_value_t = 7)]
+    #[arg(long, default_value_t = 11)]
     pub seed: u64,
     /// Subjects of the continuity evaluation (0: skip it).
     #[arg(long, default_value_t = 1)]
@@ -426,20 +426,34 @@ pub fn run(args: DemoArgs) -> Result<()> {
     let frames = a.frames.to_string();
     let size = a.size.to_string();
     let mut animations = Vec::new();
-    let mut animate = |steps: &mut Vec<Step>, avatar: &str, motion: &str, caption: &str| {
-        let name = format!("{avatar}_{motion}");
+    let mut animate = |steps: &mut Vec<Step>,
+                       avatar: &str,
+                       motion: &str,
+                       variant: Option<&str>,
+                       caption: &str| {
+        let name = match variant {
+            Some(v) => format!("{avatar}_{motion}_{v}"),
+            None => format!("{avatar}_{motion}"),
+        };
         // A user's photo can be any size: its avatars are filmed by the front camera at --size.
         let camera = if avatar.starts_with("user") {
             "front"
         } else {
             "input"
         };
-        timed(steps, &format!("animate {avatar} ({motion})"), || {
-            crate::run_words(&[
+        let label = match variant {
+            Some(v) => format!("animate {avatar} ({motion}, {v})"),
+            None => format!("animate {avatar} ({motion})"),
+        };
+        timed(steps, &label, || {
+            let avatar_path = out(&format!("{avatar}.fwr"));
+            let gif = out(&format!("{name}.gif"));
+            let sheet = out(&format!("{name}_sheet.png"));
+            let mut words = vec![
                 "animate",
                 "--camera",
                 camera,
-                &out(&format!("{avatar}.fwr")),
+                &avatar_path,
                 "--motion",
                 motion,
                 "--frames",
@@ -447,10 +461,14 @@ pub fn run(args: DemoArgs) -> Result<()> {
                 "--size",
                 &size,
                 "-o",
-                &out(&format!("{name}.gif")),
+                &gif,
                 "--sheet",
-                &out(&format!("{name}_sheet.png")),
-            ])
+                &sheet,
+            ];
+            if let Some(v) = variant {
+                words.push(if v == "baseline" { "--baseline" } else { v });
+            }
+            crate::run_words(&words)
         })?;
         animations.push(Animation {
             gif: format!("{name}.gif"),
@@ -464,11 +482,19 @@ pub fn run(args: DemoArgs) -> Result<()> {
     } else {
         "The skirt person, kicking: the skirt follows both legs without splitting."
     };
-    animate(&mut steps, first, "kick", first_caption)?;
+    animate(&mut steps, first, "kick", None, first_caption)?;
+    animate(
+        &mut steps,
+        first,
+        "kick",
+        Some("baseline"),
+        "The same avatar as the monolithic baseline (LHM's behaviour: one layer, nearest-vertex skinning, no seam closing), kicking: the skirt parts into two trouser legs.",
+    )?;
     animate(
         &mut steps,
         "trousers",
         "walk",
+        None,
         "The trousers person, walking: each trouser leg follows its leg.",
     )?;
     let red = format!("{first}_red");
@@ -486,6 +512,7 @@ pub fn run(args: DemoArgs) -> Result<()> {
         &mut steps,
         &red,
         "twirl",
+        None,
         "The garment recoloured to #8a1c3d (shading and pattern kept), twirling.",
     )?;
     let tryon = |steps: &mut Vec<Step>, target: &str, source: &str, name: &str| {
@@ -511,6 +538,7 @@ pub fn run(args: DemoArgs) -> Result<()> {
             &mut steps,
             "trousers_person_in_skirt",
             "kick",
+            None,
             "The trousers person wearing the skirt person's skirt (garment swap), kicking.",
         )?;
         swapped.push("trousers_person_in_skirt".to_string());
@@ -525,6 +553,7 @@ pub fn run(args: DemoArgs) -> Result<()> {
         &mut steps,
         &format!("{first}_person_in_trousers"),
         "walk",
+        None,
         &format!(
             "The {} wearing the trousers person's trousers (garment swap), walking.",
             if a.input.is_some() {
