@@ -36,7 +36,12 @@ fn seam_closing_moves_only_inner_thigh_gaussians_of_skirts() {
             let side = if a[0] >= 0.0 { 0 } else { 1 };
             assert!(a[0].abs() < geom.centre_x(side, a[1]));
             // Gaussians already in the gap (inside the leg's inner surface) are left alone.
-            assert!(a[0].abs() >= geom.inner_x(side, a[1]).min(0.95 * geom.centre_x(side, a[1])));
+            assert!(
+                a[0].abs()
+                    >= geom
+                        .inner_x(side, a[1])
+                        .min(0.95 * geom.centre_x(side, a[1]))
+            );
         }
     }
     assert_eq!(moved, rec.moved);

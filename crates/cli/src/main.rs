@@ -16,6 +16,7 @@ mod cmd_recolor;
 mod cmd_reconstruct;
 mod cmd_render;
 mod cmd_synth;
+mod cmd_train;
 mod cmd_tryon;
 mod cmd_wardrobe;
 mod demo;
@@ -67,6 +68,8 @@ enum Command {
     /// Evaluations (`eval continuity`: skirt split and garment PSNR/SSIM, baseline vs ablations).
     #[command(subcommand)]
     Eval(cmd_eval::EvalCommand),
+    /// Train the Garment Dynamic Module on a synthetic or real-video set.
+    Train(cmd_train::TrainArgs),
 }
 
 fn main() -> Result<()> {
@@ -96,5 +99,6 @@ fn dispatch(command: Command) -> Result<()> {
         Command::Tryon(a) => cmd_tryon::run(a),
         Command::Wardrobe(c) => cmd_wardrobe::run(c),
         Command::Eval(c) => cmd_eval::run(c),
+        Command::Train(a) => cmd_train::run(a),
     }
 }

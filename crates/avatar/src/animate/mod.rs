@@ -217,6 +217,42 @@ impl<'m> Animator<'m> {
         &self.skin
     }
 
+    /// Replaces the garment rows of the skinning weights (layer order, garment 0 first) with
+    /// `skin`, e.g. the adapted weights of the dynamic module's skinning adapter (Eq. 14).
+    pub fn set_garment_skin(&mut self, skin: SkinWeights) -> Result<()> {
+        let ng = self.num_garment();
+        let nj = self.body.model.num_joints();
+        let consistent = skin.offsets.first() == Some(&0)
+            && skin.offsets.windows(2).all(|w| w[0] <= w[1])
+            && skin.offsets.last().map(|&o| o as usize) == Some(skin.joints.len())
+            && skin.joints.len() == skin.weights.len();
+        if !consistent || skin.num_points() != ng {
+            return Err(AvatarError::Invalid(format!(
+                "garment skinning weights for {} points (well-formed: {consistent}), \
+                 the avatar has {ng} garment Gaussians",
+                skin.num_points()
+            )));
+        }
+        if skin.joints.iter().any(|&j| j as usize >= nj)
+            || skin.weights.iter().any(|w| !w.is_finite())
+        {
+            return Err(AvatarError::Invalid(format!(
+                "garment skinning weights name a joint outside the body's {nj} or are not finite"
+            )));
+        }
+        let cut = self.skin.offsets[self.n_body] as usize;
+        self.skin.joints.truncate(cut);
+        self.skin.weights.truncate(cut);
+        self.skin.offsets.truncate(self.n_body + 1);
+        self.skin.joints.extend_from_slice(&skin.joints);
+        self.skin.weights.extend_from_slice(&skin.weights);
+        let base = cut as u32;
+        self.skin
+            .offsets
+            .extend(skin.offsets.iter().skip(1).map(|o| o + base));
+        Ok(())
+    }
+
     /// The composition neighbour lists (empty when composition is off).
     pub fn composition(&self) -> &Composition {
         &self.composition

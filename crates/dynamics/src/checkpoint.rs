@@ -1,0 +1,283 @@
+//! Checkpoints: safetensors with every float parameter under its module path (f32, little
+//! endian) and a JSON header in the safetensors metadata under `"header"`:
+//! `{"format": "forwardrobe-dynamics", "format_version": 1, "config": {...},
+//! "fingerprint": "<16 hex>", "num_params": N}`.
+//!
+//! The fingerprint hashes the architecture fields of the config and the names and shapes of
+//! all tensors, so a checkpoint of another architecture (or of a build whose layout changed)
+//! is refused with a message saying what differs. Writes are atomic (temp file + rename).
+
+use std::collections::HashMap;
+use std::io::Write;
+use std::path::Path;
+
+use burn::tensor::Device;
+use safetensors::tensor::{Dtype, SafeTensors, TensorView};
+use serde::{Deserialize, Serialize};
+
+use crate::config::DynamicsConfig;
+use crate::error::{DynamicsError, Result};
+use crate::model::GarmentDynamics;
+use crate::weights::{self, NamedTensor, NamedTensors};
+
+/// Value of the header's `format`.
+pub const FORMAT: &str = "forwardrobe-dynamics";
+/// Version of the checkpoint layout.
+pub const FORMAT_VERSION: u32 = 1;
+
+/// The JSON header of a checkpoint.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Header {
+    /// Always [`FORMAT`].
+    pub format: String,
+    /// [`FORMAT_VERSION`] of the writer.
+    pub format_version: u32,
+    /// The module's configuration.
+    pub config: DynamicsConfig,
+    /// Architecture fingerprint ([`fingerprint`]).
+    pub fingerprint: String,
+    /// Number of scalar parameters.
+    pub num_params: usize,
+}
+
+/// FNV-1a 64 of the architecture fields and the tensor layout, as 16 hex digits.
+pub fn fingerprint(cfg: &DynamicsConfig, layout: &[(String, Vec<usize>)]) -> String {
+    let mut h: u64 = 0xcbf2_9ce4_8422_2325;
+    let mut eat = |s: &str| {
+        for b in s.bytes() {
+            h ^= b as u64;
+            h = h.wrapping_mul(0x0100_0000_01b3);
+        }
+    };
+    eat(&format!("v{FORMAT_VERSION};"));
+    for (k, v) in cfg.architecture() {
+        eat(&format!("{k}={v};"));
+    }
+    for (name, shape) in layout {
+        eat(&format!("{name}:{shape:?};"));
+    }
+    format!("{h:016x}")
+}
+
+fn ck(path: &Path, msg: impl Into<String>) -> DynamicsError {
+    DynamicsError::Checkpoint {
+        path: path.to_path_buf(),
+        msg: msg.into(),
+    }
+}
+
+/// Writes `bytes` to `path` atomically.
+fn write_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
+    let dir = path
+        .parent()
+        .filter(|p| !p.as_os_str().is_empty())
+        .unwrap_or(Path::new("."));
+    let name = path
+        .file_name()
+        .map(|n| n.to_string_lossy().to_string())
+        .unwrap_or_else(|| "checkpoint".into());
+    let tmp = dir.join(format!(".{name}.{}.tmp", std::process::id()));
+    let result = (|| {
+        let mut f = std::fs::File::create(&tmp)?;
+        f.write_all(bytes)?;
+        f.sync_all()?;
+        std::fs::rename(&tmp, path)
+    })();
+    if let Err(source) = result {
+        let _ = std::fs::remove_file(&tmp);
+        return Err(DynamicsError::Io {
+            path: path.to_path_buf(),
+            source,
+        });
+    }
+    Ok(())
+}
+
+/// Serialises exported tensors with their header.
+pub fn to_bytes(
+    cfg: &DynamicsConfig,
+    tensors: &NamedTensors,
+) -> std::result::Result<Vec<u8>, String> {
+    let layout: Vec<(String, Vec<usize>)> = tensors
+        .iter()
+        .map(|(k, t)| (k.clone(), t.shape.clone()))
+        .collect();
+    let header = Header {
+        format: FORMAT.into(),
+        format_version: FORMAT_VERSION,
+        config: cfg.clone(),
+        fingerprint: fingerprint(cfg, &layout),
+        num_params: tensors.values().map(|t| t.values.len()).sum(),
+    };
+    let bytes: Vec<(String, Vec<usize>, Vec<u8>)> = tensors
+        .iter()
+        .map(|(k, t)| {
+            (
+                k.clone(),
+                t.shape.clone(),
+                t.values.iter().flat_map(|v| v.to_le_bytes()).collect(),
+            )
+        })
+        .collect();
+    let views = bytes
+        .iter()
+        .map(|(k, s, b)| {
+            TensorView::new(Dtype::F32, s.clone(), b)
+                .map(|v| (k.clone(), v))
+                .map_err(|e| format!("{k}: {e}"))
+        })
+        .collect::<std::result::Result<Vec<_>, String>>()?;
+    let mut meta = HashMap::new();
+    meta.insert("format".to_string(), FORMAT.to_string());
+    meta.insert(
+        "header".to_string(),
+        serde_json::to_string(&header).map_err(|e| e.to_string())?,
+    );
+    safetensors::serialize(views, &Some(meta)).map_err(|e| e.to_string())
+}
+
+/// Saves `module` (any device) with its configuration to `path`.
+pub fn save_module(module: &GarmentDynamics, cfg: &DynamicsConfig, path: &Path) -> Result<()> {
+    let tensors = weights::export(module).map_err(|m| ck(path, m))?;
+    save_tensors(cfg, &tensors, path)
+}
+
+/// Saves exported tensors with their configuration to `path`.
+pub fn save_tensors(cfg: &DynamicsConfig, tensors: &NamedTensors, path: &Path) -> Result<()> {
+    let bytes = to_bytes(cfg, tensors).map_err(|m| ck(path, m))?;
+    write_atomic(path, &bytes)
+}
+
+/// Reads a checkpoint's header and tensors (no architecture check yet).
+pub fn read(path: &Path) -> Result<(Header, NamedTensors)> {
+    let bytes = std::fs::read(path).map_err(|source| DynamicsError::Io {
+        path: path.to_path_buf(),
+        source,
+    })?;
+    let (_, meta) = SafeTensors::read_metadata(&bytes).map_err(|e| {
+        ck(
+            path,
+            format!("not a readable safetensors file (truncated?): {e}"),
+        )
+    })?;
+    let meta = meta.metadata().clone().unwrap_or_default();
+    if meta.get("format").map(String::as_str) != Some(FORMAT) {
+        return Err(ck(
+            path,
+            format!(
+                "not a Garment Dynamic Module checkpoint (format {:?})",
+                meta.get("format")
+            ),
+        ));
+    }
+    let header: Header = meta
+        .get("header")
+        .ok_or_else(|| ck(path, "missing the JSON header"))
+        .and_then(|h| {
+            serde_json::from_str(h).map_err(|e| ck(path, format!("bad JSON header: {e}")))
+        })?;
+    if header.format_version != FORMAT_VERSION {
+        return Err(ck(
+            path,
+            format!(
+                "format version {} (this build reads {FORMAT_VERSION})",
+                header.format_version
+            ),
+        ));
+    }
+    header
+        .config
+        .validate()
+        .map_err(|e| ck(path, format!("config in the header: {e}")))?;
+    let st = SafeTensors::deserialize(&bytes).map_err(|e| {
+        ck(
+            path,
+            format!("not a readable safetensors file (truncated?): {e}"),
+        )
+    })?;
+    let mut tensors = NamedTensors::new();
+    for (name, view) in st.tensors() {
+        if view.dtype() != Dtype::F32 {
+            return Err(ck(
+                path,
+                format!("tensor {name} is {:?}, expected F32", view.dtype()),
+            ));
+        }
+        let values: Vec<f32> = view
+            .data()
+            .chunks_exact(4)
+            .map(|c| f32::from_le_bytes([c[0], c[1], c[2], c[3]]))
+            .collect();
+        tensors.insert(
+            name,
+            NamedTensor {
+                shape: view.shape().to_vec(),
+                values,
+            },
+        );
+    }
+    Ok((header, tensors))
+}
+
+/// Checks that `tensors` fit a module of `header.config` on this build: same layout and
+/// fingerprint. Returns the module built from them on `device`.
+fn build(
+    path: &Path,
+    header: &Header,
+    tensors: &NamedTensors,
+    device: &Device,
+) -> Result<GarmentDynamics> {
+    let fresh = GarmentDynamics::new(&header.config, 0, device)
+        .map_err(|e| ck(path, format!("config in the header: {e}")))?;
+    let layout = weights::layout(&fresh);
+    let ours = fingerprint(&header.config, &layout);
+    let module = weights::import(fresh, tensors).map_err(|m| ck(path, m))?;
+    if ours != header.fingerprint {
+        return Err(ck(
+            path,
+            format!(
+                "architecture fingerprint {} differs from this build's {ours} for the same \
+                 config (the module layout changed)",
+                header.fingerprint
+            ),
+        ));
+    }
+    Ok(module)
+}
+
+/// Loads a checkpoint into a module on `device` (an autodiff device to continue training),
+/// with the configuration it was saved with.
+pub fn load_module(path: &Path, device: &Device) -> Result<(GarmentDynamics, DynamicsConfig)> {
+    let (header, tensors) = read(path)?;
+    let module = build(path, &header, &tensors, device)?;
+    Ok((module, header.config))
+}
+
+/// The architecture fields in which `found` differs from `expected`, as text.
+pub fn architecture_diff(found: &DynamicsConfig, expected: &DynamicsConfig) -> Vec<String> {
+    found
+        .architecture()
+        .into_iter()
+        .zip(expected.architecture())
+        .filter(|(a, b)| a.1 != b.1)
+        .map(|(a, b)| format!("{} is {} in the file, {} expected", a.0, a.1, b.1))
+        .collect()
+}
+
+/// As [`load_module`], erroring unless the checkpoint's architecture equals `expected`'s.
+pub fn load_module_expecting(
+    path: &Path,
+    expected: &DynamicsConfig,
+    device: &Device,
+) -> Result<(GarmentDynamics, DynamicsConfig)> {
+    let (header, tensors) = read(path)?;
+    let diff = architecture_diff(&header.config, expected);
+    if !diff.is_empty() {
+        return Err(ck(
+            path,
+            format!("checkpoint of another architecture: {}", diff.join(", ")),
+        ));
+    }
+    let module = build(path, &header, &tensors, device)?;
+    Ok((module, header.config))
+}

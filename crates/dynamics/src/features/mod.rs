@@ -1,0 +1,10 @@
+//! Input builders (plain Rust, f32): per-Gaussian asset features, the motion window tokens and
+//! the semantic code of the garment description.
+
+pub mod asset;
+pub mod motion;
+pub mod semantic;
+
+pub use asset::{AssetFeatures, ASSET_DIM, POS_FREQS, SKIN_DIM, TOP_K};
+pub use motion::{MotionWindow, MOTION_DIM, NUM_MOTION_JOINTS};
+pub use semantic::{SemanticCode, SEMANTIC_DIM};

@@ -1,0 +1,139 @@
+//! The chain rule from the rasterizer's parameter gradients (of the posed cloud) back to the
+//! garment residuals the dynamic module predicts in canonical space, following exactly what
+//! [`avatar::Animator::frame_into`] does with a [`GarmentResidual`]:
+//!
+//! - centres: x = A_i (x_c + dx_i) + b_i with A_i = sum_j w_ij R_j (LBS), so dL/d dx_i = A_i^T dL/dx
+//!   (the composition's spreading of dx onto nearby body Gaussians is not differentiated: it
+//!   is a smooth copy of the same displacement at the junction, a small share of the pixels);
+//! - opacity logits and log-scales: added as they are, so the gradients pass unchanged;
+//! - rotations: q = normalise(F_i * normalise(q_c + dq_i)) with F_i the orthonormalised LBS
+//!   frame; dL/d dq = (I - u u^T) / |q_c + dq| * conj(F_i) * dL/dq;
+//! - SH and shading gain: sh_final = g (sh + d_sh) + (g - 1) 0.5 / C0 on the DC (colour =
+//!   g (SH(dir) + 0.5)), so dL/d d_sh = g dL/dsh and dL/dg = sum (sh + d_sh) dL/dsh +
+//!   0.5 / C0 sum_c dL/dsh_dc.
+
+use avatar::gaussians::{orthonormal, SH_C0};
+use avatar::{Animator, GarmentResidual};
+use glam::{Quat, Vec4};
+use rayon::prelude::*;
+
+use crate::error::{Result, TrainError};
+
+/// dL/d(each residual of every garment Gaussian), in [`GarmentResidual`]'s layout (`d_sh` only
+/// for the DC coefficient, which is what the dynamic module predicts).
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct ResidualGrads {
+    /// dL/d dx (canonical metres).
+    pub dx: Vec<[f32; 3]>,
+    /// dL/d(opacity-logit residual).
+    pub d_logit_opacity: Vec<f32>,
+    /// dL/d(log-scale residual).
+    pub d_log_scale: Vec<[f32; 3]>,
+    /// dL/d(quaternion residual, wxyz, added before normalisation).
+    pub d_rotation: Vec<[f32; 4]>,
+    /// dL/d(SH DC residual).
+    pub d_sh_dc: Vec<[f32; 3]>,
+    /// dL/d(shading gain).
+    pub gain: Vec<f32>,
+}
+
+/// The blended LBS frames A_i (row-major 3x3) of every Gaussian of `anim` at `pose`: they
+/// depend only on the skinning weights and the joint transforms, not on the centres.
+pub fn lbs_frames(anim: &Animator, pose: &body::Pose) -> Result<Vec<[f32; 9]>> {
+    let transforms = anim.body.transforms_to(pose)?;
+    let canon = anim.canonical_means();
+    let mut means = vec![[0.0f32; 3]; canon.len()];
+    let mut frames = vec![[0.0f32; 9]; canon.len()];
+    body::lbs::skin_points_and_frames(&transforms, canon, anim.skin(), &mut means, &mut frames)?;
+    Ok(frames)
+}
+
+/// Chains the posed cloud's gradients `g` (from [`render::backward`] on the frame that
+/// `anim.frame(pose, Some(residual))` produced) back to the residuals. `frames` are
+/// [`lbs_frames`] at the same pose; empty residual vectors count as zero.
+pub fn residual_grads(
+    anim: &Animator,
+    frames: &[[f32; 9]],
+    residual: &GarmentResidual,
+    g: &render::Gradients,
+) -> Result<ResidualGrads> {
+    let n = anim.len();
+    let nb = n - anim.num_garment();
+    let ng = anim.num_garment();
+    let tpl = anim.canonical_cloud();
+    let k3 = tpl.sh_k() * 3;
+    if frames.len() != n || g.means.len() != n || g.quats.len() != n || g.sh.len() != n * k3 {
+        return Err(TrainError::Invalid(format!(
+            "gradient chain: {n} Gaussians but {} frames, {} mean and {} SH gradients \
+             (render with SH colours)",
+            frames.len(),
+            g.means.len(),
+            g.sh.len() / k3.max(1)
+        )));
+    }
+    let pick = |v: usize, len: usize| v == 0 || v == len;
+    if !(pick(residual.dx.len(), ng)
+        && pick(residual.d_rotation.len(), ng)
+        && pick(residual.d_sh.len(), ng * k3)
+        && pick(residual.shading_gain.len(), ng))
+    {
+        return Err(TrainError::Invalid(
+            "gradient chain: residual lengths do not match the avatar's garments".into(),
+        ));
+    }
+    let rows: Vec<_> = (0..ng)
+        .into_par_iter()
+        .with_min_len(512)
+        .map(|i| {
+            let a = nb + i;
+            let f = &frames[a];
+            let gm = g.means[a];
+            let dx = [0, 1, 2].map(|c| f[c] * gm[0] + f[3 + c] * gm[1] + f[6 + c] * gm[2]);
+            // Rotation.
+            let mut q0 = tpl.quats[a];
+            if !residual.d_rotation.is_empty() {
+                let d = residual.d_rotation[i];
+                q0 = [q0[0] + d[0], q0[1] + d[1], q0[2] + d[2], q0[3] + d[3]];
+            }
+            let v = Vec4::new(q0[1], q0[2], q0[3], q0[0]);
+            let len = v.length().max(1e-12);
+            let u = v / len;
+            let fq = Quat::from_mat3(&orthonormal(f)).normalize();
+            let gq = g.quats[a];
+            // dL/du = L(F)^T dL/dp = conj(F) * dL/dp (left multiplication by a unit quaternion
+            // is orthogonal on R^4); glam's Quat stores xyzw.
+            let gp = Quat::from_xyzw(gq[1], gq[2], gq[3], gq[0]);
+            let gu = fq.conjugate() * gp;
+            let gu = Vec4::new(gu.x, gu.y, gu.z, gu.w);
+            let gv = (gu - u * u.dot(gu)) / len;
+            let drot = [gv.w, gv.x, gv.y, gv.z];
+            // SH and gain.
+            let gain = residual.shading_gain.get(i).copied().unwrap_or(1.0);
+            let sh = &tpl.sh[a * k3..(a + 1) * k3];
+            let gsh = &g.sh[a * k3..(a + 1) * k3];
+            let dsh = if residual.d_sh.is_empty() {
+                None
+            } else {
+                Some(&residual.d_sh[i * k3..(i + 1) * k3])
+            };
+            let mut dg = 0.0f32;
+            for k in 0..k3 {
+                let s = sh[k] + dsh.map_or(0.0, |d| d[k]);
+                dg += s * gsh[k];
+            }
+            dg += 0.5 / SH_C0 * (gsh[0] + gsh[1] + gsh[2]);
+            let dsh_dc = [gain * gsh[0], gain * gsh[1], gain * gsh[2]];
+            (dx, g.logit_opacities[a], g.log_scales[a], drot, dsh_dc, dg)
+        })
+        .collect();
+    let mut out = ResidualGrads::default();
+    for (dx, o, s, r, c, gg) in rows {
+        out.dx.push(dx);
+        out.d_logit_opacity.push(o);
+        out.d_log_scale.push(s);
+        out.d_rotation.push(r);
+        out.d_sh_dc.push(c);
+        out.gain.push(gg);
+    }
+    Ok(out)
+}

@@ -1,0 +1,326 @@
+//! Training the Garment Dynamic Module: images rendered by the project's rasterizer, image
+//! losses and their gradients, the chain back to the residuals ([`chain`]), and a surrogate
+//! loss that feeds those gradients into burn ([`step`]). Single reference frame as input (the
+//! avatar is reconstructed from each sequence's input photo), every other frame and view a
+//! target, as in the paper. Seeded: the sample order comes from a SplitMix64 stream and the
+//! weights from the module's own seeded initialisation.
+
+pub mod chain;
+pub mod step;
+pub mod subject;
+
+use std::path::{Path, PathBuf};
+
+use avatar::AnimatorOptions;
+use body::BodyModel;
+use burn::optim::{AdamConfig, GradientsParams, ModuleOptimizer, OptimizerRecord};
+use burn::tensor::Device;
+use dynamics::rng::SplitMix;
+use dynamics::{DynamicsConfig, GarmentDynamics};
+use serde::{Deserialize, Serialize};
+
+use crate::data::{Sequence, TrainSet};
+use crate::error::{Result, TrainError};
+use crate::loss::image::ImageLossWeights;
+use crate::loss::regular::RegularWeights;
+use crate::loss::shading::ShadingParams;
+use step::{sample_loss, StepReport, Target};
+use subject::PreparedSubject;
+
+/// Background of the synthetic frames (the real layout's frames are matted onto the same).
+pub const BACKGROUND: [f32; 3] = synth::subject::BACKGROUND;
+
+/// Training options (stored beside each checkpoint so a resumed run continues identically).
+#[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
+pub struct TrainOptions {
+    /// Iterations in all (a resumed run continues up to this count).
+    pub iterations: usize,
+    /// Adam learning rate.
+    pub lr: f64,
+    /// Seed of the sample order and of the module's initialisation.
+    pub seed: u64,
+    /// Gaussians of each reconstructed avatar.
+    pub gaussians: usize,
+    /// At most this many training sequences (all when `None`).
+    pub max_subjects: Option<usize>,
+    /// Image-space loss weights.
+    pub image: ImageLossWeights,
+    /// Residual regulariser weights.
+    pub regular: RegularWeights,
+    /// Shading pseudo-target parameters.
+    pub shading: ShadingParams,
+    /// Weight of the shading loss.
+    pub shading_weight: f32,
+    /// Save a checkpoint every this many iterations (0: only at the end).
+    pub checkpoint_every: usize,
+}
+
+impl Default for TrainOptions {
+    fn default() -> Self {
+        TrainOptions {
+            iterations: 1000,
+            lr: 1e-3,
+            seed: 1,
+            gaussians: 20_000,
+            max_subjects: None,
+            image: ImageLossWeights::default(),
+            regular: RegularWeights::default(),
+            shading: ShadingParams::default(),
+            shading_weight: 0.5,
+            checkpoint_every: 250,
+        }
+    }
+}
+
+/// What a checkpoint's sidecar (`<ckpt>.train.json`) records for resuming.
+#[derive(Clone, Debug, Serialize, Deserialize)]
+pub struct TrainState {
+    /// Iterations done.
+    pub iteration: usize,
+    /// Samples drawn so far (the sample stream is replayed to this point on resume).
+    pub samples_drawn: u64,
+    /// The options of the run.
+    pub options: TrainOptions,
+    /// The dataset it trained on.
+    pub data: PathBuf,
+    /// Mean losses per logged block of iterations: (iteration, image, shading, regular).
+    pub history: Vec<(usize, f64, f64, f64)>,
+}
+
+/// Paths of a checkpoint's sidecars.
+pub fn sidecars(ckpt: &Path) -> (PathBuf, PathBuf) {
+    let s = ckpt.as_os_str().to_string_lossy();
+    (
+        PathBuf::from(format!("{s}.train.json")),
+        PathBuf::from(format!("{s}.optim")),
+    )
+}
+
+/// A training run in memory.
+pub struct Trainer<'m> {
+    /// The module's architecture.
+    pub config: DynamicsConfig,
+    /// The options.
+    pub options: TrainOptions,
+    device: Device,
+    model: Option<GarmentDynamics>,
+    optim: ModuleOptimizer,
+    sequences: Vec<Sequence>,
+    subjects: Vec<PreparedSubject<'m>>,
+    rng: SplitMix,
+    samples_drawn: u64,
+    /// Iterations done.
+    pub iteration: usize,
+    history: Vec<(usize, f64, f64, f64)>,
+    data: PathBuf,
+}
+
+impl<'m> Trainer<'m> {
+    /// A new run on the training split of `set`; `progress` hears what is being prepared.
+    pub fn new(
+        model: &'m BodyModel,
+        set: &TrainSet,
+        config: DynamicsConfig,
+        options: TrainOptions,
+        progress: &dyn Fn(&str),
+    ) -> Result<Trainer<'m>> {
+        config.validate()?;
+        let device = Device::flex().autodiff();
+        let net = GarmentDynamics::new(&config, options.seed, &device)?;
+        Self::with_module(model, set, config, options, net, progress)
+    }
+
+    fn with_module(
+        model: &'m BodyModel,
+        set: &TrainSet,
+        config: DynamicsConfig,
+        options: TrainOptions,
+        net: GarmentDynamics,
+        progress: &dyn Fn(&str),
+    ) -> Result<Trainer<'m>> {
+        let mut seqs: Vec<Sequence> = set.train().into_iter().cloned().collect();
+        if let Some(m) = options.max_subjects {
+            seqs.truncate(m);
+        }
+        if seqs.is_empty() {
+            return Err(TrainError::Data {
+                path: set.root.clone(),
+                msg: "the training split holds no sequences".into(),
+            });
+        }
+        let mut subjects = Vec::new();
+        for (i, s) in seqs.iter().enumerate() {
+            progress(&format!(
+                "reconstructing {} ({}/{}) from its input frame",
+                s.id,
+                i + 1,
+                seqs.len()
+            ));
+            subjects.push(PreparedSubject::new(
+                model,
+                i,
+                s,
+                options.gaussians,
+                &AnimatorOptions::full(),
+            )?);
+        }
+        Ok(Trainer {
+            device: Device::flex().autodiff(),
+            model: Some(net),
+            optim: AdamConfig::new().init(),
+            rng: SplitMix::new(options.seed ^ 0x5eed_0f_7a1e),
+            samples_drawn: 0,
+            iteration: 0,
+            history: Vec::new(),
+            data: set.root.clone(),
+            config,
+            options,
+            sequences: seqs,
+            subjects,
+        })
+    }
+
+    /// Continues the run saved at `ckpt` (module, optimizer state, sample stream, options).
+    /// `iterations` raises the total when given.
+    pub fn resume(
+        model: &'m BodyModel,
+        set: &TrainSet,
+        ckpt: &Path,
+        iterations: Option<usize>,
+        progress: &dyn Fn(&str),
+    ) -> Result<Trainer<'m>> {
+        let (state_path, optim_path) = sidecars(ckpt);
+        let text = std::fs::read_to_string(&state_path).map_err(|source| TrainError::Io {
+            path: state_path.clone(),
+            source,
+        })?;
+        let state: TrainState = serde_json::from_str(&text).map_err(|e| TrainError::Data {
+            path: state_path.clone(),
+            msg: format!("not a training state: {e}"),
+        })?;
+        let device = Device::flex().autodiff();
+        let (net, config) = dynamics::checkpoint::load_module(ckpt, &device)?;
+        let mut options = state.options.clone();
+        if let Some(n) = iterations {
+            options.iterations = n;
+        }
+        let mut t = Self::with_module(model, set, config, options, net, progress)?;
+        let record = OptimizerRecord::load(&optim_path).map_err(|e| TrainError::Weights {
+            path: optim_path.clone(),
+            msg: format!("could not read the optimizer state: {e:?}"),
+        })?;
+        t.optim = AdamConfig::new().init().load_record(record);
+        for _ in 0..state.samples_drawn {
+            t.rng.next_u64();
+        }
+        t.samples_drawn = state.samples_drawn;
+        t.iteration = state.iteration;
+        t.history = state.history;
+        Ok(t)
+    }
+
+    /// The sequences trained on (the training split, truncated to `max_subjects`).
+    pub fn sequences(&self) -> &[Sequence] {
+        &self.sequences
+    }
+
+    /// The prepared subjects (same order as [`Trainer::sequences`]).
+    pub fn subjects(&self) -> &[PreparedSubject<'m>] {
+        &self.subjects
+    }
+
+    /// The module being trained.
+    pub fn module(&self) -> &GarmentDynamics {
+        self.model
+            .as_ref()
+            .expect("the module is only taken during a step")
+    }
+
+    fn draw(&mut self, n: usize) -> usize {
+        self.samples_drawn += 1;
+        (self.rng.next_u64() % n.max(1) as u64) as usize
+    }
+
+    /// One iteration: draws a (subject, target frame, view), computes every loss and takes one
+    /// Adam step.
+    pub fn step(&mut self) -> Result<StepReport> {
+        let si = self.draw(self.subjects.len());
+        let targets = self.sequences[si].targets();
+        if targets.is_empty() {
+            return Err(TrainError::Data {
+                path: self.sequences[si].root.clone(),
+                msg: "the sequence has no target frames besides its input".into(),
+            });
+        }
+        let (frame, view) = targets[self.draw(targets.len())];
+        let seq = &self.sequences[si];
+        let data = seq.load_frame(view, frame)?;
+        let camera = seq.camera(view, frame)?;
+        let net = self
+            .model
+            .take()
+            .expect("the module is present between steps");
+        let res = sample_loss(
+            &net,
+            &self.subjects[si],
+            &seq.poses,
+            frame,
+            seq.fps,
+            &Target {
+                frame: &data,
+                camera,
+                background: BACKGROUND,
+            },
+            &self.options,
+            &self.config,
+            &self.device,
+        );
+        let (loss, report) = match res {
+            Ok(v) => v,
+            Err(e) => {
+                self.model = Some(net);
+                return Err(e);
+            }
+        };
+        let grads = loss.backward();
+        let gp = GradientsParams::from_grads(grads, &net);
+        self.model = Some(self.optim.step(self.options.lr, net, gp));
+        self.iteration += 1;
+        Ok(report)
+    }
+
+    /// Records a block's mean losses in the history saved with the checkpoint.
+    pub fn log(&mut self, image: f64, shading: f64, regular: f64) {
+        self.history.push((self.iteration, image, shading, regular));
+    }
+
+    /// Saves the module to `path` (the checkpoint `animate` and `eval` read) and, beside it,
+    /// the optimizer state and the training state for [`Trainer::resume`].
+    pub fn save(&self, path: &Path) -> Result<()> {
+        dynamics::checkpoint::save_module(self.module(), &self.config, path)?;
+        let (state_path, optim_path) = sidecars(path);
+        let state = TrainState {
+            iteration: self.iteration,
+            samples_drawn: self.samples_drawn,
+            options: self.options.clone(),
+            data: self.data.clone(),
+            history: self.history.clone(),
+        };
+        let text = serde_json::to_string_pretty(&state)
+            .map_err(|e| TrainError::Invalid(format!("training state: {e}")))?;
+        render::write_atomic(&state_path, text.as_bytes())?;
+        let tmp = PathBuf::from(format!("{}.partial", optim_path.to_string_lossy()));
+        self.optim
+            .to_record()
+            .save(&tmp)
+            .map_err(|e| TrainError::Weights {
+                path: optim_path.clone(),
+                msg: format!("could not write the optimizer state: {e:?}"),
+            })?;
+        std::fs::rename(&tmp, &optim_path).map_err(|source| TrainError::Io {
+            path: optim_path.clone(),
+            source,
+        })?;
+        Ok(())
+    }
+}

@@ -1,0 +1,262 @@
+//! One training iteration on one (subject, frame, view) sample: the module's forward on the
+//! autodiff device, the frame rendered by the project's rasterizer, the image and shading
+//! losses with their image gradients, the rasterizer backward, the chain back to the
+//! residuals, and a surrogate loss sum(residual * dL/d residual) plus the regularisers, whose
+//! backward gives the network exactly the gradient of the image loss.
+
+use avatar::GarmentResidual;
+use burn::tensor::{Device, Tensor, TensorData};
+use dynamics::{DynamicsOutputs, GarmentDynamics, MotionWindow};
+use render::{Camera, RenderOptions};
+
+use crate::data::FrameData;
+use crate::error::{Result, TrainError};
+use crate::loss::image::{image_loss, ImageTarget};
+use crate::loss::regular::{regularisers, RegularInputs};
+use crate::loss::shading::shading_loss;
+use crate::trainer::chain::{lbs_frames, residual_grads, ResidualGrads};
+use crate::trainer::subject::PreparedSubject;
+use crate::trainer::TrainOptions;
+
+/// The residual of a forward pass, read back into the animator's layout (d_sh in the DC slot
+/// of each Gaussian's `k3` coefficients).
+pub fn to_residual(out: &DynamicsOutputs, k3: usize) -> Result<GarmentResidual> {
+    let v = |t: &Tensor<2>| dynamics::tensors::to_vec(t.clone()).map_err(TrainError::from);
+    let dx = v(&out.dx)?;
+    let n = dx.len() / 3;
+    let three = |x: Vec<f32>| x.chunks(3).map(|c| [c[0], c[1], c[2]]).collect::<Vec<_>>();
+    let dsh = v(&out.d_sh)?;
+    let mut d_sh = vec![0.0f32; n * k3];
+    for i in 0..n {
+        d_sh[i * k3..i * k3 + 3].copy_from_slice(&dsh[i * 3..i * 3 + 3]);
+    }
+    Ok(GarmentResidual {
+        dx: three(dx),
+        d_logit_opacity: v(&out.d_opacity)?,
+        d_log_scale: three(v(&out.d_log_scale)?),
+        d_rotation: v(&out.d_rot)?
+            .chunks(4)
+            .map(|c| [c[0], c[1], c[2], c[3]])
+            .collect(),
+        d_sh,
+        shading_gain: v(&out.gain)?,
+    })
+}
+
+fn grads_tensor(values: Vec<f32>, cols: usize, device: &Device) -> Tensor<2> {
+    let rows = values.len() / cols;
+    Tensor::from_data(TensorData::new(values, [rows, cols]), device)
+}
+
+/// The surrogate whose gradient with respect to the network is the image loss's: the sum over
+/// Gaussians of each output times its (constant) image-loss gradient.
+pub fn surrogate(out: &DynamicsOutputs, g: &ResidualGrads, device: &Device) -> Tensor<1> {
+    let flat3 = |v: &[[f32; 3]]| v.iter().flatten().copied().collect::<Vec<f32>>();
+    let flat4 = |v: &[[f32; 4]]| v.iter().flatten().copied().collect::<Vec<f32>>();
+    let terms = [
+        (out.dx.clone(), grads_tensor(flat3(&g.dx), 3, device)),
+        (
+            out.d_opacity.clone(),
+            grads_tensor(g.d_logit_opacity.clone(), 1, device),
+        ),
+        (
+            out.d_log_scale.clone(),
+            grads_tensor(flat3(&g.d_log_scale), 3, device),
+        ),
+        (
+            out.d_rot.clone(),
+            grads_tensor(flat4(&g.d_rotation), 4, device),
+        ),
+        (out.d_sh.clone(), grads_tensor(flat3(&g.d_sh_dc), 3, device)),
+        (out.gain.clone(), grads_tensor(g.gain.clone(), 1, device)),
+    ];
+    let mut total: Option<Tensor<1>> = None;
+    for (o, gr) in terms {
+        let s = (o * gr).sum();
+        total = Some(match total {
+            Some(t) => t + s,
+            None => s,
+        });
+    }
+    total.unwrap_or_else(|| Tensor::zeros([1], device))
+}
+
+/// What one iteration measured.
+#[derive(Clone, Debug, Default)]
+pub struct StepReport {
+    /// Image loss (weighted sum of its terms).
+    pub image: f64,
+    /// Shading loss (weighted).
+    pub shading: f64,
+    /// Regularisers (weighted sum).
+    pub regular: f64,
+    /// Every named term.
+    pub terms: Vec<(String, f64)>,
+}
+
+/// The truth of one target frame as the losses want it.
+pub struct Target<'a> {
+    /// The decoded frame.
+    pub frame: &'a FrameData,
+    /// Its camera.
+    pub camera: &'a Camera,
+    /// Background colour of the frames.
+    pub background: [f32; 3],
+}
+
+/// The module's outputs at frame `t` of `poses` for `subject` on `device`.
+pub fn forward_at(
+    model: &GarmentDynamics,
+    subject: &PreparedSubject,
+    poses: &[body::Pose],
+    t: usize,
+    fps: f32,
+    cfg: &dynamics::DynamicsConfig,
+    device: &Device,
+) -> Result<DynamicsOutputs> {
+    let inputs = subject.features.to_tensors(cfg.skin_eps, device);
+    let z = dynamics::tensors::z_tensor(None, subject.num_garment(), cfg.z_dim, device)?;
+    let motion = MotionWindow::new(poses, t, fps, cfg)?.to_tensor(device);
+    let sem = subject.semantic.to_tensor(device);
+    Ok(model.forward(inputs.asset, z, motion, sem, inputs.image))
+}
+
+/// Losses and the surrogate of one sample: returns the scalar to backpropagate and the report.
+#[allow(clippy::too_many_arguments)]
+pub fn sample_loss(
+    model: &GarmentDynamics,
+    subject: &PreparedSubject,
+    poses: &[body::Pose],
+    t: usize,
+    fps: f32,
+    target: &Target,
+    opts: &TrainOptions,
+    cfg: &dynamics::DynamicsConfig,
+    device: &Device,
+) -> Result<(Tensor<1>, StepReport)> {
+    let anim = &subject.animator;
+    let k3 = anim.canonical_cloud().sh_k() * 3;
+    let out = forward_at(model, subject, poses, t, fps, cfg, device)?;
+    let residual = to_residual(&out, k3)?;
+    let pose = &poses[t];
+    let cloud = anim.frame(pose, Some(&residual))?;
+    let cam = target.camera;
+    let (w, h) = (cam.width as usize, cam.height as usize);
+    let f = target.frame;
+    if f.width as usize != w || f.height as usize != h {
+        return Err(TrainError::Invalid(format!(
+            "target frame is {}x{} but its camera is {w}x{h}",
+            f.width, f.height
+        )));
+    }
+    let ropts = RenderOptions {
+        background: target.background,
+        ..Default::default()
+    };
+    let rendered = render::render(&cloud, cam, &ropts)?;
+    let garment = f.garment.clone().unwrap_or_else(|| vec![0.0; w * h]);
+    // The base render (no dynamics) anchors reliable regions and is the shading reference.
+    let base = if opts.image.anchor > 0.0 || opts.shading_weight > 0.0 {
+        let c0 = anim.frame(pose, None)?;
+        Some(render::render(&c0, cam, &ropts)?.rgb.data)
+    } else {
+        None
+    };
+    let tgt = ImageTarget {
+        width: w,
+        height: h,
+        rgb: &f.rgb,
+        person_mask: &f.person,
+        garment_mask: &garment,
+        background: target.background,
+        anchor: base.as_ref().map(|b| crate::loss::image::Anchor {
+            base_rgb: b,
+            reliable: None,
+        }),
+    };
+    let il = image_loss(&rendered.rgb.data, &rendered.alpha.data, &tgt, &opts.image)?;
+    let g = render::backward(&cloud, cam, &rendered.state, &il.dl_drgb, &il.dl_dalpha)?;
+    let frames = lbs_frames(anim, pose)?;
+    let mut rg = residual_grads(anim, &frames, &residual, &g)?;
+    let mut report = StepReport {
+        image: il.total,
+        ..Default::default()
+    };
+    for (n, v) in &il.terms {
+        report.terms.push((n.to_string(), *v));
+    }
+    // Shading branch (Eq. 18-19): the gain rendered as a grey image against the darken-only
+    // pseudo target of the true frame over the base render.
+    if opts.shading_weight > 0.0 {
+        if let Some(b) = &base {
+            let nb = anim.len() - anim.num_garment();
+            let mut colours = vec![1.0f32; anim.len() * 3];
+            for (i, &gn) in residual.shading_gain.iter().enumerate() {
+                colours[(nb + i) * 3..(nb + i) * 3 + 3].fill(gn);
+            }
+            let white = RenderOptions {
+                background: [1.0; 3],
+                ..Default::default()
+            };
+            let s_out = render::render_colors(&cloud, &colours, cam, &white)?;
+            let s_hat: Vec<f32> = s_out.rgb.data.chunks(3).map(|c| c[0]).collect();
+            let (sl, ds) = shading_loss(&s_hat, &f.rgb, b, &garment, w, h, &opts.shading)?;
+            let ds_rgb: Vec<f32> = ds
+                .iter()
+                .flat_map(|&d| {
+                    let d = d * opts.shading_weight;
+                    [d, 0.0, 0.0]
+                })
+                .collect();
+            let zero_a = vec![0.0f32; w * h];
+            let sg = render::backward(&cloud, cam, &s_out.state, &ds_rgb, &zero_a)?;
+            for (i, gg) in rg.gain.iter_mut().enumerate() {
+                *gg += sg.colors[(nb + i) * 3];
+            }
+            report.shading = sl * opts.shading_weight as f64;
+            report.terms.push(("shading".into(), report.shading));
+        }
+    }
+    let sur = surrogate(&out, &rg, device);
+    // Regularisers on the residuals (the previous frames' positions for the temporal term).
+    let mut reg_in = RegularInputs::from_dx(out.dx.clone());
+    if opts.regular.temporal > 0.0 && t >= 2 {
+        let p1 = forward_at(model, subject, poses, t - 1, fps, cfg, device)?;
+        let p2 = forward_at(model, subject, poses, t - 2, fps, cfg, device)?;
+        reg_in.dx_prev = Some(p1.dx);
+        reg_in.dx_prev2 = Some(p2.dx);
+        reg_in.gain_prev = Some(p1.gain);
+    }
+    reg_in.d_log_scale = Some(out.d_log_scale.clone());
+    reg_in.d_sh = Some(out.d_sh.clone());
+    reg_in.gain = Some(out.gain.clone());
+    let (reg, reg_terms) = regularisers(
+        &reg_in,
+        &subject.graph,
+        Some(&subject.boundary),
+        &opts.regular,
+    )?;
+    let reg_value = scalar(&reg)?;
+    report.regular = reg_value;
+    for (n, v) in reg_terms {
+        report.terms.push((n.to_string(), scalar(&v)?));
+    }
+    Ok((sur + reg, report))
+}
+
+/// The value of a one-element tensor.
+pub fn scalar(t: &Tensor<1>) -> Result<f64> {
+    let v = t
+        .clone()
+        .into_data()
+        .convert::<f32>()
+        .try_into_vec::<f32>()
+        .map_err(|e| TrainError::Invalid(format!("could not read a loss value: {e:?}")))?;
+    Ok(v.first().copied().unwrap_or(0.0) as f64)
+}
+
+/// Drops the flags of a residual the ablation switches off (`--no-shading`: gain 1).
+pub fn without_shading(mut r: GarmentResidual) -> GarmentResidual {
+    r.shading_gain.iter_mut().for_each(|g| *g = 1.0);
+    r
+}

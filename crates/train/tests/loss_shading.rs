@@ -1,0 +1,243 @@
+//! Darken-only shading target, reliability mask and the shading loss (Eq. 18-19).
+
+use train::loss::shading::{
+    luminance, reliability_mask, shading_loss, shading_target, ShadingParams,
+};
+use train::TrainError;
+
+const W: usize = 24;
+const H: usize = 20;
+const N: usize = W * H;
+
+struct Rng(u64);
+
+impl Rng {
+    fn next(&mut self) -> f64 {
+        self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
+        let mut z = self.0;
+        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+        z ^= z >> 31;
+        (z >> 11) as f64 / (1u64 << 53) as f64
+    }
+}
+
+fn grey(v: f32) -> [f32; 3] {
+    [v, v, v]
+}
+
+#[test]
+fn luminance_is_rec709() {
+    let y = luminance(&[1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0, 0.5, 0.5, 0.5]);
+    assert_eq!(y.len(), 4);
+    assert!((y[0] - 0.2126).abs() < 1e-7);
+    assert!((y[1] - 0.7152).abs() < 1e-7);
+    assert!((y[2] - 0.0722).abs() < 1e-7);
+    assert!((y[3] - 0.5).abs() < 1e-6);
+}
+
+#[test]
+fn target_is_darken_only() {
+    let p = ShadingParams::default();
+    let base: Vec<f32> = [
+        grey(0.5),
+        grey(0.5),
+        grey(0.5),
+        grey(0.5),
+        grey(0.0),
+        [0.6, 0.3, 0.2],
+    ]
+    .concat();
+    let frame: Vec<f32> = [
+        grey(0.5),        // equal: 1
+        grey(0.25),       // darker: 0.5
+        grey(0.9),        // brighter: clamped to 1
+        grey(0.01),       // much darker: clamped to s_min
+        grey(0.0),        // black base and frame: 0 / eps -> s_min
+        [0.3, 0.15, 0.1], // half the colour: 0.5
+    ]
+    .concat();
+    let s = shading_target(&frame, &base, &p).unwrap();
+    assert_eq!(s[0], 1.0);
+    assert!((s[1] - 0.5).abs() < 1e-6);
+    assert_eq!(s[2], 1.0);
+    assert_eq!(s[3], p.s_min);
+    assert_eq!(s[4], p.s_min);
+    assert!((s[5] - 0.5).abs() < 1e-6);
+    // Random images: never above 1, never below s_min, 1 exactly where equal.
+    let mut r = Rng(1);
+    let base: Vec<f32> = (0..N * 3).map(|_| r.next() as f32).collect();
+    let frame: Vec<f32> = (0..N * 3).map(|_| r.next() as f32).collect();
+    let s = shading_target(&frame, &base, &p).unwrap();
+    assert!(s.iter().all(|&v| (p.s_min..=1.0).contains(&v)));
+    let s = shading_target(&base, &base, &p).unwrap();
+    assert!(s
+        .iter()
+        .zip(luminance(&base))
+        .all(|(&v, y)| v == 1.0 || y < p.eps));
+}
+
+/// A flat grey base with a garment rectangle, a dark patch and a striped patch inside it.
+fn scene() -> (Vec<f32>, Vec<f32>) {
+    let mut base = vec![0.5f32; N * 3];
+    let mut mask = vec![0.0f32; N];
+    for i in 3..17 {
+        for j in 2..22 {
+            mask[i * W + j] = 1.0;
+        }
+    }
+    // Dark patch rows 6-8, cols 5-7.
+    for i in 6..9 {
+        for j in 5..8 {
+            for c in 0..3 {
+                base[(i * W + j) * 3 + c] = 0.02;
+            }
+        }
+    }
+    // Stripes (texture) rows 10-14, cols 14-19: alternating columns 0.2 / 0.8.
+    for i in 10..15 {
+        for j in 14..20 {
+            let v = if j % 2 == 0 { 0.2 } else { 0.8 };
+            for c in 0..3 {
+                base[(i * W + j) * 3 + c] = v;
+            }
+        }
+    }
+    (base, mask)
+}
+
+#[test]
+fn reliability_mask_excludes_boundaries_dark_and_texture() {
+    let (base, mask) = scene();
+    let p = ShadingParams::default();
+    assert_eq!(p.erode, 2);
+    let r = reliability_mask(&base, &mask, W, H, &p).unwrap();
+    let at = |i: usize, j: usize| r[i * W + j];
+    // Outside the garment and within 2 px of its border: 0.
+    assert_eq!(at(1, 10), 0.0);
+    assert_eq!(at(3, 10), 0.0);
+    assert_eq!(at(4, 10), 0.0);
+    assert_eq!(at(10, 2), 0.0);
+    assert_eq!(at(10, 3), 0.0);
+    assert_eq!(at(10, 21), 0.0);
+    // Two pixels in: reliable.
+    assert_eq!(at(5, 10), 1.0);
+    assert_eq!(at(10, 4), 1.0);
+    assert_eq!(at(14, 10), 1.0);
+    // Dark pixels and their high-gradient rim: 0.
+    for i in 6..9 {
+        for j in 5..8 {
+            assert_eq!(at(i, j), 0.0, "dark ({i}, {j})");
+        }
+    }
+    assert_eq!(at(7, 8), 0.0, "gradient next to the dark patch");
+    assert_eq!(at(7, 10), 1.0, "flat beyond the rim");
+    // Stripes: 0.
+    for i in 10..15 {
+        for j in 14..20 {
+            assert_eq!(at(i, j), 0.0, "texture ({i}, {j})");
+        }
+    }
+    // Flat interior: 1.
+    assert_eq!(at(12, 9), 1.0);
+    let count: f32 = r.iter().sum();
+    assert!(count > 50.0, "{count} reliable pixels");
+    assert!(r.iter().all(|&v| v == 0.0 || v == 1.0));
+}
+
+#[test]
+fn shading_loss_gradient_matches_finite_differences() {
+    let (base, mask) = scene();
+    let p = ShadingParams::default();
+    let mut r = Rng(2);
+    // Frame darker than the base by a random factor (plus some brighter pixels).
+    let frame: Vec<f32> = base
+        .chunks(3)
+        .flat_map(|c| {
+            let k = 0.3 + 0.9 * r.next() as f32;
+            [c[0] * k, c[1] * k, c[2] * k]
+        })
+        .collect();
+    let s_hat: Vec<f32> = (0..N).map(|_| (0.2 + 0.8 * r.next()) as f32).collect();
+    let (l, g) = shading_loss(&s_hat, &frame, &base, &mask, W, H, &p).unwrap();
+    assert!(l > 0.0 && l.is_finite());
+    let reliable = reliability_mask(&base, &mask, W, H, &p).unwrap();
+    // SmoothL1 is piecewise quadratic / linear, so central differences are exact (up to the
+    // f64 loss rounding, ~1e-16 / step, and the f32 rounding of the returned gradient,
+    // relative 6e-8) except where `s_hat - S*` lies within a step of +-beta: there the
+    // second derivative jumps by 1/beta and the error is at most step / (2 beta) per unit
+    // gradient (~1.2e-3 relative for step 2^-12, beta 0.1).
+    let star = shading_target(&frame, &base, &p).unwrap();
+    let step = 1.0f32 / 4096.0;
+    let (mut err, mut err_kink, mut gmax) = (0.0f64, 0.0f64, 0.0f64);
+    for k in 0..N {
+        let mut sp = s_hat.clone();
+        sp[k] += step;
+        let lp = shading_loss(&sp, &frame, &base, &mask, W, H, &p).unwrap().0;
+        let xp = sp[k] as f64;
+        sp[k] = s_hat[k] - step;
+        let lm = shading_loss(&sp, &frame, &base, &mask, W, H, &p).unwrap().0;
+        let xm = sp[k] as f64;
+        let fd = (lp - lm) / (xp - xm);
+        let e = (fd - g[k] as f64).abs();
+        let x = (s_hat[k] - star[k]).abs();
+        if (x - p.beta).abs() <= step {
+            err_kink = err_kink.max(e);
+        } else {
+            err = err.max(e);
+        }
+        gmax = gmax.max((g[k] as f64).abs());
+        if reliable[k] == 0.0 {
+            assert_eq!(g[k], 0.0);
+        }
+    }
+    println!(
+        "shading: max |grad - fd| = {err:.3e} ({err_kink:.3e} at SmoothL1 knees), \
+         max |grad| = {gmax:.3e}, relative {:.3e}",
+        err / gmax
+    );
+    assert!(gmax > 0.0);
+    assert!(err <= 1e-6 * gmax, "{err:.3e} vs {gmax:.3e}");
+    assert!(err_kink <= 2e-3 * gmax, "{err_kink:.3e} vs {gmax:.3e}");
+}
+
+#[test]
+fn perfect_prediction_gives_zero_loss() {
+    let (base, mask) = scene();
+    let p = ShadingParams::default();
+    let frame: Vec<f32> = base.iter().map(|v| v * 0.6).collect();
+    let star = shading_target(&frame, &base, &p).unwrap();
+    let (l, g) = shading_loss(&star, &frame, &base, &mask, W, H, &p).unwrap();
+    assert_eq!(l, 0.0);
+    assert!(g.iter().all(|&v| v == 0.0));
+    // An empty garment mask: zero, not NaN.
+    let (l, _) = shading_loss(&vec![0.5; N], &frame, &base, &vec![0.0; N], W, H, &p).unwrap();
+    assert_eq!(l, 0.0);
+}
+
+#[test]
+fn size_mismatches_are_invalid() {
+    let (base, mask) = scene();
+    let p = ShadingParams::default();
+    let s = vec![1.0f32; N];
+    let cases = [
+        shading_loss(&s[..N - 1], &base, &base, &mask, W, H, &p),
+        shading_loss(&s, &base[..N * 3 - 3], &base, &mask, W, H, &p),
+        shading_loss(&s, &base, &base, &mask[..N - 1], W, H, &p),
+        shading_loss(
+            &s,
+            &base,
+            &base,
+            &mask,
+            W,
+            H,
+            &ShadingParams {
+                beta: 0.0,
+                ..ShadingParams::default()
+            },
+        ),
+    ];
+    for c in cases {
+        assert!(matches!(c, Err(TrainError::Invalid(_))), "{c:?}");
+    }
+}
