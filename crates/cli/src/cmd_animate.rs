@@ -6,9 +6,10 @@ use std::path::{Path, PathBuf};
 use anyhow::{bail, Context, Result};
 use avatar::animate::cameras::CameraPath;
 use avatar::animate::output::{self, OutputKind};
-use avatar::{Animator, AnimatorOptions, Avatar, ContinuityOptions};
+use avatar::{Animator, AnimatorOptions, Avatar, ContinuityOptions, GarmentResidual};
 use body::motion::Motion;
 use body::{BodyModel, Pose};
+use dynamics::{AssetFeatures, Dynamics, MotionWindow, SemanticCode};
 use indicatif::{ProgressBar, ProgressStyle};
 use render::{GaussianCloud, RenderOptions};
 
@@ -30,6 +31,12 @@ pub struct DriveArgs {
     /// Turn garment-body composition off (ablation).
     #[arg(long)]
     pub no_composition: bool,
+    /// Garment Dynamic Module checkpoint (default: the one shipped with the project).
+    #[arg(long)]
+    pub model: Option<PathBuf>,
+    /// Switch the Garment Dynamic Module off (LBS of the garment only), for comparisons.
+    #[arg(long)]
+    pub no_dynamics: bool,
     /// Animate the monolithic baseline instead (LHM's behaviour: one layer, nearest-vertex
     /// skinning, no seam closing, no composition), for comparisons.
     #[arg(long)]
@@ -114,6 +121,51 @@ fn motion(d: &DriveArgs) -> Result<Motion> {
 }
 
 /// The motion's pose `k`, moved so frame 0's root sits where the photo pose's root is.
+/// The dynamic module from `path`, or the shipped checkpoint.
+pub fn load_dynamics(path: Option<&Path>) -> Result<Dynamics> {
+    Ok(match path {
+        Some(p) => Dynamics::load(p)?,
+        None => Dynamics::shipped().context("loading the shipped dynamic-module checkpoint")?,
+    })
+}
+
+/// The dynamic module driving one animator's garments.
+pub struct GarmentDriver {
+    dynamics: Dynamics,
+    prepared: dynamics::Prepared,
+    semantic: SemanticCode,
+}
+
+impl GarmentDriver {
+    /// The driver for `anim` (made from `av`) as `drive` asks: `None` with `--no-dynamics`,
+    /// for the baseline and for avatars without a garment. Applies the module's skinning
+    /// adapter (Eq. 14) to the animator's garment weights.
+    pub fn new(anim: &mut Animator, av: &Avatar, drive: &DriveArgs) -> Result<Option<Self>> {
+        if drive.no_dynamics || drive.baseline || anim.num_garment() == 0 {
+            return Ok(None);
+        }
+        let d = load_dynamics(drive.model.as_deref())?;
+        let features = AssetFeatures::from_animator(anim)?;
+        anim.set_garment_skin(d.adapted_skin(&features)?)?;
+        let features = AssetFeatures::from_animator(anim)?;
+        let prepared = d.prepare(&features, None)?;
+        let semantic = SemanticCode::from_description(&av.garments[0].description);
+        Ok(Some(GarmentDriver {
+            dynamics: d,
+            prepared,
+            semantic,
+        }))
+    }
+
+    /// The garment residual at frame `k` of `poses` (sampled at `fps`).
+    pub fn residual(&self, poses: &[Pose], k: usize, fps: f32) -> Result<GarmentResidual> {
+        let w = MotionWindow::new(poses, k, fps, self.dynamics.config())?;
+        Ok(self
+            .dynamics
+            .residual_prepared(&self.prepared, &w, &self.semantic)?)
+    }
+}
+
 fn pose_at(m: &Motion, k: usize, pose0: &Pose) -> Pose {
     let mut p = m.frame(k);
     let t0 = m.frame(0).translation;
@@ -191,11 +243,13 @@ pub fn run_animate(a: AnimateArgs) -> Result<()> {
         output::check_writable(s, OutputKind::Gif)?;
     }
     let (model, av) = load(&a.avatar, &a.drive)?;
-    let anim = Animator::new(model, &av, &a.drive.options())?;
+    let mut anim = Animator::new(model, &av, &a.drive.options())?;
     if let Some(d) = &a.debug_dir {
         debug_views(model, &av, &anim, d)?;
     }
+    let driver = GarmentDriver::new(&mut anim, &av, &a.drive)?;
     let n = a.frames.unwrap_or(usize::MAX).min(m.num_frames()).max(1);
+    let poses: Vec<Pose> = (0..n).map(|k| pose_at(&m, k, &anim.pose0)).collect();
     let first = anim.frame(&pose_at(&m, 0, &anim.pose0), None)?;
     let path = camera_path(&a, &anim, &first)?;
     let [w, h] = path.size();
@@ -212,7 +266,11 @@ pub fn run_animate(a: AnimateArgs) -> Result<()> {
     let mut frames = Vec::with_capacity(n);
     let mut cloud = first;
     for k in 0..n {
-        anim.frame_into(&pose_at(&m, k, &anim.pose0), None, &mut cloud)?;
+        let residual = match &driver {
+            Some(d) => Some(d.residual(&poses, k, a.drive.fps)?),
+            None => None,
+        };
+        anim.frame_into(&poses[k], residual.as_ref(), &mut cloud)?;
         let cam = path.camera(k, n)?;
         let img = render::render(&cloud, &cam, &opts)?;
         frames.push(img.rgb.to_u8());
@@ -353,8 +411,16 @@ pub fn run_export_ply(a: ExportPlyArgs) -> Result<()> {
     }
     output::check_writable(&a.output, OutputKind::Gif)?;
     let (model, av) = load(&a.avatar, &a.drive)?;
-    let anim = Animator::new(model, &av, &a.drive.options())?;
-    let cloud = anim.frame(&pose_at(&m, a.frame, &anim.pose0), None)?;
+    let mut anim = Animator::new(model, &av, &a.drive.options())?;
+    let driver = GarmentDriver::new(&mut anim, &av, &a.drive)?;
+    let poses: Vec<Pose> = (0..m.num_frames())
+        .map(|k| pose_at(&m, k, &anim.pose0))
+        .collect();
+    let residual = match &driver {
+        Some(d) => Some(d.residual(&poses, a.frame, a.drive.fps)?),
+        None => None,
+    };
+    let cloud = anim.frame(&poses[a.frame], residual.as_ref())?;
     render::write_ply(&a.output, &cloud)
         .with_context(|| format!("writing {}", a.output.display()))?;
     eprintln!(

@@ -32,6 +32,13 @@ pub struct BenchAnimateArgs {
     /// Also time with a (synthetic) garment residual, so composition carries displacements.
     #[arg(long)]
     pub residual: bool,
+    /// Drive the garment with the Garment Dynamic Module (its per-frame inference is timed as
+    /// a stage; budget 40 ms per frame in all).
+    #[arg(long)]
+    pub dynamics: bool,
+    /// Dynamic-module checkpoint for `--dynamics` (default: the shipped one).
+    #[arg(long)]
+    pub model: Option<PathBuf>,
 }
 
 fn median(v: &mut [f64]) -> f64 {
@@ -47,9 +54,20 @@ pub fn run(a: BenchAnimateArgs) -> Result<()> {
         Some(p) => Avatar::load(p, model)?,
         None => skirt_avatar(model, a.gaussians, true)?,
     };
-    let anim = Animator::new(model, &av, &AnimatorOptions::full())?;
-    let setup_ms = t.elapsed().as_secs_f64() * 1e3;
+    let mut anim = Animator::new(model, &av, &AnimatorOptions::full())?;
     let m = body::motion::resolve_motion(&a.motion, 30.0)?;
+    let driver = if a.dynamics {
+        let d = crate::cmd_animate::load_dynamics(a.model.as_deref())?;
+        let f = dynamics::AssetFeatures::from_animator(&anim)?;
+        anim.set_garment_skin(d.adapted_skin(&f)?)?;
+        let f = dynamics::AssetFeatures::from_animator(&anim)?;
+        let prepared = d.prepare(&f, None)?;
+        let sem = dynamics::SemanticCode::from_description(&av.garments[0].description);
+        Some((d, prepared, sem))
+    } else {
+        None
+    };
+    let setup_ms = t.elapsed().as_secs_f64() * 1e3;
     let mut cloud = anim.frame(&m.frame(0), None)?;
     let (centre, height) = crate::cmd_animate::framing(&cloud);
     let path = CameraPath::front(centre, height, [a.size, a.size])?;
@@ -62,18 +80,35 @@ pub fn run(a: BenchAnimateArgs) -> Result<()> {
             .collect(),
         ..Default::default()
     });
-    let (mut lbs, mut comp, mut asm, mut ren, mut total) =
-        (Vec::new(), Vec::new(), Vec::new(), Vec::new(), Vec::new());
+    let (mut lbs, mut comp, mut asm, mut ren, mut total, mut dynm) = (
+        Vec::new(),
+        Vec::new(),
+        Vec::new(),
+        Vec::new(),
+        Vec::new(),
+        Vec::new(),
+    );
     for k in 0..a.frames.max(1) + 3 {
-        let pose = m.frame(k % m.num_frames());
+        let kk = k % m.num_frames();
+        let pose = m.frame(kk);
         let t0 = Instant::now();
-        let ft = anim.frame_into(&pose, residual.as_ref(), &mut cloud)?;
+        let learned = match &driver {
+            Some((d, p, sem)) => {
+                let w = dynamics::MotionWindow::new(&m.poses, kk, m.fps, d.config())?;
+                Some(d.residual_prepared(p, &w, sem)?)
+            }
+            None => None,
+        };
+        let td = Instant::now();
+        let res = learned.as_ref().or(residual.as_ref());
+        let ft = anim.frame_into(&pose, res, &mut cloud)?;
         let t1 = Instant::now();
         let _ = std::hint::black_box(render::render(&cloud, &cam, &opts)?);
         let t2 = Instant::now();
         if k < 3 {
             continue; // warm-up
         }
+        dynm.push((td - t0).as_secs_f64() * 1e3);
         lbs.push(ft.lbs_ms);
         comp.push(ft.composition_ms);
         asm.push(ft.assemble_ms);
@@ -90,15 +125,17 @@ pub fn run(a: BenchAnimateArgs) -> Result<()> {
         "motion": a.motion,
         "frames": lbs.len(),
         "residual": a.residual,
+        "dynamics": a.dynamics,
         "setup_ms": setup_ms,
         "median_ms": {
+            "dynamics": median(&mut dynm),
             "lbs": median(&mut lbs),
             "composition": median(&mut comp),
             "assemble": median(&mut asm),
             "render": median(&mut ren),
             "frame_total": median(&mut total),
         },
-        "budget_ms": 20.0,
+        "budget_ms": if a.dynamics { 40.0 } else { 20.0 },
     });
     println!("{}", serde_json::to_string_pretty(&report)?);
     Ok(())

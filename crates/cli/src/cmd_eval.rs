@@ -12,6 +12,18 @@ use body::ShapeParams;
 use synth::{GarmentKind, MakeOptions};
 use vision::describe::GarmentDescription;
 
+/// `eval --data DIR --model CKPT [--ablation]` (the paper's tables), or `eval continuity`.
+#[derive(clap::Args)]
+#[command(args_conflicts_with_subcommands = true)]
+pub struct EvalArgs {
+    /// `continuity` (the skirt split), or none for the tables.
+    #[command(subcommand)]
+    pub command: Option<EvalCommand>,
+    /// The tables' arguments.
+    #[command(flatten)]
+    pub tables: crate::cmd_eval_tables::TablesArgs,
+}
+
 /// Evaluation subcommands.
 #[derive(clap::Subcommand)]
 pub enum EvalCommand {
@@ -118,10 +130,11 @@ fn make_case(i: usize, a: &ContinuityArgs, motions: &[String]) -> Result<Case> {
     })
 }
 
-/// Runs an eval subcommand.
-pub fn run(c: EvalCommand) -> Result<()> {
-    match c {
-        EvalCommand::Continuity(a) => continuity(a),
+/// Runs `eval`.
+pub fn run(a: EvalArgs) -> Result<()> {
+    match a.command {
+        Some(EvalCommand::Continuity(c)) => continuity(c),
+        None => crate::cmd_eval_tables::run(a.tables),
     }
 }
 

@@ -55,17 +55,17 @@ pub fn run(a: TrainArgs) -> Result<()> {
     if a.iterations == 0 {
         bail!("--iterations must be at least 1");
     }
+    if a.resume && (!a.output.is_file() || !sidecars(&a.output).0.is_file()) {
+        bail!(
+            "--resume: {} has no checkpoint with a training state beside it",
+            a.output.display()
+        );
+    }
     let model = body::builtin::builtin().context("loading the built-in body")?;
     let set = TrainSet::open(&a.data)?;
     let progress = |m: &str| eprintln!("{m}");
     let t0 = Instant::now();
     let mut tr = if a.resume {
-        if !a.output.is_file() || !sidecars(&a.output).0.is_file() {
-            bail!(
-                "--resume: {} has no checkpoint with a training state beside it",
-                a.output.display()
-            );
-        }
         Trainer::resume(model, &set, &a.output, Some(a.iterations), &progress)?
     } else {
         if let Some(dir) = a.output.parent().filter(|d| !d.as_os_str().is_empty()) {

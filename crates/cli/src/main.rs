@@ -10,6 +10,7 @@ mod cmd_bench_body;
 mod cmd_bench_render;
 mod cmd_body;
 mod cmd_eval;
+mod cmd_eval_tables;
 mod cmd_motion;
 mod cmd_parse;
 mod cmd_recolor;
@@ -65,9 +66,9 @@ enum Command {
     /// A folder of garment assets: add, list, show.
     #[command(subcommand)]
     Wardrobe(cmd_wardrobe::WardrobeCommand),
-    /// Evaluations (`eval continuity`: skirt split and garment PSNR/SSIM, baseline vs ablations).
-    #[command(subcommand)]
-    Eval(cmd_eval::EvalCommand),
+    /// The paper's tables on a dataset's test split (`eval --data DIR [--ablation]`), or
+    /// `eval continuity` (skirt split and garment PSNR/SSIM, baseline vs ablations).
+    Eval(cmd_eval::EvalArgs),
     /// Train the Garment Dynamic Module on a synthetic or real-video set.
     Train(cmd_train::TrainArgs),
 }

@@ -154,7 +154,12 @@ pub fn read(path: &Path) -> Result<(Header, NamedTensors)> {
         path: path.to_path_buf(),
         source,
     })?;
-    let (_, meta) = SafeTensors::read_metadata(&bytes).map_err(|e| {
+    read_bytes(&bytes, path)
+}
+
+/// As [`read`] from bytes in memory; `path` names them in errors.
+pub fn read_bytes(bytes: &[u8], path: &Path) -> Result<(Header, NamedTensors)> {
+    let (_, meta) = SafeTensors::read_metadata(bytes).map_err(|e| {
         ck(
             path,
             format!("not a readable safetensors file (truncated?): {e}"),
@@ -189,7 +194,7 @@ pub fn read(path: &Path) -> Result<(Header, NamedTensors)> {
         .config
         .validate()
         .map_err(|e| ck(path, format!("config in the header: {e}")))?;
-    let st = SafeTensors::deserialize(&bytes).map_err(|e| {
+    let st = SafeTensors::deserialize(bytes).map_err(|e| {
         ck(
             path,
             format!("not a readable safetensors file (truncated?): {e}"),
@@ -249,6 +254,17 @@ fn build(
 /// with the configuration it was saved with.
 pub fn load_module(path: &Path, device: &Device) -> Result<(GarmentDynamics, DynamicsConfig)> {
     let (header, tensors) = read(path)?;
+    let module = build(path, &header, &tensors, device)?;
+    Ok((module, header.config))
+}
+
+/// As [`load_module`] from bytes in memory; `path` names them in errors.
+pub fn load_module_bytes(
+    bytes: &[u8],
+    path: &Path,
+    device: &Device,
+) -> Result<(GarmentDynamics, DynamicsConfig)> {
+    let (header, tensors) = read_bytes(bytes, path)?;
     let module = build(path, &header, &tensors, device)?;
     Ok((module, header.config))
 }

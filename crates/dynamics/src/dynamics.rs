@@ -14,6 +14,9 @@ use crate::infer::{InferModel, Prepared};
 use crate::model::GarmentDynamics;
 use crate::weights::{self, NamedTensors};
 
+/// The shipped checkpoint's bytes.
+const SHIPPED: &[u8] = include_bytes!("../assets/garment_dynamics.ckpt");
+
 /// The Garment Dynamic Module ready for animation on the CPU.
 #[derive(Clone, Debug)]
 pub struct Dynamics {
@@ -63,6 +66,22 @@ impl Dynamics {
 
     /// Loads a checkpoint written by [`Dynamics::save`] or [`checkpoint::save_module`], with the
     /// configuration stored in it.
+    pub fn load_bytes(bytes: &[u8], path: &Path) -> Result<Self> {
+        let (module, cfg) = checkpoint::load_module_bytes(bytes, path, &Device::flex())?;
+        let tensors = weights::export(&module).map_err(|msg| DynamicsError::Checkpoint {
+            path: path.to_path_buf(),
+            msg,
+        })?;
+        Self::from_parts(cfg, module, tensors)
+    }
+
+    /// The checkpoint shipped with the project (`crates/dynamics/assets/garment_dynamics.ckpt`,
+    /// trained by `forwardrobe train` on the project's synthetic set; README gives the command).
+    pub fn shipped() -> Result<Self> {
+        Self::load_bytes(SHIPPED, Path::new("<shipped garment_dynamics.ckpt>"))
+    }
+
+    /// Loads the checkpoint at `path` (any architecture; its header carries the config).
     pub fn load(path: &Path) -> Result<Self> {
         let (module, cfg) = checkpoint::load_module(path, &Device::flex())?;
         let tensors = weights::export(&module).map_err(|msg| DynamicsError::Checkpoint {

@@ -13,6 +13,7 @@ use std::path::{Path, PathBuf};
 
 use avatar::AnimatorOptions;
 use body::BodyModel;
+use burn::module::Module;
 use burn::optim::{AdamConfig, GradientsParams, ModuleOptimizer, OptimizerRecord};
 use burn::tensor::Device;
 use dynamics::rng::SplitMix;
@@ -87,12 +88,14 @@ pub struct TrainState {
     pub history: Vec<(usize, f64, f64, f64)>,
 }
 
-/// Paths of a checkpoint's sidecars.
-pub fn sidecars(ckpt: &Path) -> (PathBuf, PathBuf) {
+/// Paths of a checkpoint's sidecars: the training state, the optimizer state, and the module
+/// in burn's own record format (which keeps the parameter ids the optimizer state refers to).
+pub fn sidecars(ckpt: &Path) -> (PathBuf, PathBuf, PathBuf) {
     let s = ckpt.as_os_str().to_string_lossy();
     (
         PathBuf::from(format!("{s}.train.json")),
         PathBuf::from(format!("{s}.optim")),
+        PathBuf::from(format!("{s}.module")),
     )
 }
 
@@ -168,7 +171,7 @@ impl<'m> Trainer<'m> {
             device: Device::flex().autodiff(),
             model: Some(net),
             optim: AdamConfig::new().init(),
-            rng: SplitMix::new(options.seed ^ 0x5eed_0f_7a1e),
+            rng: SplitMix::new(options.seed ^ 0x005e_ed0f_7a1e),
             samples_drawn: 0,
             iteration: 0,
             history: Vec::new(),
@@ -189,7 +192,7 @@ impl<'m> Trainer<'m> {
         iterations: Option<usize>,
         progress: &dyn Fn(&str),
     ) -> Result<Trainer<'m>> {
-        let (state_path, optim_path) = sidecars(ckpt);
+        let (state_path, optim_path, module_path) = sidecars(ckpt);
         let text = std::fs::read_to_string(&state_path).map_err(|source| TrainError::Io {
             path: state_path.clone(),
             source,
@@ -199,7 +202,13 @@ impl<'m> Trainer<'m> {
             msg: format!("not a training state: {e}"),
         })?;
         let device = Device::flex().autodiff();
-        let (net, config) = dynamics::checkpoint::load_module(ckpt, &device)?;
+        let (_, config) = dynamics::checkpoint::load_module(ckpt, &device)?;
+        let net = GarmentDynamics::new(&config, 0, &device)?
+            .try_load_file(&module_path)
+            .map_err(|e| TrainError::Weights {
+                path: module_path.clone(),
+                msg: format!("could not read the module record: {e:?}"),
+            })?;
         let mut options = state.options.clone();
         if let Some(n) = iterations {
             options.iterations = n;
@@ -298,7 +307,14 @@ impl<'m> Trainer<'m> {
     /// the optimizer state and the training state for [`Trainer::resume`].
     pub fn save(&self, path: &Path) -> Result<()> {
         dynamics::checkpoint::save_module(self.module(), &self.config, path)?;
-        let (state_path, optim_path) = sidecars(path);
+        let (state_path, optim_path, module_path) = sidecars(path);
+        self.module()
+            .clone()
+            .save_file(&module_path)
+            .map_err(|e| TrainError::Weights {
+                path: module_path.clone(),
+                msg: format!("could not write the module record: {e:?}"),
+            })?;
         let state = TrainState {
             iteration: self.iteration,
             samples_drawn: self.samples_drawn,

@@ -1,0 +1,125 @@
+//! `forwardrobe eval --data DIR --model model.ckpt [--ablation]`: the paper's Table 2 (baseline,
+//! ours w/o dynamic, ours) and Table 3 (ablations) on the test split of a dataset, PSNR / SSIM /
+//! LPIPS over the white-padded body-centred canvas and over the garment region.
+
+use std::path::PathBuf;
+use std::time::Instant;
+
+use anyhow::{bail, Context, Result};
+use train::data::TrainSet;
+use train::eval::{evaluate, EvalOptions, EvalTable, EvalVariant};
+use train::metrics::lpips::Lpips;
+
+/// Arguments of the tables.
+#[derive(clap::Args)]
+pub struct TablesArgs {
+    /// The dataset folder (its test split is evaluated).
+    #[arg(long)]
+    pub data: Option<PathBuf>,
+    /// The dynamic-module checkpoint (default: the one shipped with the project).
+    #[arg(long)]
+    pub model: Option<PathBuf>,
+    /// Table 3's rows (w/o VLM-guided init, w/o dynamic, w/o composition, w/o shading, full)
+    /// instead of Table 2's.
+    #[arg(long)]
+    pub ablation: bool,
+    /// LPIPS(alex) weights (safetensors with the lpips package's key names); without them the
+    /// LPIPS columns are empty.
+    #[arg(long)]
+    pub lpips: Option<PathBuf>,
+    /// Target frames per sequence (each from every view).
+    #[arg(long, default_value_t = 10)]
+    pub frames: usize,
+    /// Gaussians per reconstructed avatar.
+    #[arg(long, default_value_t = 20_000)]
+    pub gaussians: usize,
+    /// Canvas side in pixels.
+    #[arg(long, default_value_t = 256)]
+    pub canvas: usize,
+    /// At most this many test sequences.
+    #[arg(long)]
+    pub max_sequences: Option<usize>,
+    /// Machine-readable rows keyed by variant.
+    #[arg(long)]
+    pub json: bool,
+}
+
+fn cell(v: Option<f64>, digits: usize) -> String {
+    v.map_or("-".into(), |x| format!("{x:.digits$}"))
+}
+
+/// Prints a table in the paper's layout.
+pub fn print_table(title: &str, table: &EvalTable) {
+    println!("{title}");
+    println!(
+        "  {:<32} {:>8} {:>7} {:>7} | {:>8} {:>7} {:>7} | {:>6}",
+        "method", "PSNR", "SSIM", "LPIPS", "g.PSNR", "g.SSIM", "g.LPIPS", "frames"
+    );
+    for (v, m) in table {
+        println!(
+            "  {:<32} {:>8} {:>7} {:>7} | {:>8} {:>7} {:>7} | {:>6}",
+            v.label(),
+            cell(m.psnr, 2),
+            cell(m.ssim, 4),
+            cell(m.lpips, 4),
+            cell(m.garment_psnr, 2),
+            cell(m.garment_ssim, 4),
+            cell(m.garment_lpips, 4),
+            m.frames
+        );
+    }
+}
+
+/// Runs the tables.
+pub fn run(a: TablesArgs) -> Result<()> {
+    let Some(data) = &a.data else {
+        bail!("eval needs --data DIR (or the subcommand `continuity`)");
+    };
+    if a.frames == 0 || a.canvas < 32 || a.gaussians == 0 {
+        bail!("need --frames >= 1, --canvas >= 32 and --gaussians >= 1");
+    }
+    let t0 = Instant::now();
+    let model = body::builtin::builtin().context("loading the built-in body")?;
+    let set = TrainSet::open(data)?;
+    let dynamics = crate::cmd_animate::load_dynamics(a.model.as_deref())?;
+    let lpips = match &a.lpips {
+        Some(p) => Some(Lpips::load(p)?),
+        None => None,
+    };
+    let variants: &[EvalVariant] = if a.ablation {
+        &EvalVariant::TABLE3
+    } else {
+        &EvalVariant::TABLE2
+    };
+    let opts = EvalOptions {
+        gaussians: a.gaussians,
+        frames_per_sequence: a.frames,
+        canvas: a.canvas,
+        max_sequences: a.max_sequences,
+    };
+    let table = evaluate(
+        model,
+        &set,
+        Some(&dynamics),
+        variants,
+        lpips.as_ref(),
+        &opts,
+        &|m| eprintln!("[{:7.1} s] {m}", t0.elapsed().as_secs_f64()),
+    )?;
+    if a.json {
+        let mut out = serde_json::Map::new();
+        for (v, m) in &table {
+            out.insert(v.key().into(), serde_json::to_value(m)?);
+        }
+        println!("{}", serde_json::to_string_pretty(&out)?);
+    } else {
+        let title = if a.ablation {
+            "Table 3 (ablation), test split"
+        } else {
+            "Table 2, test split"
+        };
+        print_table(title, &table);
+    }
+    eprintln!("{:.1} s in all", t0.elapsed().as_secs_f64());
+    Ok(())
+}

@@ -1,0 +1,113 @@
+//! `forwardrobe train` / `eval` / `animate --model`: bad inputs give a clear error naming the
+//! file, a non-zero exit and no output.
+
+use std::process::Command;
+
+fn forwardrobe() -> Command {
+    Command::new(env!("CARGO_BIN_EXE_forwardrobe"))
+}
+
+fn fails_naming(args: &[&str], needle: &str) {
+    let out = forwardrobe().args(args).output().unwrap();
+    assert!(!out.status.success(), "{args:?} succeeded");
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.contains(needle), "{args:?}: {err}");
+}
+
+#[test]
+fn train_and_eval_reject_missing_or_unknown_datasets() {
+    let dir = tempfile::tempdir().unwrap();
+    let ckpt = dir.path().join("m.ckpt");
+    let missing = dir.path().join("no_such_set");
+    let m = missing.to_str().unwrap();
+    fails_naming(
+        &["train", "--data", m, "-o", ckpt.to_str().unwrap()],
+        "no_such_set",
+    );
+    assert!(!ckpt.exists());
+    // A folder that is no dataset: says what it looked for.
+    let empty = dir.path().join("empty");
+    std::fs::create_dir(&empty).unwrap();
+    let e = empty.to_str().unwrap();
+    fails_naming(
+        &["train", "--data", e, "-o", ckpt.to_str().unwrap()],
+        "dataset.json",
+    );
+    assert!(!ckpt.exists());
+    fails_naming(&["eval", "--data", e], "dataset.json");
+    fails_naming(&["eval"], "--data");
+    // Resume without a checkpoint.
+    fails_naming(
+        &[
+            "train",
+            "--data",
+            e,
+            "-o",
+            ckpt.to_str().unwrap(),
+            "--resume",
+        ],
+        "m.ckpt",
+    );
+}
+
+#[test]
+fn a_bad_checkpoint_is_named_and_nothing_is_written() {
+    let dir = tempfile::tempdir().unwrap();
+    let model = body::builtin::builtin().unwrap();
+    let av = avatar::animate::fixture::skirt_avatar(model, 3000, true).unwrap();
+    let fwr = dir.path().join("a.fwr");
+    av.save(&fwr, model).unwrap();
+    let bad = dir.path().join("garbage.ckpt");
+    std::fs::write(&bad, b"not a checkpoint at all").unwrap();
+    let gif = dir.path().join("out.gif");
+    let args = [
+        "animate",
+        fwr.to_str().unwrap(),
+        "--motion",
+        "kick",
+        "--frames",
+        "2",
+        "--size",
+        "48",
+        "--camera",
+        "front",
+        "--model",
+        bad.to_str().unwrap(),
+        "-o",
+        gif.to_str().unwrap(),
+    ];
+    fails_naming(&args, "garbage.ckpt");
+    assert!(!gif.exists());
+    // A checkpoint of another architecture.
+    let cfg = dynamics::DynamicsConfig {
+        hidden: 32,
+        ..Default::default()
+    };
+    let other = dir.path().join("other.ckpt");
+    dynamics::Dynamics::new(&cfg, 1)
+        .unwrap()
+        .save(&other)
+        .unwrap();
+    let loaded = dynamics::Dynamics::load_expecting(&other, &dynamics::DynamicsConfig::default());
+    let msg = loaded.err().map(|e| e.to_string()).unwrap_or_default();
+    assert!(
+        msg.contains("other.ckpt") && msg.contains("hidden"),
+        "{msg}"
+    );
+    // The shipped checkpoint drives the animation by default; --no-dynamics switches it off.
+    for extra in [&[][..], &["--no-dynamics"][..]] {
+        let out = forwardrobe()
+            .args(&args[..10])
+            .args(extra)
+            .args(["-o", gif.to_str().unwrap()])
+            .output()
+            .unwrap();
+        assert!(
+            out.status.success(),
+            "{}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+        assert!(gif.exists());
+        std::fs::remove_file(&gif).unwrap();
+    }
+}

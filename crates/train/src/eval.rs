@@ -1,0 +1,286 @@
+//! The paper's evaluation tables on held-out sequences (Sec. 4.1): every prediction and its
+//! true frame on the same white-padded, body-centred canvas (the square around the posed
+//! body's projection, from the sequence's own cameras and poses), PSNR / SSIM / LPIPS over the
+//! whole canvas and over the true garment region, averaged over frames.
+//!
+//! Table 2 rows: the monolithic baseline (LHM's behaviour), ours without the dynamic module,
+//! ours. Table 3 (`--ablation`) rows: w/o VLM-guided init (no seam closing, no skinning
+//! re-query), w/o dynamic, w/o composition, w/o shading (gain 1), full.
+
+use avatar::eval::baseline::monolithic_avatar;
+use avatar::imaging::Projector;
+use avatar::{Animator, AnimatorOptions, Avatar, CanonicalBody, ContinuityOptions};
+use body::BodyModel;
+use dynamics::{AssetFeatures, Dynamics, MotionWindow, SemanticCode};
+use render::RenderOptions;
+use serde::Serialize;
+
+use crate::data::{Sequence, TrainSet};
+use crate::error::{Result, TrainError};
+use crate::metrics::lpips::Lpips;
+use crate::metrics::{bbox_of_points, BodyCanvas, MetricMeans, MetricRow};
+use crate::trainer::subject::reconstruct_sequence;
+
+/// One row of a table.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
+pub enum EvalVariant {
+    /// One layer, nearest-vertex skinning, no seam closing, no composition, no dynamics.
+    Baseline,
+    /// Ours without the continuity initialisation (seam closing and skinning re-query off).
+    NoVlmInit,
+    /// Ours without the dynamic module (LBS of the continuity-initialised garment).
+    NoDynamics,
+    /// Ours without the garment-body composition.
+    NoComposition,
+    /// Ours with the shading gain held at 1.
+    NoShading,
+    /// Ours.
+    Full,
+}
+
+impl EvalVariant {
+    /// Table 2's rows.
+    pub const TABLE2: [EvalVariant; 3] = [
+        EvalVariant::Baseline,
+        EvalVariant::NoDynamics,
+        EvalVariant::Full,
+    ];
+    /// Table 3's rows.
+    pub const TABLE3: [EvalVariant; 5] = [
+        EvalVariant::NoVlmInit,
+        EvalVariant::NoDynamics,
+        EvalVariant::NoComposition,
+        EvalVariant::NoShading,
+        EvalVariant::Full,
+    ];
+
+    /// The row key (`--json`).
+    pub fn key(self) -> &'static str {
+        match self {
+            EvalVariant::Baseline => "baseline",
+            EvalVariant::NoVlmInit => "no_vlm_init",
+            EvalVariant::NoDynamics => "no_dynamics",
+            EvalVariant::NoComposition => "no_composition",
+            EvalVariant::NoShading => "no_shading",
+            EvalVariant::Full => "full",
+        }
+    }
+
+    /// The row label, as the paper words it.
+    pub fn label(self) -> &'static str {
+        match self {
+            EvalVariant::Baseline => "Baseline (monolithic, LHM-like)",
+            EvalVariant::NoVlmInit => "w/o VLM-guided init",
+            EvalVariant::NoDynamics => "w/o dynamic",
+            EvalVariant::NoComposition => "w/o composition",
+            EvalVariant::NoShading => "w/o shading",
+            EvalVariant::Full => "Ours (full)",
+        }
+    }
+
+    fn uses_dynamics(self) -> bool {
+        !matches!(self, EvalVariant::Baseline | EvalVariant::NoDynamics)
+    }
+
+    fn animator_options(self) -> AnimatorOptions {
+        let full = AnimatorOptions::full();
+        match self {
+            EvalVariant::Baseline => AnimatorOptions {
+                continuity: ContinuityOptions::NONE,
+                composition: false,
+                ..full
+            },
+            EvalVariant::NoVlmInit => AnimatorOptions {
+                continuity: ContinuityOptions::NONE,
+                ..full
+            },
+            EvalVariant::NoComposition => AnimatorOptions {
+                composition: false,
+                ..full
+            },
+            _ => full,
+        }
+    }
+}
+
+/// Options of the evaluation.
+#[derive(Clone, Debug)]
+pub struct EvalOptions {
+    /// Gaussians of each reconstructed avatar.
+    pub gaussians: usize,
+    /// Target frames per sequence, sampled uniformly over the frames after the input (the
+    /// paper: 10), each from every view.
+    pub frames_per_sequence: usize,
+    /// Side of the square canvas, pixels.
+    pub canvas: usize,
+    /// At most this many test sequences.
+    pub max_sequences: Option<usize>,
+}
+
+impl Default for EvalOptions {
+    fn default() -> Self {
+        EvalOptions {
+            gaussians: 20_000,
+            frames_per_sequence: 10,
+            canvas: 256,
+            max_sequences: None,
+        }
+    }
+}
+
+/// The evaluated rows, in the order asked.
+pub type EvalTable = Vec<(EvalVariant, MetricMeans)>;
+
+/// Target frames of a sequence: `n` frames spread uniformly over those after the input frame.
+pub fn target_frames(seq: &Sequence, n: usize) -> Vec<usize> {
+    let f0 = seq.input.0;
+    let rest: Vec<usize> = (0..seq.frames).filter(|&k| k != f0).collect();
+    if rest.is_empty() || n == 0 {
+        return Vec::new();
+    }
+    let n = n.min(rest.len());
+    (0..n).map(|i| rest[i * rest.len() / n]).collect()
+}
+
+/// The animator and the dynamic module's inputs of one variant of one avatar.
+struct VariantRig<'m> {
+    anim: Animator<'m>,
+    prepared: Option<dynamics::Prepared>,
+}
+
+fn rig<'m>(
+    model: &'m BodyModel,
+    body: &CanonicalBody,
+    avatar: &Avatar,
+    v: EvalVariant,
+    dynamics: Option<&Dynamics>,
+) -> Result<VariantRig<'m>> {
+    let anim = if v == EvalVariant::Baseline {
+        Animator::new(
+            model,
+            &monolithic_avatar(body, avatar)?,
+            &v.animator_options(),
+        )?
+    } else {
+        Animator::new(model, avatar, &v.animator_options())?
+    };
+    let prepared = match (v.uses_dynamics(), dynamics) {
+        (true, Some(d)) => {
+            let f = AssetFeatures::from_animator(&anim)?;
+            Some(d.prepare(&f, None)?)
+        }
+        (true, None) => {
+            return Err(TrainError::Invalid(format!(
+                "the row {:?} needs a dynamic-module checkpoint (--model)",
+                v.label()
+            )))
+        }
+        _ => None,
+    };
+    Ok(VariantRig { anim, prepared })
+}
+
+/// The true frame composited onto white by its person mask (the canvas's padding colour).
+fn on_white(rgb: &[f32], person: &[f32]) -> Vec<f32> {
+    rgb.chunks(3)
+        .zip(person)
+        .flat_map(|(c, &m)| {
+            let m = m.clamp(0.0, 1.0);
+            [0, 1, 2].map(|k| c[k] * m + (1.0 - m))
+        })
+        .collect()
+}
+
+/// Evaluates `variants` on the test split of `set`; `progress` hears what runs.
+pub fn evaluate(
+    model: &BodyModel,
+    set: &TrainSet,
+    dynamics: Option<&Dynamics>,
+    variants: &[EvalVariant],
+    lpips: Option<&Lpips>,
+    opts: &EvalOptions,
+    progress: &dyn Fn(&str),
+) -> Result<EvalTable> {
+    let mut seqs = set.test();
+    if let Some(m) = opts.max_sequences {
+        seqs.truncate(m);
+    }
+    if seqs.is_empty() {
+        return Err(TrainError::Data {
+            path: set.root.clone(),
+            msg: "the test split holds no sequences".into(),
+        });
+    }
+    let mut rows: Vec<MetricRow> = variants.iter().map(|v| MetricRow::new(v.label())).collect();
+    let white = RenderOptions {
+        background: [1.0; 3],
+        ..Default::default()
+    };
+    for (si, seq) in seqs.iter().enumerate() {
+        progress(&format!(
+            "{} ({}/{}): reconstructing from its input frame",
+            seq.id,
+            si + 1,
+            seqs.len()
+        ));
+        let avatar = reconstruct_sequence(model, seq, opts.gaussians)?;
+        let body = CanonicalBody::new(model, &avatar.shape.to_params())?;
+        let sem = SemanticCode::from_description(&seq.description);
+        let rigs: Vec<VariantRig> = variants
+            .iter()
+            .map(|&v| rig(model, &body, &avatar, v, dynamics))
+            .collect::<Result<_>>()?;
+        let true_body = CanonicalBody::new(model, &seq.shape)?;
+        for k in target_frames(seq, opts.frames_per_sequence) {
+            let pose = &seq.poses[k];
+            let window = match dynamics {
+                Some(d) => {
+                    let mw = MotionWindow::new(&seq.poses, k, seq.fps, d.config())?;
+                    Some(mw)
+                }
+                None => None,
+            };
+            let mesh = true_body.posed_mesh(&true_body.transforms_to(pose)?)?;
+            for view in 0..seq.num_views() {
+                let cam = seq.camera(view, k)?;
+                let (w, h) = (cam.width as usize, cam.height as usize);
+                let proj = Projector::new(cam);
+                let pts: Vec<[f32; 2]> = mesh
+                    .iter()
+                    .filter_map(|&p| proj.project(p).map(|q| [q[0], q[1]]))
+                    .collect();
+                let bbox = bbox_of_points(&pts).ok_or_else(|| {
+                    TrainError::Invalid(format!("{}: frame {k}: the body is not in view", seq.id))
+                })?;
+                let canvas = BodyCanvas::new(bbox, opts.canvas)?;
+                let truth = seq.load_frame(view, k)?;
+                let gt = canvas.apply(&on_white(&truth.rgb, &truth.person), w, h, 3);
+                let gmask: Option<Vec<bool>> = truth.garment.as_ref().map(|g| {
+                    let b: Vec<bool> = g.iter().map(|&x| x > 0.5).collect();
+                    canvas.apply_mask(&b, w, h)
+                });
+                for ((v, r), row) in variants.iter().zip(&rigs).zip(rows.iter_mut()) {
+                    let res = match (&r.prepared, dynamics, &window) {
+                        (Some(p), Some(d), Some(mw)) => {
+                            let mut res = d.residual_prepared(p, mw, &sem)?;
+                            if *v == EvalVariant::NoShading {
+                                res.shading_gain.iter_mut().for_each(|g| *g = 1.0);
+                            }
+                            Some(res)
+                        }
+                        _ => None,
+                    };
+                    let cloud = r.anim.frame(pose, res.as_ref())?;
+                    let out = render::render(&cloud, cam, &white)?;
+                    let pred = canvas.apply(&out.rgb.data, w, h, 3);
+                    row.push_frame(&pred, &gt, opts.canvas, gmask.as_deref(), lpips)?;
+                }
+            }
+        }
+    }
+    Ok(variants
+        .iter()
+        .zip(rows)
+        .map(|(v, r)| (*v, r.means()))
+        .collect())
+}

@@ -1,0 +1,111 @@
+//! The trainer end to end on a tiny synthetic set: losses are finite, a seed gives the same
+//! weights, a resumed run continues exactly where the uninterrupted one goes, and the
+//! evaluation rows behave (an untrained module changes nothing).
+
+use std::path::Path;
+
+use synth::{DatasetOptions, GarmentKind, MakeOptions};
+use train::data::TrainSet;
+use train::eval::{evaluate, EvalOptions, EvalVariant};
+use train::trainer::{TrainOptions, Trainer};
+
+fn write_set(out: &Path) {
+    let mut make = MakeOptions {
+        frames: 6,
+        size: 64,
+        ramp: 1,
+        ..Default::default()
+    };
+    make.sim.blend_in = 1;
+    make.sim.settle = 1;
+    make.sim.substeps = 4;
+    let opts = DatasetOptions {
+        subjects: 2,
+        seed: 3,
+        views: 1,
+        make,
+        garments: Some(vec![GarmentKind::Skirt]),
+        motion: Some("kick".into()),
+        test_fraction: 0.5,
+    };
+    synth::write_dataset(&opts, out, &|| {}).unwrap();
+}
+
+fn options(iterations: usize) -> TrainOptions {
+    TrainOptions {
+        iterations,
+        gaussians: 3000,
+        seed: 5,
+        ..Default::default()
+    }
+}
+
+#[test]
+fn training_is_seeded_resumable_and_evaluates() {
+    let dir = tempfile::tempdir().unwrap();
+    let data = dir.path().join("set");
+    write_set(&data);
+    let set = TrainSet::open(&data).unwrap();
+    let model = body::builtin::builtin().unwrap();
+    let cfg = dynamics::DynamicsConfig::default();
+
+    // Four steps straight.
+    let mut a = Trainer::new(model, &set, cfg.clone(), options(4), &|_| {}).unwrap();
+    for _ in 0..4 {
+        let r = a.step().unwrap();
+        assert!(
+            r.image.is_finite() && r.image > 0.0,
+            "image loss {}",
+            r.image
+        );
+        assert!(r.regular.is_finite() && r.shading.is_finite());
+    }
+    let pa = dir.path().join("a.ckpt");
+    a.save(&pa).unwrap();
+
+    // Two steps, save, resume, two more: the same weights as four straight.
+    let mut b = Trainer::new(model, &set, cfg.clone(), options(4), &|_| {}).unwrap();
+    b.step().unwrap();
+    b.step().unwrap();
+    let pb = dir.path().join("b.ckpt");
+    b.save(&pb).unwrap();
+    drop(b);
+    let mut b = Trainer::resume(model, &set, &pb, None, &|_| {}).unwrap();
+    assert_eq!(b.iteration, 2);
+    while b.iteration < 4 {
+        b.step().unwrap();
+    }
+    b.save(&pb).unwrap();
+    let (_, ta) = dynamics::checkpoint::read(&pa).unwrap();
+    let (_, tb) = dynamics::checkpoint::read(&pb).unwrap();
+    assert!(ta == tb, "resumed run differs from the uninterrupted one");
+
+    // The trained module moved away from zero residuals.
+    let trained = dynamics::Dynamics::load(&pa).unwrap();
+    let untrained = dynamics::Dynamics::new(&cfg, 5).unwrap();
+    assert_ne!(trained.tensors(), untrained.tensors());
+
+    // Evaluation: an untrained module animates exactly like plain LBS, so "w/o dynamic" and
+    // "full" rows coincide; the baseline differs.
+    let opts = EvalOptions {
+        gaussians: 3000,
+        frames_per_sequence: 2,
+        canvas: 64,
+        max_sequences: None,
+    };
+    let rows = [
+        EvalVariant::Baseline,
+        EvalVariant::NoDynamics,
+        EvalVariant::Full,
+    ];
+    let t = evaluate(model, &set, Some(&untrained), &rows, None, &opts, &|_| {}).unwrap();
+    assert_eq!(t.len(), 3);
+    assert!(t
+        .iter()
+        .all(|(_, m)| m.frames == 2 && m.psnr.is_some_and(f64::is_finite)));
+    assert_eq!(t[1].1.psnr, t[2].1.psnr);
+    assert_eq!(t[1].1.garment_psnr, t[2].1.garment_psnr);
+    assert_ne!(t[0].1.psnr, t[2].1.psnr);
+    // Rows needing the module refuse to run without one.
+    assert!(evaluate(model, &set, None, &rows, None, &opts, &|_| {}).is_err());
+}
