@@ -466,7 +466,11 @@ pub fn run(args: DemoArgs) -> Result<()> {
                 &sheet,
             ];
             if let Some(v) = variant {
-                words.push(if v == "baseline" { "--baseline" } else { v });
+                words.push(match v {
+                    "baseline" => "--baseline",
+                    "no_dynamics" => "--no-dynamics",
+                    other => other,
+                });
             }
             crate::run_words(&words)
         })?;
@@ -513,7 +517,14 @@ pub fn run(args: DemoArgs) -> Result<()> {
         &red,
         "twirl",
         None,
-        "The garment recoloured to #8a1c3d (shading and pattern kept), twirling.",
+        "The garment recoloured to #8a1c3d (shading and pattern kept), twirling, driven by the Garment Dynamic Module (the shipped checkpoint).",
+    )?;
+    animate(
+        &mut steps,
+        &red,
+        "twirl",
+        Some("no_dynamics"),
+        "The same twirl with the dynamic module switched off (--no-dynamics): the garment follows the body by LBS alone.",
     )?;
     let tryon = |steps: &mut Vec<Step>, target: &str, source: &str, name: &str| {
         timed(

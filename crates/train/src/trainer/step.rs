@@ -185,6 +185,20 @@ pub fn sample_loss(
     for (n, v) in &il.terms {
         report.terms.push((n.to_string(), *v));
     }
+    // What the module currently does (diagnostics, not losses).
+    let ng = residual.dx.len().max(1) as f64;
+    let dx_mm = residual
+        .dx
+        .iter()
+        .map(|d| ((d[0] * d[0] + d[1] * d[1] + d[2] * d[2]) as f64).sqrt())
+        .sum::<f64>()
+        / ng
+        * 1e3;
+    let gain_mean = residual.shading_gain.iter().map(|&g| g as f64).sum::<f64>() / ng;
+    let gain_min = residual.shading_gain.iter().fold(1.0f32, |a, &g| a.min(g)) as f64;
+    report.terms.push(("diag_dx_mean_mm".into(), dx_mm));
+    report.terms.push(("diag_gain_mean".into(), gain_mean));
+    report.terms.push(("diag_gain_min".into(), gain_min));
     // Shading branch (Eq. 18-19): the gain rendered as a grey image against the darken-only
     // pseudo target of the true frame over the base render.
     if opts.shading_weight > 0.0 {
