@@ -81,13 +81,16 @@ impl Bounds {
     ///
     /// Shading (Eq. 17, normalised at rho = 0): d = softplus(rho - b_sh) - softplus(-b_sh),
     /// g = clamp(exp(-lambda_shade d), g_min, 1). The upper clamp is written
-    /// `e - relu(e - 1)` so the gradient still flows at e = 1 (the untrained state).
+    /// `e - detach(relu(e - 1))`: the value is min(e, 1), the gradient passes straight through.
+    /// With an ordinary clamp, a few steps in which the image asks for brighter garment pixels
+    /// push e above 1, where the gain's gradient is zero for good: trained on the synthetic set
+    /// the gain stayed at exactly 1 everywhere (BENCHMARKS.md "Dynamic module").
     pub fn apply(&self, raw: Tensor<2>) -> DynamicsOutputs {
         let col = |a: usize, n: usize| raw.clone().narrow(1, a, n);
         let rho = col(14, 1);
         let d = softplus(rho.clone() - self.b_sh) - self.d0();
         let e = (d * (-self.lambda_shade)).exp();
-        let e = e.clone() - (e - 1.0).clamp_min(0.0);
+        let e = e.clone() - (e - 1.0).clamp_min(0.0).detach();
         let gain = (e - self.g_min).clamp_min(0.0) + self.g_min;
         DynamicsOutputs {
             dx: col(0, 3).tanh() * self.lambda_x,

@@ -81,6 +81,9 @@ pub fn surrogate(out: &DynamicsOutputs, g: &ResidualGrads, device: &Device) -> T
     total.unwrap_or_else(|| Tensor::zeros([1], device))
 }
 
+/// Weight of the penalty on negative shadow responses (see [`sample_loss`]).
+pub const RHO_DRIFT: f32 = 1e-2;
+
 /// What one iteration measured.
 #[derive(Clone, Debug, Default)]
 pub struct StepReport {
@@ -255,7 +258,10 @@ pub fn sample_loss(
     for (n, v) in reg_terms {
         report.terms.push((n.to_string(), scalar(&v)?));
     }
-    Ok((sur + reg, report))
+    // Keep the shadow response near the clamp: below rho = 0 the gain is held at 1 and only the
+    // straight-through gradient moves rho, which would otherwise drift without bound.
+    let rho_drift = out.rho.clone().neg().clamp_min(0.0).powf_scalar(2.0).mean() * RHO_DRIFT;
+    Ok((sur + reg + rho_drift, report))
 }
 
 /// The value of a one-element tensor.
