@@ -8,7 +8,6 @@
 //! is refused with a message saying what differs. Writes are atomic (temp file + rename).
 
 use std::collections::HashMap;
-use std::io::Write;
 use std::path::Path;
 
 use burn::tensor::Device;
@@ -66,31 +65,9 @@ fn ck(path: &Path, msg: impl Into<String>) -> DynamicsError {
     }
 }
 
-/// Writes `bytes` to `path` atomically.
+/// Writes `bytes` to `path` atomically (the body crate's temp-file-and-rename writer).
 fn write_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
-    let dir = path
-        .parent()
-        .filter(|p| !p.as_os_str().is_empty())
-        .unwrap_or(Path::new("."));
-    let name = path
-        .file_name()
-        .map(|n| n.to_string_lossy().to_string())
-        .unwrap_or_else(|| "checkpoint".into());
-    let tmp = dir.join(format!(".{name}.{}.tmp", std::process::id()));
-    let result = (|| {
-        let mut f = std::fs::File::create(&tmp)?;
-        f.write_all(bytes)?;
-        f.sync_all()?;
-        std::fs::rename(&tmp, path)
-    })();
-    if let Err(source) = result {
-        let _ = std::fs::remove_file(&tmp);
-        return Err(DynamicsError::Io {
-            path: path.to_path_buf(),
-            source,
-        });
-    }
-    Ok(())
+    body::atomic::write_atomic(path, bytes).map_err(DynamicsError::from)
 }
 
 /// Serialises exported tensors with their header.
