@@ -1,9 +1,8 @@
 //! Extended position-based dynamics (XPBD, small-steps form: one constraint
 //! pass per substep) on a triangle mesh: stretch constraints on the edges,
 //! bending as distance constraints across each interior edge, gravity, air
-//! damping, attachment of pinned vertices to kinematic targets (rigid, or a
-//! stiff spring with a short leash), long-range tethers against
-//! over-stretching, and body collision with friction.
+//! damping, attachment of pinned vertices to kinematic targets, long-range
+//! tethers against over-stretching, and body collision with friction.
 
 use crate::collide::BodyCollider;
 use crate::garment::topology;
@@ -34,13 +33,6 @@ pub struct ClothParams {
     pub attach_tether: Option<f32>,
     /// Constraint passes per substep (stretch, bending, tethers; collision on the even ones).
     pub iterations: usize,
-    /// Compliance (m/N) of the attachment of pinned vertices to their targets:
-    /// 0 holds them rigidly on the skinned body; above 0 they are simulated
-    /// and pulled back by a zero-length spring, so a waistband gives a little
-    /// where the body pulls the cloth hard instead of tearing the edges below it.
-    pub attach_compliance: f32,
-    /// Largest distance of a compliantly attached vertex from its target, metres.
-    pub attach_leash: f32,
 }
 
 /// Cloth state and constraints.
@@ -52,10 +44,8 @@ pub struct Cloth {
     pub v: Vec<[f32; 3]>,
     /// Vertex masses, kg.
     pub mass: Vec<f32>,
-    /// Inverse masses (0 for rigidly attached vertices).
+    /// Inverse masses (0 for attached vertices).
     pub inv_mass: Vec<f32>,
-    /// Attached (pinned) vertices.
-    pub attached: Vec<bool>,
     /// Stretch constraints and rest lengths.
     pub edges: Vec<[u32; 2]>,
     /// Rest length of each edge.
@@ -65,6 +55,8 @@ pub struct Cloth {
     /// Per free vertex: nearest attached vertex and the allowed distance.
     lra: Vec<(u32, f32)>,
     prev: Vec<[f32; 3]>,
+    /// Home body vertex of every vertex (empty: none).
+    pub home: Vec<u32>,
     /// Parameters.
     pub params: ClothParams,
 }
@@ -89,17 +81,10 @@ impl Cloth {
                 mass[k as usize] += params.density * a / 3.0;
             }
         }
-        let rigid = params.attach_compliance <= 0.0;
         let inv_mass = mass
             .iter()
             .zip(pinned)
-            .map(|(&m, &p)| {
-                if (p && rigid) || m <= 0.0 {
-                    0.0
-                } else {
-                    1.0 / m
-                }
-            })
+            .map(|(&m, &p)| if p || m <= 0.0 { 0.0 } else { 1.0 / m })
             .collect();
         let edges = topology::edges(faces);
         let edge_rest = edges
@@ -130,23 +115,22 @@ impl Cloth {
             v: vec![[0.0; 3]; n],
             mass,
             inv_mass,
-            attached: pinned.to_vec(),
             edges,
             edge_rest,
             bends,
             bend_rest,
             lra,
             prev: rest.to_vec(),
+            home: Vec::new(),
             params,
         }
     }
 
-    /// One substep of length `dt`: rigidly attached vertices go to `targets`
-    /// (the skinned garment at this instant), compliantly attached ones are
-    /// pulled toward them, free ones integrate and are projected onto the
-    /// constraints, the tethers and out of `body` (at frame fraction `s`,
-    /// previous substep at `s_prev`). `extra_damping` (1/s) is added to the
-    /// air damping (used while settling).
+    /// One substep of length `dt`: attached vertices go to `targets` (the
+    /// skinned garment at this instant), free ones integrate and are projected
+    /// onto the constraints, the tethers and out of `body` (at frame fraction
+    /// `s`, previous substep at `s_prev`). `extra_damping` (1/s) is added to
+    /// the air damping (used while settling).
     #[allow(clippy::too_many_arguments)]
     pub fn substep(
         &mut self,
@@ -179,24 +163,21 @@ impl Cloth {
         }
         let a_stretch = p.stretch_compliance / (dt * dt);
         let a_bend = p.bend_compliance / (dt * dt);
-        let a_attach = p.attach_compliance / (dt * dt);
-        for it in 0..p.iterations.max(1) {
-            if a_attach > 0.0 {
-                for ((x, &t), (&w, &pin)) in self
-                    .x
-                    .iter_mut()
-                    .zip(targets)
-                    .zip(self.inv_mass.iter().zip(&self.attached))
-                {
-                    if pin && w > 0.0 {
-                        let k = w / (w + a_attach);
-                        for c in 0..3 {
-                            x[c] += (t[c] - x[c]) * k;
-                        }
-                        clamp_to(x, t, p.attach_leash);
-                    }
+        let slack = p.attach_tether.unwrap_or(1.0);
+        let lra_body = std::env::var("LRA_BODY").is_ok();
+        let lra_max: Vec<f32> = self
+            .lra
+            .iter()
+            .enumerate()
+            .map(|(i, &(a, max))| {
+                if lra_body {
+                    max.max(slack * norm(sub(targets[i], targets[a as usize])))
+                } else {
+                    max
                 }
-            }
+            })
+            .collect();
+        for it in 0..p.iterations.max(1) {
             if let Some(max) = p.skin_tether {
                 for (x, &t) in self.x.iter_mut().zip(targets) {
                     clamp_to(x, t, max);
@@ -208,14 +189,15 @@ impl Cloth {
                     &mut self.x,
                     &self.prev,
                     &self.inv_mass,
+                    &self.home,
                     s_prev,
                     s,
                     p.thickness,
                     p.friction,
                 );
             }
-            for (i, &(a, max)) in self.lra.iter().enumerate() {
-                if self.inv_mass[i] > 0.0 && !self.attached[i] {
+            for (i, (&(a, _), &max)) in self.lra.iter().zip(&lra_max).enumerate() {
+                if self.inv_mass[i] > 0.0 {
                     let anchor = self.x[a as usize];
                     clamp_to(&mut self.x[i], anchor, max);
                 }

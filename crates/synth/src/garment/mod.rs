@@ -74,8 +74,7 @@ pub struct GarmentParams {
     pub length: f32,
     /// Radius growth per metre below the hips (skirts, dresses): 0 straight, 0.6 wide.
     pub flare: f32,
-    /// Offset outward from the body in metres (trousers, shorts, tops: 0.01-0.03;
-    /// trousers and shorts add the cut's ease, [`tights::cut_ease`]).
+    /// Offset outward from the body in metres (trousers, shorts, tops: 0.01-0.03).
     pub ease: f32,
 }
 
@@ -146,8 +145,28 @@ fn rigid_attachment(mesh: &mut GarmentMesh) {
         joints: Vec::new(),
         weights: Vec::new(),
     };
+    let torso = std::env::var("PIN_TORSO").is_ok()
+        && !matches!(mesh.kind, GarmentKind::Dress | GarmentKind::Top);
     for v in 0..mesh.vertices.len() {
-        if mesh.pinned[v] {
+        if mesh.pinned[v] && torso {
+            let inf: Vec<(usize, f32)> = mesh
+                .skin
+                .influences(v)
+                .filter(|(j, _)| [0usize, 3, 6, 9].contains(j))
+                .collect();
+            let tot: f32 = inf.iter().map(|x| x.1).sum();
+            if tot > 0.05 {
+                for (j, w) in inf {
+                    out.joints.push(j as u16);
+                    out.weights.push(w / tot);
+                }
+            } else {
+                for &(j, w) in rows {
+                    out.joints.push(j);
+                    out.weights.push(w);
+                }
+            }
+        } else if mesh.pinned[v] {
             for &(j, w) in rows {
                 out.joints.push(j);
                 out.weights.push(w);
