@@ -55,8 +55,6 @@ pub struct Cloth {
     /// Per free vertex: nearest attached vertex and the allowed distance.
     lra: Vec<(u32, f32)>,
     prev: Vec<[f32; 3]>,
-    /// Home body vertex of every vertex (empty: none).
-    pub home: Vec<u32>,
     /// Parameters.
     pub params: ClothParams,
 }
@@ -121,7 +119,6 @@ impl Cloth {
             bend_rest,
             lra,
             prev: rest.to_vec(),
-            home: Vec::new(),
             params,
         }
     }
@@ -163,20 +160,6 @@ impl Cloth {
         }
         let a_stretch = p.stretch_compliance / (dt * dt);
         let a_bend = p.bend_compliance / (dt * dt);
-        let slack = p.attach_tether.unwrap_or(1.0);
-        let lra_body = std::env::var("LRA_BODY").is_ok();
-        let lra_max: Vec<f32> = self
-            .lra
-            .iter()
-            .enumerate()
-            .map(|(i, &(a, max))| {
-                if lra_body {
-                    max.max(slack * norm(sub(targets[i], targets[a as usize])))
-                } else {
-                    max
-                }
-            })
-            .collect();
         for it in 0..p.iterations.max(1) {
             if let Some(max) = p.skin_tether {
                 for (x, &t) in self.x.iter_mut().zip(targets) {
@@ -189,14 +172,13 @@ impl Cloth {
                     &mut self.x,
                     &self.prev,
                     &self.inv_mass,
-                    &self.home,
                     s_prev,
                     s,
                     p.thickness,
                     p.friction,
                 );
             }
-            for (i, (&(a, _), &max)) in self.lra.iter().zip(&lra_max).enumerate() {
+            for (i, &(a, max)) in self.lra.iter().enumerate() {
                 if self.inv_mass[i] > 0.0 {
                     let anchor = self.x[a as usize];
                     clamp_to(&mut self.x[i], anchor, max);

@@ -17,7 +17,6 @@ pub struct BodyCollider {
     cur: Vec<[f32; 3]>,
     normals: Vec<[f32; 3]>,
     grid: PointGrid,
-    home_cos: f32,
 }
 
 impl BodyCollider {
@@ -36,10 +35,6 @@ impl BodyCollider {
             cur,
             normals,
             grid,
-            home_cos: std::env::var("HOME_COS")
-                .ok()
-                .and_then(|s| s.parse().ok())
-                .unwrap_or(-2.0),
         }
     }
 
@@ -51,19 +46,9 @@ impl BodyCollider {
 
     /// Nearest body vertex to `q` at fraction `s` within the search radius.
     pub fn nearest(&self, q: [f32; 3], s: f32) -> Option<(usize, f32)> {
-        self.nearest_facing(q, s, None)
-    }
-
-    fn nearest_facing(&self, q: [f32; 3], s: f32, home: Option<u32>) -> Option<(usize, f32)> {
         let mut best: Option<(usize, f32)> = None;
         let r2 = SEARCH_RADIUS * SEARCH_RADIUS;
-        let hn = home.map(|h| self.normals[h as usize]);
         self.grid.for_each_near(q, SEARCH_RADIUS, |i| {
-            if let Some(hn) = hn {
-                if dot(hn, self.normals[i as usize]) < self.home_cos {
-                    return;
-                }
-            }
             let d = crate::vec3::dist2(self.at(i as usize, s), q);
             if d <= r2 && best.is_none_or(|(bi, bd)| d < bd || (d == bd && (i as usize) < bi)) {
                 best = Some((i as usize, d));
@@ -87,7 +72,6 @@ impl BodyCollider {
         x: &mut [[f32; 3]],
         x_prev: &[[f32; 3]],
         inv_mass: &[f32],
-        home: &[u32],
         s_prev: f32,
         s: f32,
         thickness: f32,
@@ -96,12 +80,11 @@ impl BodyCollider {
         x.par_iter_mut()
             .zip(x_prev.par_iter())
             .zip(inv_mass.par_iter())
-            .enumerate()
-            .map(|(i, ((xi, &pi), &w))| {
+            .map(|((xi, &pi), &w)| {
                 if w == 0.0 {
                     return 0;
                 }
-                let Some((j, _)) = self.nearest_facing(*xi, s, home.get(i).copied()) else {
+                let Some((j, _)) = self.nearest(*xi, s) else {
                     return 0;
                 };
                 let n = self.normals[j];

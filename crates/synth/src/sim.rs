@@ -147,7 +147,6 @@ pub fn simulate(
     schedule.extend(poses.iter().cloned());
 
     let mut cloth = Cloth::new(&garment.vertices, &garment.faces, &garment.pinned, params);
-    cloth.home.clone_from(&garment.body_vertex);
     let dt = 1.0 / (cfg.fps * cfg.substeps as f32);
     let mut prev_body = body.da.vertices.clone();
     let mut prev_targets = garment.vertices.clone();

@@ -145,28 +145,8 @@ fn rigid_attachment(mesh: &mut GarmentMesh) {
         joints: Vec::new(),
         weights: Vec::new(),
     };
-    let torso = std::env::var("PIN_TORSO").is_ok()
-        && !matches!(mesh.kind, GarmentKind::Dress | GarmentKind::Top);
     for v in 0..mesh.vertices.len() {
-        if mesh.pinned[v] && torso {
-            let inf: Vec<(usize, f32)> = mesh
-                .skin
-                .influences(v)
-                .filter(|(j, _)| [0usize, 3, 6, 9].contains(j))
-                .collect();
-            let tot: f32 = inf.iter().map(|x| x.1).sum();
-            if tot > 0.05 {
-                for (j, w) in inf {
-                    out.joints.push(j as u16);
-                    out.weights.push(w / tot);
-                }
-            } else {
-                for &(j, w) in rows {
-                    out.joints.push(j);
-                    out.weights.push(w);
-                }
-            }
-        } else if mesh.pinned[v] {
+        if mesh.pinned[v] {
             for &(j, w) in rows {
                 out.joints.push(j);
                 out.weights.push(w);

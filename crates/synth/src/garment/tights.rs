@@ -61,12 +61,10 @@ pub fn build(body: &SubjectBody, kind: GarmentKind, params: &GarmentParams) -> R
         }
         normals.iter_mut().for_each(|n| *n = scale(*n, -1.0));
     }
-    let extra = extra_ease(body, kind, &da, &faces);
     let vertices: Vec<[f32; 3]> = da
         .iter()
         .zip(&normals)
-        .zip(&extra)
-        .map(|((&p, &n), &e)| add(p, scale(n, params.ease.max(0.0) + e)))
+        .map(|(&p, &n)| add(p, scale(n, params.ease.max(0.0))))
         .collect();
     // The outward offset shrinks the concave crotch saddle into slivers
     // (edges of 1-5 mm along the seam between the legs) that no cloth
@@ -97,62 +95,4 @@ pub fn build(body: &SubjectBody, kind: GarmentKind, params: &GarmentParams) -> R
         skin: copy_weights(&body.model.skin, &src),
         body_vertex,
     })
-}
-
-fn envf(k: &str) -> f32 {
-    std::env::var(k)
-        .ok()
-        .and_then(|s| s.parse().ok())
-        .unwrap_or(0.0)
-}
-
-fn smoothstep(a: f32, b: f32, x: f32) -> f32 {
-    let t = ((x - a) / (b - a)).clamp(0.0, 1.0);
-    t * t * (3.0 - 2.0 * t)
-}
-
-/// Experimental extra ease field.
-fn extra_ease(
-    body: &SubjectBody,
-    kind: GarmentKind,
-    da: &[[f32; 3]],
-    faces: &[[u32; 3]],
-) -> Vec<f32> {
-    if !matches!(kind, GarmentKind::Trousers | GarmentKind::Shorts) {
-        return vec![0.0; da.len()];
-    }
-    let j = &body.da.joints;
-    let p = j[0];
-    let hip = 0.5 * (j[1][1] + j[2][1]);
-    let waist = p[1] + 0.7 * (j[3][1] - p[1]);
-    let (hipx, seat, crotch, fade) = (envf("HIPX"), envf("SEAT"), envf("CROTCH"), envf("WFADE"));
-    let mut e: Vec<f32> = da
-        .iter()
-        .map(|v| {
-            let t_hip = smoothstep(hip - 0.2, hip - 0.06, v[1]);
-            let back = smoothstep(0.02, -0.06, v[2] - p[2]);
-            let cr = (1.0 - smoothstep(0.03, 0.08, (v[0] - p[0]).abs()))
-                * smoothstep(hip - 0.02, hip - 0.08, v[1]);
-            let w = if fade > 0.0 {
-                smoothstep(waist, waist - fade, v[1])
-            } else {
-                1.0
-            };
-            w * (hipx * t_hip + seat * t_hip * back) + crotch * cr
-        })
-        .collect();
-    let edges = topology::edges(faces);
-    for _ in 0..3 {
-        let mut sum = e.clone();
-        let mut cnt = vec![1.0f32; e.len()];
-        for ed in &edges {
-            let (a, b) = (ed[0] as usize, ed[1] as usize);
-            sum[a] += e[b];
-            sum[b] += e[a];
-            cnt[a] += 1.0;
-            cnt[b] += 1.0;
-        }
-        e = sum.iter().zip(&cnt).map(|(s, c)| s / c).collect();
-    }
-    e
 }

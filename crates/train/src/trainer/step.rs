@@ -274,9 +274,3 @@ pub fn scalar(t: &Tensor<1>) -> Result<f64> {
         .map_err(|e| TrainError::Invalid(format!("could not read a loss value: {e:?}")))?;
     Ok(v.first().copied().unwrap_or(0.0) as f64)
 }
-
-/// Drops the flags of a residual the ablation switches off (`--no-shading`: gain 1).
-pub fn without_shading(mut r: GarmentResidual) -> GarmentResidual {
-    r.shading_gain.iter_mut().for_each(|g| *g = 1.0);
-    r
-}
