@@ -9,6 +9,10 @@ use body::{BodyModel, MacroSliders, Pose, ShapeParams};
 pub mod joint {
     /// Pelvis.
     pub const PELVIS: usize = 0;
+    /// Left hip.
+    pub const L_HIP: usize = 1;
+    /// Right hip.
+    pub const R_HIP: usize = 2;
     /// Left knee.
     pub const L_KNEE: usize = 4;
     /// Left ankle.

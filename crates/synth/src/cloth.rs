@@ -1,8 +1,9 @@
 //! Extended position-based dynamics (XPBD, small-steps form: one constraint
 //! pass per substep) on a triangle mesh: stretch constraints on the edges,
 //! bending as distance constraints across each interior edge, gravity, air
-//! damping, attachment of pinned vertices to kinematic targets, long-range
-//! tethers against over-stretching, and body collision with friction.
+//! damping, attachment of pinned vertices to kinematic targets (rigid, or a
+//! stiff spring with a short leash), long-range tethers against
+//! over-stretching, and body collision with friction.
 
 use crate::collide::BodyCollider;
 use crate::garment::topology;
@@ -33,6 +34,13 @@ pub struct ClothParams {
     pub attach_tether: Option<f32>,
     /// Constraint passes per substep (stretch, bending, tethers; collision on the even ones).
     pub iterations: usize,
+    /// Compliance (m/N) of the attachment of pinned vertices to their targets:
+    /// 0 holds them rigidly on the skinned body; above 0 they are simulated
+    /// and pulled back by a zero-length spring, so a waistband gives a little
+    /// where the body pulls the cloth hard instead of tearing the edges below it.
+    pub attach_compliance: f32,
+    /// Largest distance of a compliantly attached vertex from its target, metres.
+    pub attach_leash: f32,
 }
 
 /// Cloth state and constraints.
@@ -44,8 +52,10 @@ pub struct Cloth {
     pub v: Vec<[f32; 3]>,
     /// Vertex masses, kg.
     pub mass: Vec<f32>,
-    /// Inverse masses (0 for attached vertices).
+    /// Inverse masses (0 for rigidly attached vertices).
     pub inv_mass: Vec<f32>,
+    /// Attached (pinned) vertices.
+    pub attached: Vec<bool>,
     /// Stretch constraints and rest lengths.
     pub edges: Vec<[u32; 2]>,
     /// Rest length of each edge.
@@ -79,10 +89,17 @@ impl Cloth {
                 mass[k as usize] += params.density * a / 3.0;
             }
         }
+        let rigid = params.attach_compliance <= 0.0;
         let inv_mass = mass
             .iter()
             .zip(pinned)
-            .map(|(&m, &p)| if p || m <= 0.0 { 0.0 } else { 1.0 / m })
+            .map(|(&m, &p)| {
+                if (p && rigid) || m <= 0.0 {
+                    0.0
+                } else {
+                    1.0 / m
+                }
+            })
             .collect();
         let edges = topology::edges(faces);
         let edge_rest = edges
@@ -113,6 +130,7 @@ impl Cloth {
             v: vec![[0.0; 3]; n],
             mass,
             inv_mass,
+            attached: pinned.to_vec(),
             edges,
             edge_rest,
             bends,
@@ -123,11 +141,12 @@ impl Cloth {
         }
     }
 
-    /// One substep of length `dt`: attached vertices go to `targets` (the
-    /// skinned garment at this instant), free ones integrate and are projected
-    /// onto the constraints, the tethers and out of `body` (at frame fraction
-    /// `s`, previous substep at `s_prev`). `extra_damping` (1/s) is added to
-    /// the air damping (used while settling).
+    /// One substep of length `dt`: rigidly attached vertices go to `targets`
+    /// (the skinned garment at this instant), compliantly attached ones are
+    /// pulled toward them, free ones integrate and are projected onto the
+    /// constraints, the tethers and out of `body` (at frame fraction `s`,
+    /// previous substep at `s_prev`). `extra_damping` (1/s) is added to the
+    /// air damping (used while settling).
     #[allow(clippy::too_many_arguments)]
     pub fn substep(
         &mut self,
@@ -160,7 +179,24 @@ impl Cloth {
         }
         let a_stretch = p.stretch_compliance / (dt * dt);
         let a_bend = p.bend_compliance / (dt * dt);
+        let a_attach = p.attach_compliance / (dt * dt);
         for it in 0..p.iterations.max(1) {
+            if a_attach > 0.0 {
+                for ((x, &t), (&w, &pin)) in self
+                    .x
+                    .iter_mut()
+                    .zip(targets)
+                    .zip(self.inv_mass.iter().zip(&self.attached))
+                {
+                    if pin && w > 0.0 {
+                        let k = w / (w + a_attach);
+                        for c in 0..3 {
+                            x[c] += (t[c] - x[c]) * k;
+                        }
+                        clamp_to(x, t, p.attach_leash);
+                    }
+                }
+            }
             if let Some(max) = p.skin_tether {
                 for (x, &t) in self.x.iter_mut().zip(targets) {
                     clamp_to(x, t, max);
@@ -179,7 +215,7 @@ impl Cloth {
                 );
             }
             for (i, &(a, max)) in self.lra.iter().enumerate() {
-                if self.inv_mass[i] > 0.0 {
+                if self.inv_mass[i] > 0.0 && !self.attached[i] {
                     let anchor = self.x[a as usize];
                     clamp_to(&mut self.x[i], anchor, max);
                 }

@@ -172,19 +172,48 @@ impl SubjectSpec {
             "linen" => (0.20, 6.0),
             _ => (0.20, 10.0),
         };
-        let tight = !self.garment.skirt_like();
-        ClothParams {
+        let base = ClothParams {
             density,
             stretch_compliance: 1e-7,
             bend_compliance: bend,
             damping: 0.8,
-            friction: if tight { 0.6 } else { 0.3 },
+            friction: 0.3,
             thickness: 0.006,
-            skin_tether: if tight { Some(0.08) } else { None },
-            attach_tether: Some(if tight { 1.06 } else { 1.04 }),
+            skin_tether: None,
+            attach_tether: Some(1.04),
             // Skirts and dresses carry the twirl's centrifugal load: 4 passes
             // leave 1.2 % of a dress's edges over 10 % at 3.9 rad/s, 6 passes 0.4 %.
-            iterations: if tight { 4 } else { 6 },
+            iterations: 6,
+            attach_compliance: 0.0,
+            attach_leash: 0.0,
+        };
+        match self.garment {
+            GarmentKind::Skirt | GarmentKind::Dress => base,
+            GarmentKind::Top => ClothParams {
+                friction: 0.6,
+                skin_tether: Some(0.08),
+                attach_tether: Some(1.06),
+                iterations: 4,
+                ..base
+            },
+            // Trousers and shorts cover the joints that bend the most: in a
+            // squat the skinned seat, crotch and groin stretch by 30-300 %
+            // while the front folds, so the cloth must slide over the body to
+            // where it is needed, and the hems ride up the thighs by 6 cm and
+            // more. Strong friction (0.6), an 8 cm leash to the skinned
+            // position and straight-line tethers to the waistband (at 1.06
+            // times their standing lengths) held it in place: 3 % of the edges
+            // of shorts in a squat were over 10 %. The waistband gives up to
+            // 1 cm where the flexed thighs push into the belly, and 8 passes
+            // spread the pull of the body over the cloth.
+            GarmentKind::Trousers | GarmentKind::Shorts => ClothParams {
+                friction: 0.2,
+                attach_tether: None,
+                iterations: 8,
+                attach_compliance: 1e-3,
+                attach_leash: 0.01,
+                ..base
+            },
         }
     }
 

@@ -101,20 +101,8 @@ fn skirt_kick_and_trousers_walk_stay_outside_the_body_and_unstretched() {
     }
     for (kind, motion, pen, st) in results {
         assert!(pen < 0.01, "{kind:?}/{motion}: {:.3} % inside", pen * 100.0);
-        // Known shortfall: the tights-based lower garments miss the 99 % bound
-        // between the thighs and at the hip crease. The slivers the offset
-        // made of the crotch saddle are collapsed now (98.1 -> 98.67 % for
-        // trousers/walk, 95.8 -> 96.76 % for shorts/squat, 86 degree hip
-        // flexion, where the deep squat itself strains ~10 % of the edges);
-        // these bounds guard against regressions. Skirt, dress and top meet
-        // the 99 %.
-        let need = match kind {
-            GarmentKind::Trousers => 0.985,
-            GarmentKind::Shorts => 0.965,
-            _ => 0.99,
-        };
         assert!(
-            st >= need,
+            st >= 0.99,
             "{kind:?}/{motion}: only {:.3} % of edges within 10 %",
             st * 100.0
         );

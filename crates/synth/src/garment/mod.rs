@@ -74,7 +74,8 @@ pub struct GarmentParams {
     pub length: f32,
     /// Radius growth per metre below the hips (skirts, dresses): 0 straight, 0.6 wide.
     pub flare: f32,
-    /// Offset outward from the body in metres (trousers, shorts, tops: 0.01-0.03).
+    /// Offset outward from the body in metres (trousers, shorts, tops: 0.01-0.03;
+    /// trousers and shorts add the cut's ease, [`tights::cut_ease`]).
     pub ease: f32,
 }
 
