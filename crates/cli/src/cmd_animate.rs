@@ -144,17 +144,23 @@ impl GarmentDriver {
         if drive.no_dynamics || drive.baseline || anim.num_garment() == 0 {
             return Ok(None);
         }
-        let d = load_dynamics(drive.model.as_deref())?;
+        Ok(Some(Self::with_model(anim, av, drive.model.as_deref())?))
+    }
+
+    /// The driver of checkpoint `model` (the shipped one when `None`) for `anim`, whose
+    /// garment weights get the module's skinning adapter.
+    pub fn with_model(anim: &mut Animator, av: &Avatar, model: Option<&Path>) -> Result<Self> {
+        let d = load_dynamics(model)?;
         let features = AssetFeatures::from_animator(anim)?;
         anim.set_garment_skin(d.adapted_skin(&features)?)?;
         let features = AssetFeatures::from_animator(anim)?;
         let prepared = d.prepare(&features, None)?;
         let semantic = SemanticCode::from_description(&av.garments[0].description);
-        Ok(Some(GarmentDriver {
+        Ok(GarmentDriver {
             dynamics: d,
             prepared,
             semantic,
-        }))
+        })
     }
 
     /// The garment residual at frame `k` of `poses` (sampled at `fps`).

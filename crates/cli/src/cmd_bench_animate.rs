@@ -57,13 +57,11 @@ pub fn run(a: BenchAnimateArgs) -> Result<()> {
     let mut anim = Animator::new(model, &av, &AnimatorOptions::full())?;
     let m = body::motion::resolve_motion(&a.motion, 30.0)?;
     let driver = if a.dynamics {
-        let d = crate::cmd_animate::load_dynamics(a.model.as_deref())?;
-        let f = dynamics::AssetFeatures::from_animator(&anim)?;
-        anim.set_garment_skin(d.adapted_skin(&f)?)?;
-        let f = dynamics::AssetFeatures::from_animator(&anim)?;
-        let prepared = d.prepare(&f, None)?;
-        let sem = dynamics::SemanticCode::from_description(&av.garments[0].description);
-        Some((d, prepared, sem))
+        Some(crate::cmd_animate::GarmentDriver::with_model(
+            &mut anim,
+            &av,
+            a.model.as_deref(),
+        )?)
     } else {
         None
     };
@@ -93,10 +91,7 @@ pub fn run(a: BenchAnimateArgs) -> Result<()> {
         let pose = m.frame(kk);
         let t0 = Instant::now();
         let learned = match &driver {
-            Some((d, p, sem)) => {
-                let w = dynamics::MotionWindow::new(&m.poses, kk, m.fps, d.config())?;
-                Some(d.residual_prepared(p, &w, sem)?)
-            }
+            Some(d) => Some(d.residual(&m.poses, kk, m.fps)?),
             None => None,
         };
         let td = Instant::now();

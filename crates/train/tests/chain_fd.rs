@@ -119,6 +119,19 @@ fn add(r: &GarmentResidual, d: &GarmentResidual, e: f32) -> GarmentResidual {
     }
 }
 
+/// A 3,000-Gaussian skirt avatar (composition off) and frame 10 of the kick.
+fn skirt_at_kick() -> (Animator<'static>, body::Pose) {
+    let model = body::builtin::builtin().unwrap();
+    let av = avatar::animate::fixture::skirt_avatar(model, 3000, true).unwrap();
+    let opts = AnimatorOptions {
+        composition: false,
+        ..AnimatorOptions::full()
+    };
+    let anim = Animator::new(model, &av, &opts).unwrap();
+    let m = body::motion::resolve_motion("kick", 30.0).unwrap();
+    (anim, m.frame(10))
+}
+
 /// A linear functional of every parameter of the posed cloud, with its (constant) gradient.
 struct Linear {
     g: render::Gradients,
@@ -166,15 +179,7 @@ impl Linear {
 /// is not differentiated (documented in the chain module).
 #[test]
 fn residual_gradients_match_finite_differences_of_the_posed_cloud() {
-    let model = body::builtin::builtin().unwrap();
-    let av = avatar::animate::fixture::skirt_avatar(model, 3000, true).unwrap();
-    let opts = AnimatorOptions {
-        composition: false,
-        ..AnimatorOptions::full()
-    };
-    let anim = Animator::new(model, &av, &opts).unwrap();
-    let m = body::motion::resolve_motion("kick", 30.0).unwrap();
-    let pose = m.frame(10);
+    let (anim, pose) = skirt_at_kick();
     let ng = anim.num_garment();
     let k3 = anim.canonical_cloud().sh_k() * 3;
     let mut rng = Rng(11);
@@ -236,15 +241,7 @@ fn direction(kind: &str, ng: usize, k3: usize, seed: u64) -> GarmentResidual {
 /// cut-offs and alpha thresholds, steps that no analytic gradient sees).
 #[test]
 fn residual_gradients_match_finite_differences_of_the_rendered_frame() {
-    let model = body::builtin::builtin().unwrap();
-    let av = avatar::animate::fixture::skirt_avatar(model, 3000, true).unwrap();
-    let opts = AnimatorOptions {
-        composition: false,
-        ..AnimatorOptions::full()
-    };
-    let anim = Animator::new(model, &av, &opts).unwrap();
-    let m = body::motion::resolve_motion("kick", 30.0).unwrap();
-    let pose = m.frame(10);
+    let (anim, pose) = skirt_at_kick();
     let CameraPath::Fixed(cam) = CameraPath::front([0.0, 0.9, 0.0], 1.8, [96, 96]).unwrap() else {
         panic!("front camera is fixed")
     };

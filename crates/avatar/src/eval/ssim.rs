@@ -28,8 +28,9 @@ fn kernel() -> [f32; 2 * RADIUS + 1] {
     k
 }
 
-/// Index with symmetric ("reflect", d c b a | a b c d) boundary handling.
-fn reflect(i: isize, n: usize) -> usize {
+/// Index with symmetric ("reflect", d c b a | a b c d) boundary handling (scikit-image's
+/// `mode="reflect"` of the Gaussian filter).
+pub fn reflect(i: isize, n: usize) -> usize {
     let n = n as isize;
     let mut i = i;
     loop {

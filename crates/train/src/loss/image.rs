@@ -446,22 +446,6 @@ struct Op1 {
     wt: Vec<f64>,
 }
 
-/// Index with symmetric ("reflect", d c b a | a b c d) boundary handling, as
-/// `avatar::eval::ssim`.
-fn reflect(i: isize, n: usize) -> usize {
-    let n = n as isize;
-    let mut i = i;
-    loop {
-        if i < 0 {
-            i = -i - 1;
-        } else if i >= n {
-            i = 2 * n - i - 1;
-        } else {
-            return i as usize;
-        }
-    }
-}
-
 /// The normalised 11-tap Gaussian of `avatar::eval::ssim`, in f64.
 fn kernel() -> [f64; 2 * RADIUS + 1] {
     let mut k = [0.0f64; 2 * RADIUS + 1];
@@ -488,7 +472,7 @@ impl Op1 {
         start.push(0);
         for o in 0..n {
             for (t, kv) in k.iter().enumerate() {
-                idx.push(reflect(o as isize + t as isize - r, n));
+                idx.push(avatar::eval::ssim::reflect(o as isize + t as isize - r, n));
                 wt.push(*kv);
             }
             start.push(idx.len());
