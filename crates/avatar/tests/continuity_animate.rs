@@ -249,3 +249,63 @@ fn seam_closing_stretches_the_moved_gaussians_and_requery_keeps_surface_weights_
         "kept {kept}, field {to_field}"
     );
 }
+
+/// New garment weights (the skinning adapter's) re-blend the junction body rows when
+/// composition blends skinning: the garment's own weights give back the same skin, a changed
+/// garment row changes the junction body rows near it, and the rows far from the garment stay.
+#[test]
+fn set_garment_skin_reblends_the_junction_body_rows() {
+    let model = body::builtin::builtin().unwrap();
+    let av = skirt_avatar(model, 6000, true).unwrap();
+    let mut anim = Animator::new(model, &av, &AnimatorOptions::full()).unwrap();
+    assert!(!anim.composition().is_empty());
+    let before = anim.skin().clone();
+    let nb = anim.len() - anim.num_garment();
+    let own = rows_from(&before, nb);
+    anim.set_garment_skin(own.clone()).unwrap();
+    assert_eq!(
+        anim.skin(),
+        &before,
+        "the garment's own rows must be a no-op"
+    );
+    // Every garment Gaussian follows the pelvis only: the junction rows move toward it.
+    let pelvis = body::SkinWeights {
+        offsets: (0..=own.num_points() as u32).collect(),
+        joints: vec![0; own.num_points()],
+        weights: vec![1.0; own.num_points()],
+    };
+    anim.set_garment_skin(pelvis).unwrap();
+    let after = anim.skin().clone();
+    let junction: std::collections::HashSet<u32> =
+        anim.composition().body.iter().copied().collect();
+    let row = |s: &body::SkinWeights, i: usize| {
+        let (a, b) = (s.offsets[i] as usize, s.offsets[i + 1] as usize);
+        (s.joints[a..b].to_vec(), s.weights[a..b].to_vec())
+    };
+    let mut changed = 0;
+    for i in 0..nb {
+        if junction.contains(&(i as u32)) {
+            changed += usize::from(row(&before, i) != row(&after, i));
+        } else {
+            assert_eq!(
+                row(&before, i),
+                row(&after, i),
+                "body row {i} is no junction"
+            );
+        }
+    }
+    assert!(
+        changed > 0,
+        "no junction row followed the new garment weights"
+    );
+}
+
+/// Rows `start..` of `skin` as their own weights.
+fn rows_from(skin: &body::SkinWeights, start: usize) -> body::SkinWeights {
+    let base = skin.offsets[start];
+    body::SkinWeights {
+        offsets: skin.offsets[start..].iter().map(|o| o - base).collect(),
+        joints: skin.joints[base as usize..].to_vec(),
+        weights: skin.weights[base as usize..].to_vec(),
+    }
+}

@@ -13,9 +13,12 @@ use train::metrics::lpips::Lpips;
 /// Arguments of the tables.
 #[derive(clap::Args)]
 pub struct TablesArgs {
-    /// The dataset folder (its test split is evaluated).
+    /// The dataset folder (its test split is evaluated, or all of it with `--split all`).
     #[arg(long)]
     pub data: Option<PathBuf>,
+    /// Which sequences: `test` (the set's test split) or `all` (a set never trained on).
+    #[arg(long, default_value = "test", value_parser = ["test", "all"])]
+    pub split: String,
     /// The dynamic-module checkpoint (default: the one shipped with the project).
     #[arg(long)]
     pub model: Option<PathBuf>,
@@ -96,6 +99,7 @@ pub fn run(a: TablesArgs) -> Result<()> {
         frames_per_sequence: a.frames,
         canvas: a.canvas,
         max_sequences: a.max_sequences,
+        all_sequences: a.split == "all",
     };
     let table = evaluate(
         model,
@@ -113,12 +117,17 @@ pub fn run(a: TablesArgs) -> Result<()> {
         }
         println!("{}", serde_json::to_string_pretty(&out)?);
     } else {
-        let title = if a.ablation {
-            "Table 3 (ablation), test split"
+        let split = if a.split == "all" {
+            "every sequence"
         } else {
-            "Table 2, test split"
+            "test split"
         };
-        print_table(title, &table);
+        let title = if a.ablation {
+            format!("Table 3 (ablation), {split}")
+        } else {
+            format!("Table 2, {split}")
+        };
+        print_table(&title, &table);
     }
     eprintln!("{:.1} s in all", t0.elapsed().as_secs_f64());
     Ok(())

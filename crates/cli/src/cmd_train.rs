@@ -35,9 +35,9 @@ pub struct TrainArgs {
     /// Train on at most this many sequences of the training split.
     #[arg(long)]
     pub max_subjects: Option<usize>,
-    /// Weight of the shading (darken-only) loss.
-    #[arg(long, default_value_t = 0.5)]
-    pub shading_weight: f32,
+    /// Weight of the shading (darken-only) loss (default: the training options' default).
+    #[arg(long)]
+    pub shading_weight: Option<f32>,
     /// Checkpoint every this many iterations (0: only at the end).
     #[arg(long, default_value_t = 250)]
     pub checkpoint_every: usize,
@@ -45,6 +45,11 @@ pub struct TrainArgs {
     /// may raise the total).
     #[arg(long)]
     pub resume: bool,
+    /// A JSON file of option overrides, a partial training-options object such as
+    /// `{"image": {"l1": 2.0, "silhouette": 1.0}, "regular": {"laplacian": 0.5}}` (the
+    /// defaults are in the `.train.json` written beside every checkpoint).
+    #[arg(long)]
+    pub options: Option<PathBuf>,
     /// Print one JSON line of losses per this many iterations instead of the progress bar.
     #[arg(long)]
     pub log_every: Option<usize>,
@@ -55,11 +60,18 @@ pub fn run(a: TrainArgs) -> Result<()> {
     if a.iterations == 0 {
         bail!("--iterations must be at least 1");
     }
+    if a.resume && a.options.is_some() {
+        bail!("--resume continues with the options saved beside the checkpoint; drop --options");
+    }
     if a.resume && (!a.output.is_file() || !sidecars(&a.output).0.is_file()) {
         bail!(
             "--resume: {} has no checkpoint with a training state beside it",
             a.output.display()
         );
+    }
+    if let Some(p) = &a.options {
+        // Checked before the (slow) dataset validation and avatar reconstruction.
+        TrainOptions::default().with_overrides_file(p)?;
     }
     let model = body::builtin::builtin().context("loading the built-in body")?;
     let set = TrainSet::open(&a.data)?;
@@ -79,9 +91,16 @@ pub fn run(a: TrainArgs) -> Result<()> {
             seed: a.seed,
             gaussians: a.gaussians,
             max_subjects: a.max_subjects,
-            shading_weight: a.shading_weight,
             checkpoint_every: a.checkpoint_every,
             ..Default::default()
+        };
+        let opts = TrainOptions {
+            shading_weight: a.shading_weight.unwrap_or(opts.shading_weight),
+            ..opts
+        };
+        let opts = match &a.options {
+            Some(p) => opts.with_overrides_file(p)?,
+            None => opts,
         };
         Trainer::new(model, &set, DynamicsConfig::default(), opts, &progress)?
     };

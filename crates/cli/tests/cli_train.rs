@@ -36,6 +36,25 @@ fn train_and_eval_reject_missing_or_unknown_datasets() {
     assert!(!ckpt.exists());
     fails_naming(&["eval", "--data", e], "dataset.json");
     fails_naming(&["eval"], "--data");
+    // An options file with a misspelt weight, or one that is not JSON: named, nothing trained.
+    let opts = dir.path().join("weights.json");
+    std::fs::write(&opts, br#"{"image": {"l1": 2.0, "silhuette": 1.0}}"#).unwrap();
+    let o = opts.to_str().unwrap();
+    let c = ckpt.to_str().unwrap();
+    fails_naming(
+        &["train", "--data", e, "-o", c, "--options", o],
+        "image.silhuette",
+    );
+    fails_naming(
+        &["train", "--data", e, "-o", c, "--options", o],
+        "weights.json",
+    );
+    std::fs::write(&opts, b"{ not json").unwrap();
+    fails_naming(
+        &["train", "--data", e, "-o", c, "--options", o],
+        "not valid JSON",
+    );
+    assert!(!ckpt.exists());
     // Resume without a checkpoint.
     fails_naming(
         &[

@@ -115,6 +115,9 @@ pub struct EvalOptions {
     pub canvas: usize,
     /// At most this many test sequences.
     pub max_sequences: Option<usize>,
+    /// Evaluate every sequence of the set, not only its test split (for a set held out whole,
+    /// e.g. generated with another seed than the training set).
+    pub all_sequences: bool,
 }
 
 impl Default for EvalOptions {
@@ -124,6 +127,7 @@ impl Default for EvalOptions {
             frames_per_sequence: 10,
             canvas: 256,
             max_sequences: None,
+            all_sequences: false,
         }
     }
 }
@@ -155,7 +159,7 @@ fn rig<'m>(
     v: EvalVariant,
     dynamics: Option<&Dynamics>,
 ) -> Result<VariantRig<'m>> {
-    let anim = if v == EvalVariant::Baseline {
+    let mut anim = if v == EvalVariant::Baseline {
         Animator::new(
             model,
             &monolithic_avatar(body, avatar)?,
@@ -167,6 +171,7 @@ fn rig<'m>(
     let prepared = match (v.uses_dynamics(), dynamics) {
         (true, Some(d)) => {
             let f = AssetFeatures::from_animator(&anim)?;
+            anim.set_garment_skin(d.adapted_skin(&f)?)?;
             Some(d.prepare(&f, None)?)
         }
         (true, None) => {
@@ -201,14 +206,22 @@ pub fn evaluate(
     opts: &EvalOptions,
     progress: &dyn Fn(&str),
 ) -> Result<EvalTable> {
-    let mut seqs = set.test();
+    let mut seqs = if opts.all_sequences {
+        set.sequences.iter().collect()
+    } else {
+        set.test()
+    };
     if let Some(m) = opts.max_sequences {
         seqs.truncate(m);
     }
     if seqs.is_empty() {
         return Err(TrainError::Data {
             path: set.root.clone(),
-            msg: "the test split holds no sequences".into(),
+            msg: if opts.all_sequences {
+                "the set holds no sequences".into()
+            } else {
+                "the test split holds no sequences".into()
+            },
         });
     }
     let mut rows: Vec<MetricRow> = variants.iter().map(|v| MetricRow::new(v.label())).collect();

@@ -274,3 +274,62 @@ fn residual_gradients_match_finite_differences_of_the_rendered_frame() {
         assert!(rel < 0.05, "{kind}: finite difference {fd} vs chain {an}");
     }
 }
+
+/// The skinning-weight gradient of F_skin's slots against central differences of a linear
+/// functional of the posed centres (the path `skin_slot_grads` covers; the frame's rotation
+/// path is left out by design, so the functional has no rotation part). The centres are
+/// linear in the weights, so the difference quotient is exact up to float32 rounding.
+#[test]
+fn skin_slot_gradients_match_finite_differences_of_the_posed_centres() {
+    let (mut anim, pose) = skirt_at_kick();
+    let ng = anim.num_garment();
+    let k3 = anim.canonical_cloud().sh_k() * 3;
+    let mut rng = Rng(5);
+    let r = residual(ng, k3, &mut rng, 1.0);
+    let feats = dynamics::AssetFeatures::from_animator(&anim).unwrap();
+    let slots = dynamics::features::asset::TOP_K;
+    let w0 = feats.top_weights().to_vec();
+    let mut lin = Linear::new(anim.len(), k3, &mut rng);
+    lin.g.quats.iter_mut().for_each(|q| *q = [0.0; 4]);
+    lin.g.log_scales.iter_mut().for_each(|s| *s = [0.0; 3]);
+    lin.g.logit_opacities.iter_mut().for_each(|o| *o = 0.0);
+    lin.g.sh.iter_mut().for_each(|s| *s = 0.0);
+    anim.set_garment_skin(feats.skin_from_slots(&w0)).unwrap();
+    let gw = train::trainer::chain::skin_slot_grads(
+        &anim,
+        &pose,
+        feats.top_joints(),
+        feats.top_count(),
+        slots,
+        &r,
+        &lin.g,
+    )
+    .unwrap();
+    assert_eq!(gw.len(), ng * slots);
+    let d: Vec<f32> = (0..ng * slots)
+        .map(|k| {
+            if (k % slots) < feats.top_count()[k / slots] as usize {
+                rng.next()
+            } else {
+                0.0
+            }
+        })
+        .collect();
+    let eps = 1e-3f32;
+    let mut at = |e: f32| {
+        let w: Vec<f32> = w0.iter().zip(&d).map(|(a, b)| a + e * b).collect();
+        anim.set_garment_skin(feats.skin_from_slots(&w)).unwrap();
+        lin.eval(&anim.frame(&pose, Some(&r)).unwrap())
+    };
+    let fd = (at(eps) - at(-eps)) / (2.0 * eps as f64);
+    let an: f64 = gw.iter().zip(&d).map(|(a, b)| (a * b) as f64).sum();
+    // Same float32 budget as the residual test above: ~1e4 randomly signed O(1) centre terms
+    // rounded at 6e-8 relative give ~1e-2 in the quotient at eps = 1e-3.
+    let err = (fd - an).abs();
+    eprintln!("skin slots: finite difference {fd:.4}, chain {an:.4}, error {err:.4}");
+    assert!(err < 0.01 * fd.abs().max(an.abs()) + 0.5, "{fd} vs {an}");
+    assert!(
+        an.abs() > 1.0,
+        "the test direction must move the centres: {an}"
+    );
+}

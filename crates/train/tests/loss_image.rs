@@ -132,6 +132,7 @@ fn target<'a>(s: &'a Scene, anchor: Option<Anchor<'a>>) -> ImageTarget<'a> {
 fn only(f: impl FnOnce(&mut ImageLossWeights)) -> ImageLossWeights {
     let mut w = ImageLossWeights {
         l1: 0.0,
+        l2: 0.0,
         foreground_l1: 0.0,
         garment_l1: 0.0,
         gradient: 0.0,
@@ -202,6 +203,7 @@ fn assert_fd(name: &str, s: &Scene, anchor: Option<Anchor>, w: &ImageLossWeights
 fn l1_terms_gradients_match_finite_differences() {
     let s = scene(1);
     assert_fd("l1", &s, None, &only(|w| w.l1 = 1.0));
+    assert_fd("l2", &s, None, &only(|w| w.l2 = 1.0));
     assert_fd("fg_l1", &s, None, &only(|w| w.foreground_l1 = 1.0));
     assert_fd("garment_l1", &s, None, &only(|w| w.garment_l1 = 1.0));
 }

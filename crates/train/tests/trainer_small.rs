@@ -85,13 +85,14 @@ fn training_is_seeded_resumable_and_evaluates() {
     let untrained = dynamics::Dynamics::new(&cfg, 5).unwrap();
     assert_ne!(trained.tensors(), untrained.tensors());
 
-    // Evaluation: an untrained module animates exactly like plain LBS, so "w/o dynamic" and
-    // "full" rows coincide; the baseline differs.
+    // Evaluation: an untrained module animates like plain LBS (up to the adapter keeping the top
+    // 8 joints per Gaussian), so "w/o dynamic" and "full" rows nearly coincide; the baseline differs.
     let opts = EvalOptions {
         gaussians: 3000,
         frames_per_sequence: 2,
         canvas: 64,
         max_sequences: None,
+        all_sequences: false,
     };
     let rows = [
         EvalVariant::Baseline,
@@ -103,9 +104,36 @@ fn training_is_seeded_resumable_and_evaluates() {
     assert!(t
         .iter()
         .all(|(_, m)| m.frames == 2 && m.psnr.is_some_and(f64::is_finite)));
-    assert_eq!(t[1].1.psnr, t[2].1.psnr);
-    assert_eq!(t[1].1.garment_psnr, t[2].1.garment_psnr);
+    // The untrained adapter keeps each Gaussian's top 8 joints, renormalised (plus its 1e-6
+    // floor): the rows agree to a rounding of the weights, far below 0.01 dB.
+    let (a, b) = (t[1].1.psnr.unwrap(), t[2].1.psnr.unwrap());
+    assert!(
+        (a - b).abs() < 0.01,
+        "w/o dynamic {a} vs untrained full {b}"
+    );
+    let (a, b) = (t[1].1.garment_psnr.unwrap(), t[2].1.garment_psnr.unwrap());
+    assert!(
+        (a - b).abs() < 0.01,
+        "garment: w/o dynamic {a} vs untrained full {b}"
+    );
     assert_ne!(t[0].1.psnr, t[2].1.psnr);
+    // `all_sequences` evaluates the training sequences too (a set held out whole).
+    let all = EvalOptions {
+        all_sequences: true,
+        ..opts.clone()
+    };
+    let n_all = set.sequences.len();
+    let t_all = evaluate(
+        model,
+        &set,
+        Some(&untrained),
+        &rows[..1],
+        None,
+        &all,
+        &|_| {},
+    )
+    .unwrap();
+    assert_eq!(t_all[0].1.frames, 2 * n_all * set.sequences[0].num_views());
     // Rows needing the module refuse to run without one.
     assert!(evaluate(model, &set, None, &rows, None, &opts, &|_| {}).is_err());
 }

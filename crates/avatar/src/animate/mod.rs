@@ -93,6 +93,19 @@ pub struct Animator<'m> {
     skin: SkinWeights,
     template: GaussianCloud,
     composition: Composition,
+    /// The body's own rows before the junction blend (kept when composition blends skinning,
+    /// so new garment weights re-blend the junction).
+    body_skin: Option<SkinWeights>,
+}
+
+/// `rows` followed by the rows of `more`.
+fn append_rows(mut rows: SkinWeights, more: &SkinWeights) -> SkinWeights {
+    let base = rows.joints.len() as u32;
+    rows.joints.extend_from_slice(&more.joints);
+    rows.weights.extend_from_slice(&more.weights);
+    rows.offsets
+        .extend(more.offsets.iter().skip(1).map(|o| o + base));
+    rows
 }
 
 impl<'m> Animator<'m> {
@@ -129,20 +142,14 @@ impl<'m> Animator<'m> {
         let mut canon = all.canonical_means(&body);
         let nj = body.model.num_joints();
         let mut skin = all.skin.clone();
+        let mut body_skin = None;
         let composition = if opts.composition && n_body > 0 && all.len() > n_body {
             let c = Composition::build(&canon[..n_body], &canon[n_body..], &opts.compose);
             if opts.compose.blend_skin && !c.is_empty() {
                 let garments = all.select(&(n_body..all.len()).collect::<Vec<_>>());
-                let body_g = av.body.clone();
-                let blended = c.blend_skin(&body_g.skin, &garments.skin, nj);
-                let mut merged = blended;
-                let base = merged.joints.len() as u32;
-                merged.joints.extend_from_slice(&garments.skin.joints);
-                merged.weights.extend_from_slice(&garments.skin.weights);
-                merged
-                    .offsets
-                    .extend(garments.skin.offsets.iter().skip(1).map(|o| o + base));
-                skin = merged;
+                let blended = c.blend_skin(&av.body.skin, &garments.skin, nj);
+                skin = append_rows(blended, &garments.skin);
+                body_skin = Some(av.body.skin.clone());
             }
             c
         } else {
@@ -179,6 +186,7 @@ impl<'m> Animator<'m> {
             skin,
             template,
             composition,
+            body_skin,
         })
     }
 
@@ -218,7 +226,8 @@ impl<'m> Animator<'m> {
     }
 
     /// Replaces the garment rows of the skinning weights (layer order, garment 0 first) with
-    /// `skin`, e.g. the adapted weights of the dynamic module's skinning adapter (Eq. 14).
+    /// `skin`, e.g. the adapted weights of the dynamic module's skinning adapter (Eq. 14); with
+    /// composition on, the junction body rows are re-blended toward the new garment weights.
     pub fn set_garment_skin(&mut self, skin: SkinWeights) -> Result<()> {
         let ng = self.num_garment();
         let nj = self.body.model.num_joints();
@@ -240,16 +249,19 @@ impl<'m> Animator<'m> {
                 "garment skinning weights name a joint outside the body's {nj} or are not finite"
             )));
         }
-        let cut = self.skin.offsets[self.n_body] as usize;
-        self.skin.joints.truncate(cut);
-        self.skin.weights.truncate(cut);
-        self.skin.offsets.truncate(self.n_body + 1);
-        self.skin.joints.extend_from_slice(&skin.joints);
-        self.skin.weights.extend_from_slice(&skin.weights);
-        let base = cut as u32;
-        self.skin
-            .offsets
-            .extend(skin.offsets.iter().skip(1).map(|o| o + base));
+        // With composition, the junction body rows follow the new garment weights too.
+        let body_rows = match &self.body_skin {
+            Some(own) => self.composition.blend_skin(own, &skin, nj),
+            None => {
+                let mut rows = std::mem::take(&mut self.skin);
+                let cut = rows.offsets[self.n_body] as usize;
+                rows.joints.truncate(cut);
+                rows.weights.truncate(cut);
+                rows.offsets.truncate(self.n_body + 1);
+                rows
+            }
+        };
+        self.skin = append_rows(body_rows, &skin);
         Ok(())
     }
 

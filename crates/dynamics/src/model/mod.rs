@@ -180,9 +180,14 @@ impl GarmentDynamics {
     /// [`crate::AssetFeatures::log_w_hat`] `[N, TOP_K]` (padded slots hold a large negative
     /// logit and come out exactly 0).
     pub fn skin_adapter(&self, skin_in: Tensor<2>, log_w_hat: Tensor<2>) -> Tensor<2> {
+        softmax(log_w_hat + self.skin_logit_delta(skin_in), 1)
+    }
+
+    /// The bounded logit change lambda_w tanh(F_skin(...)) `[N, TOP_K]` of Eq. 14 (what the
+    /// skinning regulariser penalises).
+    pub fn skin_logit_delta(&self, skin_in: Tensor<2>) -> Tensor<2> {
         let h = silu(self.skin_in.forward(skin_in));
         let h = silu(self.skin_mid.forward(h));
-        let dl = self.skin_out.forward(h).tanh();
-        softmax(log_w_hat + dl * self.bounds.lambda_w, 1)
+        self.skin_out.forward(h).tanh() * self.bounds.lambda_w
     }
 }

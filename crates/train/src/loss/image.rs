@@ -10,6 +10,8 @@
 //! Terms (each normalised so that its value is a per-value mean, weights in
 //! [`ImageLossWeights`]); `d = render - target` per value:
 //! - `l1`: full-image L1, `sum |d| / (3 H W)`.
+//! - `l2`: full-image mean squared error, `sum d^2 / (3 H W)` (what PSNR measures: it weighs
+//!   the few large errors at a misplaced silhouette, which L1 treats like many small ones).
 //! - `fg_l1`: foreground L1, `sum m_p |d| / (3 sum m_p)` with the person mask `m_p`.
 //! - `garment_l1`: garment-masked L1, `sum m_g |d| / (3 sum m_g)`.
 //! - `gradient`: L1 between the forward differences of render and target along x and y, on the
@@ -55,6 +57,8 @@ pub enum Silhouette {
 pub struct ImageLossWeights {
     /// Full-image L1.
     pub l1: f32,
+    /// Full-image mean squared error.
+    pub l2: f32,
     /// Foreground (person-mask) L1.
     pub foreground_l1: f32,
     /// Garment-masked L1.
@@ -80,6 +84,7 @@ impl Default for ImageLossWeights {
     fn default() -> Self {
         ImageLossWeights {
             l1: 0.5,
+            l2: 0.0,
             foreground_l1: 1.0,
             garment_l1: 1.0,
             gradient: 0.5,
@@ -147,6 +152,7 @@ fn check_len(what: &str, expected: usize, got: usize) -> Result<()> {
 fn check_weights(w: &ImageLossWeights) -> Result<()> {
     let all = [
         ("l1", w.l1),
+        ("l2", w.l2),
         ("foreground_l1", w.foreground_l1),
         ("garment_l1", w.garment_l1),
         ("gradient", w.gradient),
@@ -177,13 +183,14 @@ fn sgn(x: f64) -> f64 {
 }
 
 /// Per-row partial sums: indices into the `[f64; N_SUMS]` of each row.
-const N_SUMS: usize = 6;
+const N_SUMS: usize = 7;
 const S_L1: usize = 0;
 const S_FG: usize = 1;
 const S_GAR: usize = 2;
 const S_GRAD: usize = 3;
 const S_SIL: usize = 4;
 const S_ANC: usize = 5;
+const S_L2: usize = 6;
 
 /// Computes the image-space loss of a render against `target` (see the module docs).
 ///
@@ -232,6 +239,7 @@ pub fn image_loss(
     });
 
     let on_l1 = w.l1 > 0.0;
+    let on_l2 = w.l2 > 0.0;
     let on_fg = w.foreground_l1 > 0.0;
     let on_gar = w.garment_l1 > 0.0;
     let on_grad = w.gradient > 0.0;
@@ -297,6 +305,7 @@ pub fn image_loss(
     let z_anc = 3.0 * norm[3] + NORM_EPS;
     let z_sil = n as f64;
     let c_l1 = w.l1 as f64 / z_l1;
+    let c_l2 = w.l2 as f64 / z_l1;
     let c_fg = w.foreground_l1 as f64 / z_fg;
     let c_gar = w.garment_l1 as f64 / z_gar;
     let c_grad = w.gradient as f64 / z_grad;
@@ -329,6 +338,10 @@ pub fn image_loss(
                     if on_l1 {
                         s[S_L1] += dv.abs();
                         g += c_l1 * sg;
+                    }
+                    if on_l2 {
+                        s[S_L2] += dv * dv;
+                        g += c_l2 * 2.0 * dv;
                     }
                     if on_fg {
                         s[S_FG] += mp * dv.abs();
@@ -411,6 +424,9 @@ pub fn image_loss(
     };
     if on_l1 {
         push("l1", w.l1, tot[S_L1] / z_l1);
+    }
+    if on_l2 {
+        push("l2", w.l2, tot[S_L2] / z_l1);
     }
     if on_fg {
         push("fg_l1", w.foreground_l1, tot[S_FG] / z_fg);

@@ -8,9 +8,12 @@
 //!   (garment-garment edges, rest vectors) and the outer-boundary normals.
 //! - [`regular`]: the residual regularisers of `L_reg` and the SH / shading terms of `L_app` as
 //!   burn tensor functions.
+//! - [`chamfer`]: the silhouette chamfer of the projected garment centres (outside the person,
+//!   uncovered garment pixels), a geometric pull beyond a splat's footprint.
 //! - [`shading`]: the darken-only pseudo target and the reliability-masked shading loss
 //!   (Eq. 18-19).
 
+pub mod chamfer;
 pub mod graph;
 pub mod image;
 pub mod regular;

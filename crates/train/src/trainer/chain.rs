@@ -137,3 +137,61 @@ pub fn residual_grads(
     }
     Ok(out)
 }
+
+/// dL/d(skinning weight) of every garment Gaussian's top-K slots (`[N_garment * slots]`, 0 in
+/// padded slots), for the skinning adapter F_skin (Eq. 14). The centre is
+/// x = sum_s w_s (R_j(s) x' + t_j(s)) with x' the canonical centre plus dx, so
+/// dL/dw_s = dL/dx . (R_j(s) x' + t_j(s)). The weights also blend the frame that rotates each
+/// Gaussian; that path is left out (the centre's displacement is what a weight change does
+/// first, and the orthonormalised frame's derivative is second order for the small logit
+/// changes F_skin makes).
+pub fn skin_slot_grads(
+    anim: &Animator,
+    pose: &body::Pose,
+    slot_joints: &[u16],
+    slot_count: &[u8],
+    slots: usize,
+    residual: &GarmentResidual,
+    g: &render::Gradients,
+) -> Result<Vec<f32>> {
+    let n = anim.len();
+    let ng = anim.num_garment();
+    let nb = n - ng;
+    if slot_joints.len() != ng * slots || slot_count.len() != ng || g.means.len() != n {
+        return Err(TrainError::Invalid(format!(
+            "skin gradient: {ng} garment Gaussians but {} slot joints, {} slot counts and {} \
+             mean gradients",
+            slot_joints.len(),
+            slot_count.len(),
+            g.means.len()
+        )));
+    }
+    if !(residual.dx.is_empty() || residual.dx.len() == ng) {
+        return Err(TrainError::Invalid(
+            "skin gradient: the residual does not match the avatar's garments".into(),
+        ));
+    }
+    let transforms = anim.body.transforms_to(pose)?;
+    let canon = anim.canonical_means();
+    let mut out = vec![0.0f32; ng * slots];
+    out.par_chunks_mut(slots)
+        .enumerate()
+        .with_min_len(512)
+        .try_for_each(|(i, row)| {
+            let mut x = canon[nb + i];
+            if let Some(d) = residual.dx.get(i) {
+                x = [x[0] + d[0], x[1] + d[1], x[2] + d[2]];
+            }
+            let gm = g.means[nb + i];
+            for (s, o) in row.iter_mut().enumerate().take(slot_count[i] as usize) {
+                let j = slot_joints[i * slots + s] as usize;
+                let t = transforms.get(j).ok_or_else(|| {
+                    TrainError::Invalid(format!("skin gradient: joint {j} is not in the body"))
+                })?;
+                let p = t.apply(x);
+                *o = gm[0] * p[0] + gm[1] * p[1] + gm[2] * p[2];
+            }
+            Ok::<(), TrainError>(())
+        })?;
+    Ok(out)
+}

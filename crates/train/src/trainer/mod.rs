@@ -6,6 +6,7 @@
 //! weights from the module's own seeded initialisation.
 
 pub mod chain;
+pub mod overrides;
 pub mod step;
 pub mod subject;
 
@@ -22,6 +23,7 @@ use serde::{Deserialize, Serialize};
 
 use crate::data::{Sequence, TrainSet};
 use crate::error::{Result, TrainError};
+use crate::loss::chamfer::ChamferParams;
 use crate::loss::image::ImageLossWeights;
 use crate::loss::regular::RegularWeights;
 use crate::loss::shading::ShadingParams;
@@ -52,11 +54,35 @@ pub struct TrainOptions {
     pub shading: ShadingParams,
     /// Weight of the shading loss.
     pub shading_weight: f32,
+    /// The silhouette chamfer of the projected garment centres (0 weights: off).
+    #[serde(default = "chamfer_off")]
+    pub chamfer: ChamferParams,
     /// Save a checkpoint every this many iterations (0: only at the end).
     pub checkpoint_every: usize,
+    /// Train the skinning adapter F_skin (Eq. 14) through the centres' gradient.
+    #[serde(default = "default_true")]
+    pub train_skin: bool,
+}
+
+fn default_true() -> bool {
+    true
+}
+
+/// What a run saved before the chamfer existed trained with.
+fn chamfer_off() -> ChamferParams {
+    ChamferParams {
+        outside: 0.0,
+        uncovered: 0.0,
+        ..ChamferParams::default()
+    }
 }
 
 impl Default for TrainOptions {
+    /// The weights the shipped checkpoint was trained with, chosen on held-out sets (see
+    /// BENCHMARKS.md, "Dynamic module"): a full-image L1 of 10 (at 0.5 the garment terms, which
+    /// are normalised by far fewer pixels, outweighed a background pixel ~70 to 1 and the
+    /// module traded full-canvas accuracy for the garment region), silhouette 4, shading 0.1,
+    /// and the silhouette chamfer at 300.
     fn default() -> Self {
         TrainOptions {
             iterations: 1000,
@@ -64,11 +90,17 @@ impl Default for TrainOptions {
             seed: 1,
             gaussians: 20_000,
             max_subjects: None,
-            image: ImageLossWeights::default(),
+            image: ImageLossWeights {
+                l1: 10.0,
+                silhouette: 4.0,
+                ..ImageLossWeights::default()
+            },
             regular: RegularWeights::default(),
             shading: ShadingParams::default(),
-            shading_weight: 0.5,
+            shading_weight: 0.1,
+            chamfer: ChamferParams::default(),
             checkpoint_every: 250,
+            train_skin: true,
         }
     }
 }
@@ -271,7 +303,7 @@ impl<'m> Trainer<'m> {
             .expect("the module is present between steps");
         let res = sample_loss(
             &net,
-            &self.subjects[si],
+            &mut self.subjects[si],
             &seq.poses,
             frame,
             seq.fps,

@@ -4,6 +4,7 @@
 //! residuals, and a surrogate loss sum(residual * dL/d residual) plus the regularisers, whose
 //! backward gives the network exactly the gradient of the image loss.
 
+use avatar::imaging::Projector;
 use avatar::GarmentResidual;
 use burn::tensor::{Device, Tensor, TensorData};
 use dynamics::{DynamicsOutputs, GarmentDynamics, MotionWindow};
@@ -11,10 +12,11 @@ use render::{Camera, RenderOptions};
 
 use crate::data::FrameData;
 use crate::error::{Result, TrainError};
+use crate::loss::chamfer::{silhouette_chamfer, ChamferLoss};
 use crate::loss::image::{image_loss, ImageTarget};
 use crate::loss::regular::{regularisers, RegularInputs};
 use crate::loss::shading::shading_loss;
-use crate::trainer::chain::{lbs_frames, residual_grads, ResidualGrads};
+use crate::trainer::chain::{lbs_frames, residual_grads, skin_slot_grads, ResidualGrads};
 use crate::trainer::subject::PreparedSubject;
 use crate::trainer::TrainOptions;
 
@@ -128,7 +130,7 @@ pub fn forward_at(
 #[allow(clippy::too_many_arguments)]
 pub fn sample_loss(
     model: &GarmentDynamics,
-    subject: &PreparedSubject,
+    subject: &mut PreparedSubject,
     poses: &[body::Pose],
     t: usize,
     fps: f32,
@@ -137,6 +139,21 @@ pub fn sample_loss(
     cfg: &dynamics::DynamicsConfig,
     device: &Device,
 ) -> Result<(Tensor<1>, StepReport)> {
+    // The skinning adapter (Eq. 14): adapted top-K weights become the garment's skinning for
+    // this sample, and their gradient (see `skin_slot_grads`) reaches F_skin.
+    let skin = if opts.train_skin {
+        let inputs = subject.features.to_tensors(cfg.skin_eps, device);
+        let delta = model.skin_logit_delta(inputs.skin_in);
+        let w = burn::tensor::activation::softmax(inputs.log_w_hat + delta.clone(), 1);
+        let wv = dynamics::tensors::to_vec(w.clone())?;
+        subject
+            .animator
+            .set_garment_skin(subject.features.skin_from_slots(&wv))?;
+        Some((w, delta))
+    } else {
+        None
+    };
+    let subject = &*subject;
     let anim = &subject.animator;
     let k3 = anim.canonical_cloud().sh_k() * 3;
     let out = forward_at(model, subject, poses, t, fps, cfg, device)?;
@@ -178,8 +195,19 @@ pub fn sample_loss(
         }),
     };
     let il = image_loss(&rendered.rgb.data, &rendered.alpha.data, &tgt, &opts.image)?;
-    let g = render::backward(&cloud, cam, &rendered.state, &il.dl_drgb, &il.dl_dalpha)?;
+    let mut g = render::backward(&cloud, cam, &rendered.state, &il.dl_drgb, &il.dl_dalpha)?;
+    let chamfer = chamfer_into(
+        &cloud,
+        anim.num_garment(),
+        cam,
+        f,
+        &garment,
+        &rendered.alpha.data,
+        opts,
+        &mut g,
+    )?;
     let frames = lbs_frames(anim, pose)?;
+    let mut reg_skin = None;
     let mut rg = residual_grads(anim, &frames, &residual, &g)?;
     let mut report = StepReport {
         image: il.total,
@@ -187,6 +215,11 @@ pub fn sample_loss(
     };
     for (n, v) in &il.terms {
         report.terms.push((n.to_string(), *v));
+    }
+    if let Some(ch) = chamfer {
+        report.image += ch.total;
+        report.terms.push(("chamfer_outside".into(), ch.terms[0]));
+        report.terms.push(("chamfer_uncovered".into(), ch.terms[1]));
     }
     // What the module currently does (diagnostics, not losses).
     let ng = residual.dx.len().max(1) as f64;
@@ -234,7 +267,21 @@ pub fn sample_loss(
             report.terms.push(("shading".into(), report.shading));
         }
     }
-    let sur = surrogate(&out, &rg, device);
+    let mut sur = surrogate(&out, &rg, device);
+    if let Some((w, delta)) = &skin {
+        let slots = dynamics::features::asset::TOP_K;
+        let gw = skin_slot_grads(
+            anim,
+            pose,
+            subject.features.top_joints(),
+            subject.features.top_count(),
+            slots,
+            &residual,
+            &g,
+        )?;
+        sur = sur + (w.clone() * grads_tensor(gw, slots, device)).sum();
+        reg_skin = Some(delta.clone());
+    }
     // Regularisers on the residuals (the previous frames' positions for the temporal term).
     let mut reg_in = RegularInputs::from_dx(out.dx.clone());
     if opts.regular.temporal > 0.0 && t >= 2 {
@@ -247,6 +294,7 @@ pub fn sample_loss(
     reg_in.d_log_scale = Some(out.d_log_scale.clone());
     reg_in.d_sh = Some(out.d_sh.clone());
     reg_in.gain = Some(out.gain.clone());
+    reg_in.skin_delta = reg_skin;
     let (reg, reg_terms) = regularisers(
         &reg_in,
         &subject.graph,
@@ -262,6 +310,54 @@ pub fn sample_loss(
     // straight-through gradient moves rho, which would otherwise drift without bound.
     let rho_drift = out.rho.clone().neg().clamp_min(0.0).powf_scalar(2.0).mean() * RHO_DRIFT;
     Ok((sur + reg + rho_drift, report))
+}
+
+/// Step of the numerical projection Jacobian, metres (the projection is smooth at this scale).
+const PROJECTION_STEP: f32 = 1e-3;
+
+/// The silhouette chamfer of the posed garment centres (see [`crate::loss::chamfer`]), its
+/// gradient chained through the camera projection into `g.means`; `None` when both of its
+/// weights are 0.
+#[allow(clippy::too_many_arguments)]
+fn chamfer_into(
+    cloud: &render::GaussianCloud,
+    num_garment: usize,
+    cam: &Camera,
+    f: &FrameData,
+    garment: &[f32],
+    alpha: &[f32],
+    opts: &TrainOptions,
+    g: &mut render::Gradients,
+) -> Result<Option<ChamferLoss>> {
+    let p = &opts.chamfer;
+    if !(p.outside > 0.0 || p.uncovered > 0.0) {
+        return Ok(None);
+    }
+    let (w, h) = (cam.width as usize, cam.height as usize);
+    let proj = Projector::new(cam);
+    let nb = cloud.means.len() - num_garment;
+    let means = &cloud.means[nb..];
+    let centres: Vec<Option<[f32; 2]>> = means
+        .iter()
+        .map(|&x| proj.project(x).map(|q| [q[0], q[1]]))
+        .collect();
+    let person: Vec<bool> = f.person.iter().map(|&m| m > 0.5).collect();
+    let gmask: Vec<bool> = garment.iter().map(|&m| m > 0.5).collect();
+    let ch = silhouette_chamfer(&centres, &person, &gmask, alpha, w, h, p)?;
+    for (i, gu) in ch.grad.iter().enumerate() {
+        let (Some(u0), true) = (centres[i], gu[0] != 0.0 || gu[1] != 0.0) else {
+            continue;
+        };
+        for axis in 0..3 {
+            let mut x = means[i];
+            x[axis] += PROJECTION_STEP;
+            if let Some(u1) = proj.project(x) {
+                g.means[nb + i][axis] +=
+                    (gu[0] * (u1[0] - u0[0]) + gu[1] * (u1[1] - u0[1])) / PROJECTION_STEP;
+            }
+        }
+    }
+    Ok(Some(ch))
 }
 
 /// The value of a one-element tensor.
