@@ -194,7 +194,8 @@ pub fn silhouette_chamfer(
                 }
                 let q = near[py * w + px] as usize;
                 let d = [u[0] - (q % w) as f32 - 0.5, u[1] - (q / w) as f32 - 0.5];
-                l_out += 0.5 * ((d[0] * d[0] + d[1] * d[1]) * inv2) as f64;
+                let (dx, dy) = (d[0] as f64, d[1] as f64);
+                l_out += 0.5 * (dx * dx + dy * dy) * inv2 as f64;
                 g[0] += c_out * d[0] * inv2;
                 g[1] += c_out * d[1] * inv2;
             }
@@ -255,20 +256,20 @@ pub fn silhouette_chamfer(
             }
             best
         };
-        let pulls: Vec<(usize, [f32; 2], f32)> = uncovered
+        let pulls: Vec<(usize, [f32; 2])> = uncovered
             .par_iter()
             .with_min_len(64)
             .filter_map(|&p| {
-                let (i, d2) = nearest(p)?;
+                let (i, _) = nearest(p)?;
                 let u = centres[i]?;
                 let q = [(p % w) as f32 + 0.5, (p / w) as f32 + 0.5];
-                Some((i, [u[0] - q[0], u[1] - q[1]], d2))
+                Some((i, [u[0] - q[0], u[1] - q[1]]))
             })
             .collect();
         let m = pulls.len().max(1) as f32;
         let c_unc = params.uncovered / m;
-        for (i, d, d2) in pulls {
-            l_unc += 0.5 * (d2 * inv2) as f64;
+        for (i, d) in pulls {
+            l_unc += 0.5 * ((d[0] as f64).powi(2) + (d[1] as f64).powi(2)) * inv2 as f64;
             grad[i][0] += c_unc * d[0] * inv2;
             grad[i][1] += c_unc * d[1] * inv2;
         }
@@ -363,11 +364,20 @@ mod tests {
                         .unwrap()
                         .total
                 };
-                let fd = (at(eps) - at(-eps)) / (2.0 * eps as f64);
+                let (lp, l0, lm) = (at(eps), l.total, at(-eps));
+                let fd = (lp - lm) / (2.0 * eps as f64);
                 let an = l.grad[i][c] as f64;
-                // Piecewise quadratic in u, exact inside a pixel (edges skipped above): float32
-                // sums of O(1e-3) terms leave ~1e-7 absolute in the quotient.
-                if (fd - an).abs() > 1e-6 + 1e-3 * an.abs() {
+                // A kink (an uncovered pixel's nearest centre switching) makes the one-sided
+                // slopes disagree: the gradient is one-sided there, skip it.
+                let (fwd, bwd) = ((lp - l0) / eps as f64, (l0 - lm) / eps as f64);
+                if (fwd - bwd).abs() > 1e-2 * fd.abs().max(1e-6) {
+                    continue;
+                }
+                // Piecewise quadratic in u, so the central difference is exact between kinks
+                // (pixel edges and nearest-centre switches skipped above); what is left is
+                // u + eps rounded to float32: |u| <= 60 px at 6e-8 relative is <= 4e-6 px
+                // against the 1e-3 px step, 0.4 % relative; 1 % bounds it.
+                if (fd - an).abs() > 1e-6 + 1e-2 * an.abs() {
                     panic!("centre {i} axis {c}: finite difference {fd} vs {an}");
                 }
                 checked += usize::from(an != 0.0);
