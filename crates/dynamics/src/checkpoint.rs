@@ -110,7 +110,35 @@ pub fn to_bytes(
         "header".to_string(),
         serde_json::to_string(&header).map_err(|e| e.to_string())?,
     );
-    safetensors::serialize(views, &Some(meta)).map_err(|e| e.to_string())
+    let bytes = safetensors::serialize(views, &Some(meta)).map_err(|e| e.to_string())?;
+    with_sorted_header(bytes)
+}
+
+/// safetensors writes its metadata from a `HashMap`, so the key order, and with it the file's
+/// bytes, would change from run to run; the JSON header is rewritten with sorted keys (the same
+/// compact JSON in another order, so the same length, re-padded with spaces).
+fn with_sorted_header(bytes: Vec<u8>) -> std::result::Result<Vec<u8>, String> {
+    let len = bytes
+        .get(..8)
+        .and_then(|b| <[u8; 8]>::try_from(b).ok())
+        .map(u64::from_le_bytes)
+        .ok_or("safetensors output without a header")? as usize;
+    let head = bytes
+        .get(8..8 + len)
+        .ok_or("safetensors header longer than the output")?;
+    let value: serde_json::Value = serde_json::from_slice(head).map_err(|e| e.to_string())?;
+    let mut text = serde_json::to_string(&value)
+        .map_err(|e| e.to_string())?
+        .into_bytes();
+    if text.len() > len {
+        return Err("sorted safetensors header came out longer".into());
+    }
+    text.resize(len, b' ');
+    let mut out = Vec::with_capacity(bytes.len());
+    out.extend_from_slice(&bytes[..8]);
+    out.extend_from_slice(&text);
+    out.extend_from_slice(&bytes[8 + len..]);
+    Ok(out)
 }
 
 /// Saves `module` (any device) with its configuration to `path`.

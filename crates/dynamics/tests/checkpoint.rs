@@ -46,6 +46,17 @@ fn round_trip_is_bit_identical() {
     b.save(&path2).unwrap();
     let same = checkpoint::read(&path).unwrap() == checkpoint::read(&path2).unwrap();
     assert!(same, "re-saved checkpoint differs");
+    // Byte for byte too, every time (safetensors' metadata map has no fixed order by itself).
+    let bytes = std::fs::read(&path).unwrap();
+    for k in 0..6 {
+        let p = dir.path().join(format!("again{k}.safetensors"));
+        b.save(&p).unwrap();
+        assert!(
+            std::fs::read(&p).unwrap() == bytes,
+            "save {k} wrote other bytes"
+        );
+        std::fs::remove_file(&p).unwrap();
+    }
     let names: Vec<_> = std::fs::read_dir(dir.path()).unwrap().collect();
     assert_eq!(names.len(), 2);
     let (header, _) = checkpoint::read(&path).unwrap();
