@@ -7,6 +7,7 @@
 use avatar::imaging::Projector;
 use avatar::GarmentResidual;
 use burn::tensor::{Device, Tensor, TensorData};
+use dynamics::tensors::AssetTensors;
 use dynamics::{DynamicsOutputs, GarmentDynamics, MotionWindow};
 use render::{Camera, RenderOptions};
 
@@ -109,21 +110,22 @@ pub struct Target<'a> {
     pub background: [f32; 3],
 }
 
-/// The module's outputs at frame `t` of `poses` for `subject` on `device`.
+/// The module's outputs at frame `t` of `poses` for `subject`, whose asset features are
+/// `inputs` (built once per sample, on the device the forward runs on).
 pub fn forward_at(
     model: &GarmentDynamics,
     subject: &PreparedSubject,
+    inputs: &AssetTensors,
     poses: &[body::Pose],
     t: usize,
     fps: f32,
     cfg: &dynamics::DynamicsConfig,
-    device: &Device,
 ) -> Result<DynamicsOutputs> {
-    let inputs = subject.features.to_tensors(cfg.skin_eps, device);
+    let device = &inputs.asset.device();
     let z = dynamics::tensors::z_tensor(None, subject.num_garment(), cfg.z_dim, device)?;
     let motion = MotionWindow::new(poses, t, fps, cfg)?.to_tensor(device);
     let sem = subject.semantic.to_tensor(device);
-    Ok(model.forward(inputs.asset, z, motion, sem, inputs.image))
+    Ok(model.forward(inputs.asset.clone(), z, motion, sem, inputs.image.clone()))
 }
 
 /// Losses and the surrogate of one sample: returns the scalar to backpropagate and the report.
@@ -141,10 +143,10 @@ pub fn sample_loss(
 ) -> Result<(Tensor<1>, StepReport)> {
     // The skinning adapter (Eq. 14): adapted top-K weights become the garment's skinning for
     // this sample, and their gradient (see `skin_slot_grads`) reaches F_skin.
+    let inputs = subject.features.to_tensors(cfg.skin_eps, device);
     let skin = if opts.train_skin {
-        let inputs = subject.features.to_tensors(cfg.skin_eps, device);
-        let delta = model.skin_logit_delta(inputs.skin_in);
-        let w = burn::tensor::activation::softmax(inputs.log_w_hat + delta.clone(), 1);
+        let delta = model.skin_logit_delta(inputs.skin_in.clone());
+        let w = burn::tensor::activation::softmax(inputs.log_w_hat.clone() + delta.clone(), 1);
         let wv = dynamics::tensors::to_vec(w.clone())?;
         subject
             .animator
@@ -156,7 +158,7 @@ pub fn sample_loss(
     let subject = &*subject;
     let anim = &subject.animator;
     let k3 = anim.canonical_cloud().sh_k() * 3;
-    let out = forward_at(model, subject, poses, t, fps, cfg, device)?;
+    let out = forward_at(model, subject, &inputs, poses, t, fps, cfg)?;
     let residual = to_residual(&out, k3)?;
     let pose = &poses[t];
     let cloud = anim.frame(pose, Some(&residual))?;
@@ -207,7 +209,6 @@ pub fn sample_loss(
         &mut g,
     )?;
     let frames = lbs_frames(anim, pose)?;
-    let mut reg_skin = None;
     let mut rg = residual_grads(anim, &frames, &residual, &g)?;
     let mut report = StepReport {
         image: il.total,
@@ -268,7 +269,7 @@ pub fn sample_loss(
         }
     }
     let mut sur = surrogate(&out, &rg, device);
-    if let Some((w, delta)) = &skin {
+    if let Some((w, _)) = &skin {
         let slots = dynamics::features::asset::TOP_K;
         let gw = skin_slot_grads(
             anim,
@@ -280,13 +281,12 @@ pub fn sample_loss(
             &g,
         )?;
         sur = sur + (w.clone() * grads_tensor(gw, slots, device)).sum();
-        reg_skin = Some(delta.clone());
     }
     // Regularisers on the residuals (the previous frames' positions for the temporal term).
     let mut reg_in = RegularInputs::from_dx(out.dx.clone());
     if opts.regular.temporal > 0.0 && t >= 2 {
-        let p1 = forward_at(model, subject, poses, t - 1, fps, cfg, device)?;
-        let p2 = forward_at(model, subject, poses, t - 2, fps, cfg, device)?;
+        let p1 = forward_at(model, subject, &inputs, poses, t - 1, fps, cfg)?;
+        let p2 = forward_at(model, subject, &inputs, poses, t - 2, fps, cfg)?;
         reg_in.dx_prev = Some(p1.dx);
         reg_in.dx_prev2 = Some(p2.dx);
         reg_in.gain_prev = Some(p1.gain);
@@ -294,7 +294,7 @@ pub fn sample_loss(
     reg_in.d_log_scale = Some(out.d_log_scale.clone());
     reg_in.d_sh = Some(out.d_sh.clone());
     reg_in.gain = Some(out.gain.clone());
-    reg_in.skin_delta = reg_skin;
+    reg_in.skin_delta = skin.map(|(_, delta)| delta);
     let (reg, reg_terms) = regularisers(
         &reg_in,
         &subject.graph,
