@@ -7,7 +7,7 @@ use std::time::Instant;
 
 use anyhow::{bail, Context, Result};
 use train::data::TrainSet;
-use train::eval::{evaluate, EvalOptions, EvalTable, EvalVariant};
+use train::eval::{evaluate, EvalModels, EvalOptions, EvalTable, EvalVariant};
 use train::metrics::lpips::Lpips;
 
 /// Arguments of the tables.
@@ -22,6 +22,11 @@ pub struct TablesArgs {
     /// The dynamic-module checkpoint (default: the one shipped with the project).
     #[arg(long)]
     pub model: Option<PathBuf>,
+    /// The model trained without the shading branch (`train --no-shading`) for Table 3's
+    /// "w/o shading" row (default: the shipped one when `--model` is not given, else the
+    /// given model with its gain held at 1).
+    #[arg(long)]
+    pub no_shading_model: Option<PathBuf>,
     /// Table 3's rows (w/o VLM-guided init, w/o dynamic, w/o composition, w/o shading, full)
     /// instead of Table 2's.
     #[arg(long)]
@@ -42,9 +47,24 @@ pub struct TablesArgs {
     /// At most this many test sequences.
     #[arg(long)]
     pub max_sequences: Option<usize>,
-    /// Machine-readable rows keyed by variant.
+    /// Write a contact sheet per sequence and view into this folder (created if missing): one
+    /// row per target frame, the truth and then each table row's prediction.
+    #[arg(long)]
+    pub sheets: Option<PathBuf>,
+    /// Also the tables of each sequence and of each camera view (view 0 is the input camera).
+    #[arg(long)]
+    pub breakdown: bool,
+    /// Machine-readable rows keyed by variant (with `--breakdown`, also `sequences` and `views`).
     #[arg(long)]
     pub json: bool,
+}
+
+fn table_json(table: &EvalTable) -> Result<serde_json::Map<String, serde_json::Value>> {
+    let mut out = serde_json::Map::new();
+    for (v, m) in table {
+        out.insert(v.key().into(), serde_json::to_value(m)?);
+    }
+    Ok(out)
 }
 
 fn cell(v: Option<f64>, digits: usize) -> String {
@@ -83,6 +103,29 @@ pub fn run(a: TablesArgs) -> Result<()> {
     }
     let t0 = Instant::now();
     let model = body::builtin::builtin().context("loading the built-in body")?;
+    // The models are checked before the dataset (whose validation is slower).
+    let no_shading = match &a.no_shading_model {
+        Some(p) => {
+            if !a.ablation {
+                bail!("--no-shading-model is only used by --ablation (Table 3)");
+            }
+            let d = crate::cmd_animate::load_dynamics(Some(p))?;
+            if d.config().g_min < 1.0 {
+                bail!(
+                    "{}: this module was trained with the shading branch (g_min {}); the \
+                     \"w/o shading\" row needs one from `forwardrobe train --no-shading`",
+                    p.display(),
+                    d.config().g_min
+                );
+            }
+            Some(d)
+        }
+        None if a.ablation && a.model.is_none() => Some(
+            dynamics::Dynamics::shipped_no_shading()
+                .context("loading the shipped w/o-shading checkpoint")?,
+        ),
+        None => None,
+    };
     let set = TrainSet::open(data)?;
     let dynamics = crate::cmd_animate::load_dynamics(a.model.as_deref())?;
     let lpips = match &a.lpips {
@@ -100,34 +143,66 @@ pub fn run(a: TablesArgs) -> Result<()> {
         canvas: a.canvas,
         max_sequences: a.max_sequences,
         all_sequences: a.split == "all",
+        sheets: a.sheets.clone(),
     };
-    let table = evaluate(
+    if let Some(dir) = &a.sheets {
+        std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
+    }
+    let report = evaluate(
         model,
         &set,
-        Some(&dynamics),
+        EvalModels {
+            full: Some(&dynamics),
+            no_shading: no_shading.as_ref(),
+        },
         variants,
         lpips.as_ref(),
         &opts,
         &|m| eprintln!("[{:7.1} s] {m}", t0.elapsed().as_secs_f64()),
     )?;
+    let table = &report.table;
     if a.json {
-        let mut out = serde_json::Map::new();
-        for (v, m) in &table {
-            out.insert(v.key().into(), serde_json::to_value(m)?);
+        let mut out = table_json(table)?;
+        if a.breakdown {
+            let mut seqs = serde_json::Map::new();
+            for (id, t) in &report.sequences {
+                seqs.insert(id.clone(), table_json(t)?.into());
+            }
+            out.insert("sequences".into(), seqs.into());
+            let views = report
+                .views
+                .iter()
+                .map(|t| table_json(t).map(serde_json::Value::from))
+                .collect::<Result<Vec<_>>>()?;
+            out.insert("views".into(), views.into());
         }
         println!("{}", serde_json::to_string_pretty(&out)?);
     } else {
+        if a.breakdown {
+            for (id, t) in &report.sequences {
+                print_table(&format!("sequence {id}"), t);
+            }
+            for (k, t) in report.views.iter().enumerate() {
+                let what = if k == 0 { " (the input camera)" } else { "" };
+                print_table(&format!("view {k}{what}"), t);
+            }
+        }
         let split = if a.split == "all" {
             "every sequence"
         } else {
             "test split"
         };
         let title = if a.ablation {
-            format!("Table 3 (ablation), {split}")
+            let shading = if no_shading.is_some() {
+                "w/o shading: trained without the shading branch"
+            } else {
+                "w/o shading: this model's gain held at 1"
+            };
+            format!("Table 3 (ablation), {split} ({shading})")
         } else {
             format!("Table 2, {split}")
         };
-        print_table(&title, &table);
+        print_table(&title, table);
     }
     eprintln!("{:.1} s in all", t0.elapsed().as_secs_f64());
     Ok(())

@@ -50,6 +50,11 @@ pub struct TrainArgs {
     /// defaults are in the `.train.json` written beside every checkpoint).
     #[arg(long)]
     pub options: Option<PathBuf>,
+    /// Train without the shading branch (the gain is held at 1 by `g_min = 1`, which the
+    /// checkpoint records, and the shading loss is off): the "w/o shading" ablation's model for
+    /// `eval --ablation --no-shading-model`.
+    #[arg(long)]
+    pub no_shading: bool,
     /// Print one JSON line of losses per this many iterations instead of the progress bar.
     #[arg(long)]
     pub log_every: Option<usize>,
@@ -60,8 +65,11 @@ pub fn run(a: TrainArgs) -> Result<()> {
     if a.iterations == 0 {
         bail!("--iterations must be at least 1");
     }
-    if a.resume && a.options.is_some() {
-        bail!("--resume continues with the options saved beside the checkpoint; drop --options");
+    if a.resume && (a.options.is_some() || a.no_shading) {
+        bail!(
+            "--resume continues with the options and module saved beside the checkpoint; drop \
+             --options and --no-shading"
+        );
     }
     if a.resume && (!a.output.is_file() || !sidecars(&a.output).0.is_file()) {
         bail!(
@@ -98,11 +106,16 @@ pub fn run(a: TrainArgs) -> Result<()> {
             shading_weight: a.shading_weight.unwrap_or(opts.shading_weight),
             ..opts
         };
-        let opts = match &a.options {
+        let mut opts = match &a.options {
             Some(p) => opts.with_overrides_file(p)?,
             None => opts,
         };
-        Trainer::new(model, &set, DynamicsConfig::default(), opts, &progress)?
+        let mut config = DynamicsConfig::default();
+        if a.no_shading {
+            config.g_min = 1.0;
+            opts.shading_weight = 0.0;
+        }
+        Trainer::new(model, &set, config, opts, &progress)?
     };
     let prep_s = t0.elapsed().as_secs_f64();
     let total = tr.options.iterations;

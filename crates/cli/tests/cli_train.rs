@@ -36,6 +36,26 @@ fn train_and_eval_reject_missing_or_unknown_datasets() {
     assert!(!ckpt.exists());
     fails_naming(&["eval", "--data", e], "dataset.json");
     fails_naming(&["eval"], "--data");
+    // The "w/o shading" row's model: only with --ablation, and only one trained without the
+    // shading branch (the shipped checkpoint has it), checked before the dataset.
+    let shipped = concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/../dynamics/assets/garment_dynamics.ckpt"
+    );
+    fails_naming(
+        &["eval", "--data", e, "--no-shading-model", shipped],
+        "only used by --ablation",
+    );
+    let ablation = [
+        "eval",
+        "--data",
+        e,
+        "--ablation",
+        "--no-shading-model",
+        shipped,
+    ];
+    fails_naming(&ablation, "trained with the shading branch");
+    fails_naming(&ablation, "garment_dynamics.ckpt");
     // An options file with a misspelt weight, or one that is not JSON: named, nothing trained.
     let opts = dir.path().join("weights.json");
     std::fs::write(&opts, br#"{"image": {"l1": 2.0, "silhuette": 1.0}}"#).unwrap();
@@ -66,6 +86,10 @@ fn train_and_eval_reject_missing_or_unknown_datasets() {
             "--resume",
         ],
         "m.ckpt",
+    );
+    fails_naming(
+        &["train", "--data", e, "-o", c, "--resume", "--no-shading"],
+        "drop --options and --no-shading",
     );
 }
 

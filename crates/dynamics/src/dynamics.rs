@@ -16,6 +16,8 @@ use crate::weights::{self, NamedTensors};
 
 /// The shipped checkpoint's bytes.
 const SHIPPED: &[u8] = include_bytes!("../assets/garment_dynamics.ckpt");
+/// The shipped "w/o shading" ablation checkpoint's bytes.
+const SHIPPED_NO_SHADING: &[u8] = include_bytes!("../assets/garment_dynamics_no_shading.ckpt");
 
 /// The Garment Dynamic Module ready for animation on the CPU.
 #[derive(Clone, Debug)]
@@ -79,6 +81,17 @@ impl Dynamics {
     /// trained by `forwardrobe train` on the project's synthetic set; README gives the command).
     pub fn shipped() -> Result<Self> {
         Self::load_bytes(SHIPPED, Path::new("<shipped garment_dynamics.ckpt>"))
+    }
+
+    /// The shipped checkpoint's ablation without the shading branch
+    /// (`crates/dynamics/assets/garment_dynamics_no_shading.ckpt`: the same data and options,
+    /// trained with `forwardrobe train --no-shading`, so its gain is 1), for Table 3's
+    /// "w/o shading" row.
+    pub fn shipped_no_shading() -> Result<Self> {
+        Self::load_bytes(
+            SHIPPED_NO_SHADING,
+            Path::new("<shipped garment_dynamics_no_shading.ckpt>"),
+        )
     }
 
     /// Loads the checkpoint at `path` (any architecture; its header carries the config).

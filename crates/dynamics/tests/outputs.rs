@@ -54,6 +54,28 @@ fn outputs_stay_within_their_bounds_for_random_weights() {
 }
 
 #[test]
+fn g_min_one_removes_the_shading_branch() {
+    // `forwardrobe train --no-shading`: with g_min = 1 the same random weights that darken
+    // above give a gain of exactly 1, and nothing else changes.
+    let cfg = DynamicsConfig::default();
+    let off = DynamicsConfig {
+        g_min: 1.0,
+        ..cfg.clone()
+    };
+    let on = random_module(&cfg, 1.0);
+    let unshaded = Dynamics::from_tensors(&off, on.tensors()).unwrap();
+    let body = common::body();
+    let feats = common::asset(&body, 300, 4).with_sh_k(4).unwrap();
+    let w = common::window(&cfg, 20);
+    let a = on.residual(&feats, None, &w, &common::sem()).unwrap();
+    let b = unshaded.residual(&feats, None, &w, &common::sem()).unwrap();
+    assert!(a.shading_gain.iter().any(|&g| g < 0.999));
+    assert!(b.shading_gain.iter().all(|&g| g == 1.0));
+    assert_eq!(a.dx, b.dx);
+    assert_eq!(a.d_sh, b.d_sh);
+}
+
+#[test]
 fn plain_rust_inference_equals_the_burn_forward() {
     let cfg = DynamicsConfig::default();
     let dynm = random_module(&cfg, 0.1);

@@ -20,3 +20,12 @@ fn the_shipped_checkpoint_is_a_trained_module_of_the_default_architecture() {
         "the shipped head is still the zero initialisation"
     );
 }
+
+#[test]
+fn the_shipped_ablation_has_no_shading_branch() {
+    let d = Dynamics::shipped_no_shading().unwrap();
+    assert!(checkpoint::architecture_diff(d.config(), &DynamicsConfig::default()).is_empty());
+    assert_eq!(d.config().g_min, 1.0, "trained with --no-shading");
+    assert!(Dynamics::shipped().unwrap().config().g_min < 1.0);
+    assert_ne!(d.tensors(), Dynamics::shipped().unwrap().tensors());
+}

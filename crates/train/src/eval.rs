@@ -5,7 +5,9 @@
 //!
 //! Table 2 rows: the monolithic baseline (LHM's behaviour), ours without the dynamic module,
 //! ours. Table 3 (`--ablation`) rows: w/o VLM-guided init (no seam closing, no skinning
-//! re-query), w/o dynamic, w/o composition, w/o shading (gain 1), full.
+//! re-query), w/o dynamic, w/o composition, w/o shading, full. "w/o shading" is the model
+//! trained without the shading branch when one is given ([`EvalModels::no_shading`], the
+//! paper's ablation), else the full model with its gain held at 1 at inference.
 
 use avatar::eval::baseline::monolithic_avatar;
 use avatar::imaging::Projector;
@@ -118,6 +120,9 @@ pub struct EvalOptions {
     /// Evaluate every sequence of the set, not only its test split (for a set held out whole,
     /// e.g. generated with another seed than the training set).
     pub all_sequences: bool,
+    /// Write a contact sheet per sequence and view into this folder (`<id>_view<k>.png`: one
+    /// row per target frame; the truth, then each row's prediction, on the canvas).
+    pub sheets: Option<std::path::PathBuf>,
 }
 
 impl Default for EvalOptions {
@@ -128,12 +133,70 @@ impl Default for EvalOptions {
             canvas: 256,
             max_sequences: None,
             all_sequences: false,
+            sheets: None,
         }
     }
 }
 
 /// The evaluated rows, in the order asked.
 pub type EvalTable = Vec<(EvalVariant, MetricMeans)>;
+
+/// The tables of one evaluation: over everything, per sequence and per camera view.
+#[derive(Clone, Debug)]
+pub struct EvalReport {
+    /// Means over every evaluated frame and view.
+    pub table: EvalTable,
+    /// Means over each sequence's frames, by sequence id, in evaluation order.
+    pub sequences: Vec<(String, EvalTable)>,
+    /// Means over each camera view (index 0: the input camera), over every sequence that has
+    /// that view.
+    pub views: Vec<EvalTable>,
+}
+
+fn finish(variants: &[EvalVariant], rows: Vec<MetricRow>) -> EvalTable {
+    variants
+        .iter()
+        .zip(rows)
+        .map(|(v, r)| (*v, r.means()))
+        .collect()
+}
+
+/// A contact sheet being filled: `cols x rows` cells of `side x side` RGB pixels.
+struct Sheet {
+    img: image::RgbImage,
+    side: usize,
+}
+
+impl Sheet {
+    fn new(cols: usize, rows: usize, side: usize) -> Sheet {
+        let (w, h) = ((cols * side) as u32, (rows * side) as u32);
+        Sheet {
+            img: image::RgbImage::from_pixel(w, h, image::Rgb([255, 255, 255])),
+            side,
+        }
+    }
+
+    /// Puts a `side x side` interleaved RGB image in `[0, 1]` into cell (`col`, `row`).
+    fn put(&mut self, col: usize, row: usize, rgb: &[f32]) {
+        let s = self.side;
+        for (p, c) in rgb.chunks_exact(3).enumerate().take(s * s) {
+            let (x, y) = ((col * s + p % s) as u32, (row * s + p / s) as u32);
+            let q = [c[0], c[1], c[2]].map(|v| (v.clamp(0.0, 1.0) * 255.0).round() as u8);
+            self.img.put_pixel(x, y, image::Rgb(q));
+        }
+    }
+
+    fn save(&self, path: &std::path::Path) -> Result<()> {
+        self.img.save(path).map_err(|e| TrainError::Io {
+            path: path.to_path_buf(),
+            source: std::io::Error::other(e.to_string()),
+        })
+    }
+}
+
+fn new_rows(variants: &[EvalVariant]) -> Vec<MetricRow> {
+    variants.iter().map(|v| MetricRow::new(v.label())).collect()
+}
 
 /// Target frames of a sequence: `n` frames spread uniformly over those after the input frame.
 pub fn target_frames(seq: &Sequence, n: usize) -> Vec<usize> {
@@ -146,19 +209,30 @@ pub fn target_frames(seq: &Sequence, n: usize) -> Vec<usize> {
     (0..n).map(|i| rest[i * rest.len() / n]).collect()
 }
 
-/// The animator and the dynamic module's inputs of one variant of one avatar.
-struct VariantRig<'m> {
-    anim: Animator<'m>,
-    prepared: Option<dynamics::Prepared>,
+/// The dynamic-module checkpoints an evaluation uses.
+#[derive(Clone, Copy, Debug, Default)]
+pub struct EvalModels<'a> {
+    /// The full model (every row but the baseline and "w/o dynamic" needs it).
+    pub full: Option<&'a Dynamics>,
+    /// A model trained without the shading branch (`forwardrobe train --no-shading`) for the
+    /// "w/o shading" row; without it that row is the full model with its gain held at 1.
+    pub no_shading: Option<&'a Dynamics>,
 }
 
-fn rig<'m>(
+/// The animator and the dynamic module's inputs of one variant of one avatar.
+struct VariantRig<'m, 'd> {
+    anim: Animator<'m>,
+    /// The module, its per-avatar inputs, and whether its gain is held at 1.
+    module: Option<(&'d Dynamics, dynamics::Prepared, bool)>,
+}
+
+fn rig<'m, 'd>(
     model: &'m BodyModel,
     body: &CanonicalBody,
     avatar: &Avatar,
     v: EvalVariant,
-    dynamics: Option<&Dynamics>,
-) -> Result<VariantRig<'m>> {
+    models: EvalModels<'d>,
+) -> Result<VariantRig<'m, 'd>> {
     let mut anim = if v == EvalVariant::Baseline {
         Animator::new(
             model,
@@ -168,11 +242,15 @@ fn rig<'m>(
     } else {
         Animator::new(model, avatar, &v.animator_options())?
     };
-    let prepared = match (v.uses_dynamics(), dynamics) {
-        (true, Some(d)) => {
+    let chosen = match (v, models.no_shading) {
+        (EvalVariant::NoShading, Some(d)) => Some((d, false)),
+        _ => models.full.map(|d| (d, v == EvalVariant::NoShading)),
+    };
+    let module = match (v.uses_dynamics(), chosen) {
+        (true, Some((d, hold_gain))) => {
             let f = AssetFeatures::from_animator(&anim)?;
             anim.set_garment_skin(d.adapted_skin(&f)?)?;
-            Some(d.prepare(&f, None)?)
+            Some((d, d.prepare(&f, None)?, hold_gain))
         }
         (true, None) => {
             return Err(TrainError::Invalid(format!(
@@ -182,7 +260,7 @@ fn rig<'m>(
         }
         _ => None,
     };
-    Ok(VariantRig { anim, prepared })
+    Ok(VariantRig { anim, module })
 }
 
 /// The true frame composited onto white by its person mask (the canvas's padding colour).
@@ -196,16 +274,17 @@ fn on_white(rgb: &[f32], person: &[f32]) -> Vec<f32> {
         .collect()
 }
 
-/// Evaluates `variants` on the test split of `set`; `progress` hears what runs.
+/// Evaluates `variants` on the test split of `set` (every sequence with
+/// [`EvalOptions::all_sequences`]); `progress` hears what runs.
 pub fn evaluate(
     model: &BodyModel,
     set: &TrainSet,
-    dynamics: Option<&Dynamics>,
+    models: EvalModels,
     variants: &[EvalVariant],
     lpips: Option<&Lpips>,
     opts: &EvalOptions,
     progress: &dyn Fn(&str),
-) -> Result<EvalTable> {
+) -> Result<EvalReport> {
     let mut seqs = if opts.all_sequences {
         set.sequences.iter().collect()
     } else {
@@ -224,7 +303,9 @@ pub fn evaluate(
             },
         });
     }
-    let mut rows: Vec<MetricRow> = variants.iter().map(|v| MetricRow::new(v.label())).collect();
+    let mut rows = new_rows(variants);
+    let mut sequences = Vec::with_capacity(seqs.len());
+    let mut view_rows: Vec<Vec<MetricRow>> = Vec::new();
     let white = RenderOptions {
         background: [1.0; 3],
         ..Default::default()
@@ -241,20 +322,43 @@ pub fn evaluate(
         let sem = SemanticCode::from_description(&seq.description);
         let rigs: Vec<VariantRig> = variants
             .iter()
-            .map(|&v| rig(model, &body, &avatar, v, dynamics))
+            .map(|&v| rig(model, &body, &avatar, v, models))
             .collect::<Result<_>>()?;
         let true_body = CanonicalBody::new(model, &seq.shape)?;
-        for k in target_frames(seq, opts.frames_per_sequence) {
+        let mut seq_rows = new_rows(variants);
+        while view_rows.len() < seq.num_views() {
+            view_rows.push(new_rows(variants));
+        }
+        let frames = target_frames(seq, opts.frames_per_sequence);
+        let mut sheets: Vec<Sheet> = match &opts.sheets {
+            Some(_) => (0..seq.num_views())
+                .map(|_| Sheet::new(variants.len() + 1, frames.len(), opts.canvas))
+                .collect(),
+            None => Vec::new(),
+        };
+        for (row_k, &k) in frames.iter().enumerate() {
             let pose = &seq.poses[k];
-            let window = match dynamics {
-                Some(d) => {
-                    let mw = MotionWindow::new(&seq.poses, k, seq.fps, d.config())?;
-                    Some(mw)
-                }
-                None => None,
-            };
+            // Each row's posed avatar at this frame (the same for every view).
+            let clouds: Vec<render::GaussianCloud> = rigs
+                .iter()
+                .map(|r| {
+                    let res = match &r.module {
+                        Some((d, p, hold_gain)) => {
+                            let mw = MotionWindow::new(&seq.poses, k, seq.fps, d.config())?;
+                            let mut res = d.residual_prepared(p, &mw, &sem)?;
+                            if *hold_gain {
+                                res.shading_gain.iter_mut().for_each(|g| *g = 1.0);
+                            }
+                            Some(res)
+                        }
+                        None => None,
+                    };
+                    Ok(r.anim.frame(pose, res.as_ref())?)
+                })
+                .collect::<Result<_>>()?;
             let mesh = true_body.posed_mesh(&true_body.transforms_to(pose)?)?;
-            for view in 0..seq.num_views() {
+            let views = view_rows.iter_mut().take(seq.num_views()).enumerate();
+            for (view, rows_of_view) in views {
                 let cam = seq.camera(view, k)?;
                 let (w, h) = (cam.width as usize, cam.height as usize);
                 let proj = Projector::new(cam);
@@ -268,32 +372,35 @@ pub fn evaluate(
                 let canvas = BodyCanvas::new(bbox, opts.canvas)?;
                 let truth = seq.load_frame(view, k)?;
                 let gt = canvas.apply(&on_white(&truth.rgb, &truth.person), w, h, 3);
+                if let Some(sh) = sheets.get_mut(view) {
+                    sh.put(0, row_k, &gt);
+                }
                 let gmask: Option<Vec<bool>> = truth.garment.as_ref().map(|g| {
                     let b: Vec<bool> = g.iter().map(|&x| x > 0.5).collect();
                     canvas.apply_mask(&b, w, h)
                 });
-                for ((v, r), row) in variants.iter().zip(&rigs).zip(rows.iter_mut()) {
-                    let res = match (&r.prepared, dynamics, &window) {
-                        (Some(p), Some(d), Some(mw)) => {
-                            let mut res = d.residual_prepared(p, mw, &sem)?;
-                            if *v == EvalVariant::NoShading {
-                                res.shading_gain.iter_mut().for_each(|g| *g = 1.0);
-                            }
-                            Some(res)
-                        }
-                        _ => None,
-                    };
-                    let cloud = r.anim.frame(pose, res.as_ref())?;
-                    let out = render::render(&cloud, cam, &white)?;
+                for (i, cloud) in clouds.iter().enumerate() {
+                    let out = render::render(cloud, cam, &white)?;
                     let pred = canvas.apply(&out.rgb.data, w, h, 3);
-                    row.push_frame(&pred, &gt, opts.canvas, gmask.as_deref(), lpips)?;
+                    if let Some(sh) = sheets.get_mut(view) {
+                        sh.put(i + 1, row_k, &pred);
+                    }
+                    let m = rows[i].push_frame(&pred, &gt, opts.canvas, gmask.as_deref(), lpips)?;
+                    seq_rows[i].push(&m);
+                    rows_of_view[i].push(&m);
                 }
             }
         }
+        if let Some(dir) = &opts.sheets {
+            for (view, sh) in sheets.iter().enumerate() {
+                sh.save(&dir.join(format!("{}_view{view}.png", seq.id)))?;
+            }
+        }
+        sequences.push((seq.id.clone(), finish(variants, seq_rows)));
     }
-    Ok(variants
-        .iter()
-        .zip(rows)
-        .map(|(v, r)| (*v, r.means()))
-        .collect())
+    Ok(EvalReport {
+        table: finish(variants, rows),
+        sequences,
+        views: view_rows.into_iter().map(|r| finish(variants, r)).collect(),
+    })
 }

@@ -1,9 +1,18 @@
 //! Darken-only shading target, reliability mask and the shading loss (Eq. 18-19).
 
+use train::loss::shading::ShadingMasks;
 use train::loss::shading::{
-    luminance, reliability_mask, shading_loss, shading_target, ShadingParams,
+    background_band, luminance, reliability_mask, shading_loss, shading_target, ShadingParams,
 };
 use train::TrainError;
+
+/// The garment mask alone (no background band).
+fn gm(garment: &[f32]) -> ShadingMasks<'_> {
+    ShadingMasks {
+        garment,
+        person: None,
+    }
+}
 
 const W: usize = 24;
 const H: usize = 20;
@@ -159,7 +168,7 @@ fn shading_loss_gradient_matches_finite_differences() {
         })
         .collect();
     let s_hat: Vec<f32> = (0..N).map(|_| (0.2 + 0.8 * r.next()) as f32).collect();
-    let (l, g) = shading_loss(&s_hat, &frame, &base, &mask, W, H, &p).unwrap();
+    let (l, g) = shading_loss(&s_hat, &frame, &base, gm(&mask), W, H, &p).unwrap();
     assert!(l > 0.0 && l.is_finite());
     let reliable = reliability_mask(&base, &mask, W, H, &p).unwrap();
     // SmoothL1 is piecewise quadratic / linear, so central differences are exact (up to the
@@ -173,10 +182,14 @@ fn shading_loss_gradient_matches_finite_differences() {
     for k in 0..N {
         let mut sp = s_hat.clone();
         sp[k] += step;
-        let lp = shading_loss(&sp, &frame, &base, &mask, W, H, &p).unwrap().0;
+        let lp = shading_loss(&sp, &frame, &base, gm(&mask), W, H, &p)
+            .unwrap()
+            .0;
         let xp = sp[k] as f64;
         sp[k] = s_hat[k] - step;
-        let lm = shading_loss(&sp, &frame, &base, &mask, W, H, &p).unwrap().0;
+        let lm = shading_loss(&sp, &frame, &base, gm(&mask), W, H, &p)
+            .unwrap()
+            .0;
         let xm = sp[k] as f64;
         let fd = (lp - lm) / (xp - xm);
         let e = (fd - g[k] as f64).abs();
@@ -207,11 +220,11 @@ fn perfect_prediction_gives_zero_loss() {
     let p = ShadingParams::default();
     let frame: Vec<f32> = base.iter().map(|v| v * 0.6).collect();
     let star = shading_target(&frame, &base, &p).unwrap();
-    let (l, g) = shading_loss(&star, &frame, &base, &mask, W, H, &p).unwrap();
+    let (l, g) = shading_loss(&star, &frame, &base, gm(&mask), W, H, &p).unwrap();
     assert_eq!(l, 0.0);
     assert!(g.iter().all(|&v| v == 0.0));
     // An empty garment mask: zero, not NaN.
-    let (l, _) = shading_loss(&vec![0.5; N], &frame, &base, &vec![0.0; N], W, H, &p).unwrap();
+    let (l, _) = shading_loss(&vec![0.5; N], &frame, &base, gm(&vec![0.0; N]), W, H, &p).unwrap();
     assert_eq!(l, 0.0);
 }
 
@@ -221,14 +234,14 @@ fn size_mismatches_are_invalid() {
     let p = ShadingParams::default();
     let s = vec![1.0f32; N];
     let cases = [
-        shading_loss(&s[..N - 1], &base, &base, &mask, W, H, &p),
-        shading_loss(&s, &base[..N * 3 - 3], &base, &mask, W, H, &p),
-        shading_loss(&s, &base, &base, &mask[..N - 1], W, H, &p),
+        shading_loss(&s[..N - 1], &base, &base, gm(&mask), W, H, &p),
+        shading_loss(&s, &base[..N * 3 - 3], &base, gm(&mask), W, H, &p),
+        shading_loss(&s, &base, &base, gm(&mask[..N - 1]), W, H, &p),
         shading_loss(
             &s,
             &base,
             &base,
-            &mask,
+            gm(&mask),
             W,
             H,
             &ShadingParams {
@@ -240,4 +253,114 @@ fn size_mismatches_are_invalid() {
     for c in cases {
         assert!(matches!(c, Err(TrainError::Invalid(_))), "{c:?}");
     }
+}
+
+/// Brute-force `B`: within `band` (Chebyshev) of a garment pixel and no person pixel within
+/// `erode`.
+fn band_brute(garment: &[f32], person: &[f32], w: usize, h: usize, p: &ShadingParams) -> Vec<f32> {
+    let near = |m: &[f32], i: usize, j: usize, r: usize| {
+        (i.saturating_sub(r)..(i + r + 1).min(h))
+            .any(|a| (j.saturating_sub(r)..(j + r + 1).min(w)).any(|b| m[a * w + b] > 0.5))
+    };
+    let mut out = vec![0.0; w * h];
+    for i in 0..h {
+        for j in 0..w {
+            if near(garment, i, j, p.background_band) && !near(person, i, j, p.erode) {
+                out[i * w + j] = 1.0;
+            }
+        }
+    }
+    out
+}
+
+#[test]
+fn background_band_matches_brute_force_and_targets_one() {
+    let (w, h) = (48usize, 40usize);
+    let n = w * h;
+    let p = ShadingParams {
+        background_band: 6,
+        ..ShadingParams::default()
+    };
+    // 8 px by default (the shipped checkpoint's), all zeros when off; a saved run without the
+    // field reads back as off.
+    assert_eq!(ShadingParams::default().background_band, 8);
+    let old: ShadingParams = serde_json::from_str(r#"{"erode": 2}"#).unwrap();
+    assert_eq!(old.background_band, 0);
+    let mut rng = Rng(7);
+    for trial in 0..4 {
+        // A random garment blob inside a person blob grown by a random margin.
+        let (ci, cj) = (
+            10 + (rng.next() * 20.0) as usize,
+            10 + (rng.next() * 28.0) as usize,
+        );
+        let (ri, rj) = (
+            3 + (rng.next() * 6.0) as usize,
+            3 + (rng.next() * 8.0) as usize,
+        );
+        let grow = trial;
+        let mut garment = vec![0.0f32; n];
+        let mut person = vec![0.0f32; n];
+        for i in 0..h {
+            for j in 0..w {
+                let (di, dj) = (i.abs_diff(ci), j.abs_diff(cj));
+                if di <= ri && dj <= rj {
+                    garment[i * w + j] = 1.0;
+                }
+                if di <= ri + grow && dj <= rj + grow + 4 {
+                    person[i * w + j] = 1.0;
+                }
+            }
+        }
+        let b = background_band(&garment, &person, w, h, &p).unwrap();
+        assert_eq!(b, band_brute(&garment, &person, w, h, &p), "trial {trial}");
+        assert!(
+            b.iter().any(|&v| v > 0.0),
+            "trial {trial}: the band is empty"
+        );
+        assert!(b.iter().zip(&person).all(|(&v, &q)| v == 0.0 || q == 0.0));
+        let off = ShadingParams {
+            background_band: 0,
+            ..ShadingParams::default()
+        };
+        assert!(background_band(&garment, &person, w, h, &off)
+            .unwrap()
+            .iter()
+            .all(|&v| v == 0.0));
+
+        // The loss: a band pixel darkened to 0.5 is pulled back towards 1 with the linear
+        // SmoothL1 slope over |R u B|; the rest of the band at 1 and R at S* cost nothing.
+        let base = vec![0.5f32; n * 3];
+        let frame: Vec<f32> = base.iter().map(|v| v * 0.8).collect();
+        let star = shading_target(&frame, &base, &p).unwrap();
+        let reliable = reliability_mask(&base, &garment, w, h, &p).unwrap();
+        let mut s_hat: Vec<f32> = (0..n)
+            .map(|k| if b[k] > 0.0 { 1.0 } else { star[k] })
+            .collect();
+        let masks = ShadingMasks {
+            garment: &garment,
+            person: Some(&person),
+        };
+        let (l0, _) = shading_loss(&s_hat, &frame, &base, masks, w, h, &p).unwrap();
+        assert_eq!(l0, 0.0);
+        let k = b.iter().position(|&v| v > 0.0).unwrap();
+        s_hat[k] = 0.5;
+        let (l, g) = shading_loss(&s_hat, &frame, &base, masks, w, h, &p).unwrap();
+        let z = reliable.iter().chain(&b).map(|&v| v as f64).sum::<f64>() + p.norm_eps as f64;
+        assert!((l - (0.5 - 0.5 * p.beta as f64) / z).abs() < 1e-9, "{l}");
+        assert!(
+            (g[k] as f64 + 1.0 / z).abs() < 1e-7 / z,
+            "{} vs {}",
+            g[k],
+            -1.0 / z
+        );
+        assert!(g.iter().enumerate().all(|(q, &v)| q == k || v == 0.0));
+        // Without the person mask the same pixel is outside R and costs nothing.
+        let (l, _) = shading_loss(&s_hat, &frame, &base, gm(&garment), w, h, &p).unwrap();
+        assert_eq!(l, 0.0);
+    }
+    // Sizes are checked.
+    assert!(matches!(
+        background_band(&[0.0; 4], &[0.0; 3], 2, 2, &p),
+        Err(TrainError::Invalid(_))
+    ));
 }

@@ -6,7 +6,7 @@ use std::path::Path;
 
 use synth::{DatasetOptions, GarmentKind, MakeOptions};
 use train::data::TrainSet;
-use train::eval::{evaluate, EvalOptions, EvalVariant};
+use train::eval::{evaluate, EvalModels, EvalOptions, EvalTable, EvalVariant};
 use train::trainer::{TrainOptions, Trainer};
 
 fn write_set(out: &Path) {
@@ -87,20 +87,58 @@ fn training_is_seeded_resumable_and_evaluates() {
 
     // Evaluation: an untrained module animates like plain LBS (up to the adapter keeping the top
     // 8 joints per Gaussian), so "w/o dynamic" and "full" rows nearly coincide; the baseline differs.
+    let sheets = tempfile::tempdir().unwrap();
     let opts = EvalOptions {
         gaussians: 3000,
         frames_per_sequence: 2,
         canvas: 64,
         max_sequences: None,
         all_sequences: false,
+        sheets: Some(sheets.path().to_path_buf()),
     };
     let rows = [
         EvalVariant::Baseline,
         EvalVariant::NoDynamics,
         EvalVariant::Full,
     ];
-    let t = evaluate(model, &set, Some(&untrained), &rows, None, &opts, &|_| {}).unwrap();
+    let report = evaluate(model, &set, full(&untrained), &rows, None, &opts, &|_| {}).unwrap();
+    let t = &report.table;
     assert_eq!(t.len(), 3);
+    // The per-sequence and per-view tables split the same frames.
+    let nv = set.sequences[0].num_views();
+    assert_eq!(report.views.len(), nv);
+    let frames = |tables: &mut dyn Iterator<Item = &EvalTable>| -> usize {
+        tables.map(|tb| tb[2].1.frames).sum()
+    };
+    assert_eq!(
+        frames(&mut report.sequences.iter().map(|(_, tb)| tb)),
+        t[2].1.frames
+    );
+    assert_eq!(frames(&mut report.views.iter()), t[2].1.frames);
+    let mean_of_views = report
+        .views
+        .iter()
+        .map(|tb| tb[2].1.psnr.unwrap() * tb[2].1.frames as f64)
+        .sum::<f64>()
+        / t[2].1.frames as f64;
+    assert!((mean_of_views - t[2].1.psnr.unwrap()).abs() < 1e-9);
+    // One contact sheet per sequence and view: 2 frames down, the truth and 3 rows across.
+    for (id, _) in &report.sequences {
+        for view in 0..nv {
+            let p = sheets.path().join(format!("{id}_view{view}.png"));
+            let img = image::open(&p).unwrap();
+            assert_eq!(
+                (img.width(), img.height()),
+                (4 * 64, 2 * 64),
+                "{}",
+                p.display()
+            );
+        }
+    }
+    let opts = EvalOptions {
+        sheets: None,
+        ..opts
+    };
     assert!(t
         .iter()
         .all(|(_, m)| m.frames == 2 && m.psnr.is_some_and(f64::is_finite)));
@@ -126,14 +164,32 @@ fn training_is_seeded_resumable_and_evaluates() {
     let t_all = evaluate(
         model,
         &set,
-        Some(&untrained),
+        full(&untrained),
         &rows[..1],
         None,
         &all,
         &|_| {},
     )
-    .unwrap();
+    .unwrap()
+    .table;
     assert_eq!(t_all[0].1.frames, 2 * n_all * set.sequences[0].num_views());
     // Rows needing the module refuse to run without one.
-    assert!(evaluate(model, &set, None, &rows, None, &opts, &|_| {}).is_err());
+    assert!(evaluate(
+        model,
+        &set,
+        EvalModels::default(),
+        &rows,
+        None,
+        &opts,
+        &|_| {}
+    )
+    .is_err());
+}
+
+/// Only the full model.
+fn full(d: &dynamics::Dynamics) -> EvalModels<'_> {
+    EvalModels {
+        full: Some(d),
+        no_shading: None,
+    }
 }

@@ -22,4 +22,7 @@ pub mod shading;
 pub use graph::{BoundaryInfo, BoundaryParams, GarmentGraph, K_NEIGHBOURS};
 pub use image::{image_loss, Anchor, ImageLoss, ImageLossWeights, ImageTarget, Silhouette};
 pub use regular::{regularisers, RegularInputs, RegularWeights};
-pub use shading::{luminance, reliability_mask, shading_loss, shading_target, ShadingParams};
+pub use shading::{
+    background_band, luminance, reliability_mask, shading_loss, shading_target, ShadingMasks,
+    ShadingParams,
+};

@@ -9,8 +9,15 @@
 //!   `(2 erode + 1)^2` neighbourhood is garment (borders are uncertain), where the base is not
 //!   dark (`Y(I_base) >= y_min`) and not textured (`|grad Y(I_base)| <= g_max`, each axis'
 //!   difference the larger of the forward and backward one, so period-2 patterns count).
-//! - `L = sum R SmoothL1(S_hat - S*) / (sum R + norm_eps)`, SmoothL1 with threshold `beta`
-//!   (`0.5 x^2 / beta` below it, `|x| - 0.5 beta` above).
+//! - `B` (only with a person mask and [`ShadingParams::background_band`] > 0): true background
+//!   pixels (the whole `(2 erode + 1)^2` neighbourhood outside the person) within
+//!   `background_band` pixels (Chebyshev) of the true garment. There the truth shows no garment
+//!   at all, so nothing may be darkened: `S* = 1`. This is where a one-photo avatar's garment,
+//!   wider and blurrier than the truth, spills over the background; without `B` the gain
+//!   learnt inside the garment carries over to those spilling Gaussians and darkens the
+//!   background.
+//! - `L = sum_{R u B} SmoothL1(S_hat - S*) / (|R u B| + norm_eps)`, SmoothL1 with threshold
+//!   `beta` (`0.5 x^2 / beta` below it, `|x| - 0.5 beta` above).
 //!
 //! Images are row-major, channel-interleaved RGB `[H*W*3]`; masks and the gain image `[H*W]`.
 
@@ -45,6 +52,10 @@ pub struct ShadingParams {
     pub beta: f32,
     /// Added to `sum R` before dividing.
     pub norm_eps: f32,
+    /// Width, pixels, of the true-background band around the true garment where the target
+    /// is 1 (`B` in the module docs; 0: off, what runs saved before it existed used).
+    #[serde(default)]
+    pub background_band: usize,
 }
 
 impl Default for ShadingParams {
@@ -58,6 +69,7 @@ impl Default for ShadingParams {
             mask_threshold: 0.5,
             beta: 0.1,
             norm_eps: 1e-6,
+            background_band: 8,
         }
     }
 }
@@ -200,6 +212,60 @@ pub fn reliability_mask(
     Ok(out)
 }
 
+/// Chebyshev dilation of a boolean mask by a square of radius `r`: `out[p]` is true when any
+/// pixel of the `(2r + 1)^2` square around `p` (clipped to the image) is set.
+fn dilate(mask: &[bool], w: usize, h: usize, r: usize) -> Vec<bool> {
+    if r == 0 {
+        return mask.to_vec();
+    }
+    let mut hrun = vec![false; w * h];
+    hrun.par_chunks_mut(w).enumerate().for_each(|(i, row)| {
+        let m = &mask[i * w..(i + 1) * w];
+        for (x, o) in row.iter_mut().enumerate() {
+            *o = m[x.saturating_sub(r)..(x + r + 1).min(w)]
+                .iter()
+                .any(|&v| v);
+        }
+    });
+    let mut out = vec![false; w * h];
+    out.par_chunks_mut(w).enumerate().for_each(|(i, row)| {
+        let (k0, k1) = (i.saturating_sub(r), (i + r + 1).min(h));
+        for (x, o) in row.iter_mut().enumerate() {
+            *o = (k0..k1).any(|k| hrun[k * w + x]);
+        }
+    });
+    out
+}
+
+/// The background band `B` (0 or 1 per pixel, see the module docs) of a `w x h` garment mask
+/// and person mask (`[H*W]` each): all zeros when the band width is 0.
+pub fn background_band(
+    garment_mask: &[f32],
+    person_mask: &[f32],
+    w: usize,
+    h: usize,
+    params: &ShadingParams,
+) -> Result<Vec<f32>> {
+    params.check()?;
+    let n = w * h;
+    check_len("garment mask", n, garment_mask.len())?;
+    check_len("person mask", n, person_mask.len())?;
+    if params.background_band == 0 || n == 0 {
+        return Ok(vec![0.0; n]);
+    }
+    let thr = params.mask_threshold;
+    let garment: Vec<bool> = garment_mask.iter().map(|&v| v > thr).collect();
+    // NaN counts as person: never call a pixel background on bad data.
+    let person: Vec<bool> = person_mask.iter().map(|&v| !(v <= thr)).collect();
+    let near = dilate(&garment, w, h, params.background_band);
+    let near_person = dilate(&person, w, h, params.erode);
+    Ok(near
+        .iter()
+        .zip(&near_person)
+        .map(|(&g, &p)| if g && !p { 1.0 } else { 0.0 })
+        .collect())
+}
+
 /// The larger magnitude of the backward and forward differences at `c`.
 #[inline]
 fn side_max(c: f32, before: Option<f32>, after: Option<f32>) -> f32 {
@@ -208,14 +274,23 @@ fn side_max(c: f32, before: Option<f32>, after: Option<f32>) -> f32 {
     a.max(b)
 }
 
+/// The masks the shading loss reads, `[H*W]` each.
+#[derive(Clone, Copy, Debug)]
+pub struct ShadingMasks<'a> {
+    /// The true garment mask.
+    pub garment: &'a [f32],
+    /// The true person mask (enables the background band `B`; `None`: `R` only).
+    pub person: Option<&'a [f32]>,
+}
+
 /// The shading loss (Eq. 19) of the rendered gain image `s_hat` `[H*W]` for the frame `target`
-/// and the base render `base` (`[H*W*3]` each) with the garment mask `[H*W]`: the value and
+/// and the base render `base` (`[H*W*3]` each) with the true masks: the value and
 /// `dL/d(s_hat)` `[H*W]`. Errors with [`TrainError::Invalid`] on size mismatches or bad params.
 pub fn shading_loss(
     s_hat: &[f32],
     target: &[f32],
     base: &[f32],
-    garment_mask: &[f32],
+    masks: ShadingMasks,
     w: usize,
     h: usize,
     params: &ShadingParams,
@@ -223,8 +298,17 @@ pub fn shading_loss(
     let n = w * h;
     check_len("shading gain image", n, s_hat.len())?;
     check_len("target frame", n * 3, target.len())?;
-    let reliable = reliability_mask(base, garment_mask, w, h, params)?;
-    let star = shading_target(target, base, params)?;
+    let mut reliable = reliability_mask(base, masks.garment, w, h, params)?;
+    let mut star = shading_target(target, base, params)?;
+    if let Some(person) = masks.person {
+        let band = background_band(masks.garment, person, w, h, params)?;
+        for ((r, s), &b) in reliable.iter_mut().zip(star.iter_mut()).zip(&band) {
+            if b > 0.0 {
+                *r = 1.0;
+                *s = 1.0;
+            }
+        }
+    }
     let z = reliable.iter().map(|&v| v as f64).sum::<f64>() + params.norm_eps as f64;
     let beta = params.beta as f64;
     let mut grad = vec![0.0f32; n];

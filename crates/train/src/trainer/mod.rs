@@ -38,8 +38,12 @@ pub const BACKGROUND: [f32; 3] = synth::subject::BACKGROUND;
 pub struct TrainOptions {
     /// Iterations in all (a resumed run continues up to this count).
     pub iterations: usize,
-    /// Adam learning rate.
+    /// Adam learning rate (at the start of the run).
     pub lr: f64,
+    /// The learning rate at the last iteration, as a fraction of `lr`, reached by a cosine
+    /// decay over `iterations` (1: constant, what runs saved before it existed used).
+    #[serde(default = "constant_lr")]
+    pub lr_final: f64,
     /// Seed of the sample order and of the module's initialisation.
     pub seed: u64,
     /// Gaussians of each reconstructed avatar.
@@ -68,6 +72,18 @@ fn default_true() -> bool {
     true
 }
 
+fn constant_lr() -> f64 {
+    1.0
+}
+
+/// The learning rate at `iteration` (0-based) of `iterations`: `lr` at the first, `lr *
+/// lr_final` at the last (and after it), a half cosine in between.
+pub fn cosine_lr(lr: f64, lr_final: f64, iteration: usize, iterations: usize) -> f64 {
+    let span = iterations.saturating_sub(1).max(1) as f64;
+    let t = (iteration as f64 / span).min(1.0);
+    lr * (lr_final + (1.0 - lr_final) * 0.5 * (1.0 + (std::f64::consts::PI * t).cos()))
+}
+
 /// What a run saved before the chamfer existed trained with.
 fn chamfer_off() -> ChamferParams {
     ChamferParams {
@@ -81,12 +97,14 @@ impl Default for TrainOptions {
     /// The weights the shipped checkpoint was trained with, chosen on held-out sets (see
     /// BENCHMARKS.md, "Dynamic module"): a full-image L1 of 10 (at 0.5 the garment terms, which
     /// are normalised by far fewer pixels, outweighed a background pixel ~70 to 1 and the
-    /// module traded full-canvas accuracy for the garment region), silhouette 4, shading 0.1,
-    /// and the silhouette chamfer at 300.
+    /// module traded full-canvas accuracy for the garment region), silhouette 4, shading 0.1
+    /// with its true-background band of 8 px, the silhouette chamfer at 300, and a constant
+    /// learning rate.
     fn default() -> Self {
         TrainOptions {
             iterations: 1000,
             lr: 1e-3,
+            lr_final: 1.0,
             seed: 1,
             gaussians: 20_000,
             max_subjects: None,
@@ -151,6 +169,13 @@ pub struct Trainer<'m> {
 }
 
 impl<'m> Trainer<'m> {
+    /// The learning rate of the next step: `lr` decayed by a half cosine to `lr * lr_final`
+    /// at the last iteration.
+    pub fn learning_rate(&self) -> f64 {
+        let o = &self.options;
+        cosine_lr(o.lr, o.lr_final, self.iteration, o.iterations)
+    }
+
     /// A new run on the training split of `set`; `progress` hears what is being prepared.
     pub fn new(
         model: &'m BodyModel,
@@ -160,6 +185,14 @@ impl<'m> Trainer<'m> {
         progress: &dyn Fn(&str),
     ) -> Result<Trainer<'m>> {
         config.validate()?;
+        let (lr, lr_final) = (options.lr, options.lr_final);
+        if !(lr.is_finite() && lr > 0.0 && lr_final.is_finite() && (0.0..=1.0).contains(&lr_final))
+        {
+            return Err(TrainError::Invalid(format!(
+                "training options: need lr > 0 and lr_final in [0, 1], got lr {lr}, lr_final \
+                 {lr_final}"
+            )));
+        }
         let device = Device::flex().autodiff();
         let net = GarmentDynamics::new(&config, options.seed, &device)?;
         Self::with_module(model, set, config, options, net, progress)
@@ -325,7 +358,7 @@ impl<'m> Trainer<'m> {
         };
         let grads = loss.backward();
         let gp = GradientsParams::from_grads(grads, &net);
-        self.model = Some(self.optim.step(self.options.lr, net, gp));
+        self.model = Some(self.optim.step(self.learning_rate(), net, gp));
         self.iteration += 1;
         Ok(report)
     }
@@ -370,5 +403,26 @@ impl<'m> Trainer<'m> {
             source,
         })?;
         Ok(())
+    }
+}
+
+#[cfg(test)]
+mod lr_tests {
+    use super::cosine_lr;
+
+    #[test]
+    fn cosine_schedule_runs_from_lr_to_its_final_fraction() {
+        let (lr, f, n) = (1e-3, 0.05, 1500);
+        assert_eq!(cosine_lr(lr, f, 0, n), lr);
+        assert!((cosine_lr(lr, f, n - 1, n) - lr * f).abs() < 1e-15);
+        assert!((cosine_lr(lr, f, n + 10, n) - lr * f).abs() < 1e-15);
+        // Half-way: the mean of the two ends (cos(pi/2) = 0).
+        let mid = cosine_lr(lr, f, 1, 3);
+        assert!((mid - 0.5 * (lr + lr * f)).abs() < 1e-15, "{mid}");
+        // Monotone, and constant when the fraction is 1 (the older runs' behaviour).
+        let v: Vec<f64> = (0..n).map(|i| cosine_lr(lr, f, i, n)).collect();
+        assert!(v.windows(2).all(|w| w[1] <= w[0]));
+        assert!((0..n).all(|i| cosine_lr(lr, 1.0, i, n) == lr));
+        assert_eq!(cosine_lr(lr, f, 0, 1), lr);
     }
 }

@@ -16,7 +16,7 @@ use crate::error::{Result, TrainError};
 use crate::loss::chamfer::{silhouette_chamfer, ChamferLoss};
 use crate::loss::image::{image_loss, ImageTarget};
 use crate::loss::regular::{regularisers, RegularInputs};
-use crate::loss::shading::shading_loss;
+use crate::loss::shading::{shading_loss, ShadingMasks};
 use crate::trainer::chain::{lbs_frames, residual_grads, skin_slot_grads, ResidualGrads};
 use crate::trainer::subject::PreparedSubject;
 use crate::trainer::TrainOptions;
@@ -251,7 +251,11 @@ pub fn sample_loss(
             };
             let s_out = render::render_colors(&cloud, &colours, cam, &white)?;
             let s_hat: Vec<f32> = s_out.rgb.data.chunks(3).map(|c| c[0]).collect();
-            let (sl, ds) = shading_loss(&s_hat, &f.rgb, b, &garment, w, h, &opts.shading)?;
+            let masks = ShadingMasks {
+                garment: &garment,
+                person: Some(&f.person),
+            };
+            let (sl, ds) = shading_loss(&s_hat, &f.rgb, b, masks, w, h, &opts.shading)?;
             let ds_rgb: Vec<f32> = ds
                 .iter()
                 .flat_map(|&d| {
