@@ -193,3 +193,73 @@ fn full(d: &dynamics::Dynamics) -> EvalModels<'_> {
         no_shading: None,
     }
 }
+
+#[test]
+fn tail_averaging_is_the_mean_of_the_last_iterates_and_resumes_exactly() {
+    let dir = tempfile::tempdir().unwrap();
+    let data = dir.path().join("set");
+    write_set(&data);
+    let set = TrainSet::open(&data).unwrap();
+    let model = body::builtin::builtin().unwrap();
+    let cfg = dynamics::DynamicsConfig::default();
+    // The last 3 of 4 iterates are averaged.
+    let opts = TrainOptions {
+        average_tail: 0.75,
+        max_subjects: Some(2),
+        ..options(4)
+    };
+    assert_eq!(train::trainer::average_start(&opts), 1);
+    let mut a = Trainer::new(model, &set, cfg.clone(), opts.clone(), &|_| {}).unwrap();
+    let mut iterates = Vec::new();
+    for _ in 0..4 {
+        a.step().unwrap();
+        iterates.push(dynamics::weights::export(a.module()).unwrap());
+    }
+    let pa = dir.path().join("a.ckpt");
+    a.save(&pa).unwrap();
+    let (_, saved) = dynamics::checkpoint::read(&pa).unwrap();
+    let mut mean = iterates[1].clone();
+    for (k, it) in iterates.iter().enumerate().skip(2) {
+        for (name, m) in mean.iter_mut() {
+            for (x, &y) in m.values.iter_mut().zip(&it[name].values) {
+                *x += (y - *x) / (k as f32);
+            }
+        }
+    }
+    assert!(
+        saved == mean,
+        "the checkpoint is not the running mean of iterates 2-4"
+    );
+    assert!(saved != iterates[3], "the checkpoint is the last iterate");
+
+    // Saved inside the tail and resumed: the same mean as straight through.
+    let mut b = Trainer::new(model, &set, cfg.clone(), opts.clone(), &|_| {}).unwrap();
+    for _ in 0..3 {
+        b.step().unwrap();
+    }
+    let pb = dir.path().join("b.ckpt");
+    b.save(&pb).unwrap();
+    drop(b);
+    // The total cannot change once averaging has begun.
+    let e = Trainer::resume(model, &set, &pb, Some(8), &|_| {})
+        .err()
+        .unwrap();
+    assert!(
+        e.to_string().contains("b.ckpt") && e.to_string().contains("averag"),
+        "{e}"
+    );
+    let mut b = Trainer::resume(model, &set, &pb, None, &|_| {}).unwrap();
+    b.step().unwrap();
+    b.save(&pb).unwrap();
+    let (_, tb) = dynamics::checkpoint::read(&pb).unwrap();
+    assert!(
+        tb == saved,
+        "resumed averaged run differs from the uninterrupted one"
+    );
+    // Out-of-range fractions are refused.
+    let bad = TrainOptions {
+        average_tail: 1.0,
+        ..opts
+    };
+    assert!(Trainer::new(model, &set, cfg, bad, &|_| {}).is_err());
+}

@@ -44,6 +44,11 @@ pub struct TrainOptions {
     /// decay over `iterations` (1: constant, what runs saved before it existed used).
     #[serde(default = "constant_lr")]
     pub lr_final: f64,
+    /// Fraction of the run, at its end, whose iterates are averaged into the checkpoint
+    /// (uniform tail averaging of the weights; 0: the last iterate, what runs saved before
+    /// it existed used).
+    #[serde(default)]
+    pub average_tail: f64,
     /// Seed of the sample order and of the module's initialisation.
     pub seed: u64,
     /// Gaussians of each reconstructed avatar.
@@ -76,6 +81,37 @@ fn constant_lr() -> f64 {
     1.0
 }
 
+/// The iteration after which iterates are averaged: `iterations` less the averaged tail
+/// (rounded), so iterates `start + 1 ..= iterations` make the checkpoint.
+pub fn average_start(o: &TrainOptions) -> usize {
+    let tail = (o.average_tail.clamp(0.0, 1.0) * o.iterations as f64).round() as usize;
+    if tail == 0 {
+        usize::MAX
+    } else {
+        o.iterations - tail.min(o.iterations)
+    }
+}
+
+/// `mean += (x - mean) / k`: the running mean of `k` iterates after the `k`-th.
+fn accumulate_mean(
+    mean: &mut dynamics::weights::NamedTensors,
+    x: &dynamics::weights::NamedTensors,
+    k: f32,
+) -> Result<()> {
+    for (name, m) in mean.iter_mut() {
+        let v = x
+            .get(name)
+            .filter(|v| v.values.len() == m.values.len())
+            .ok_or_else(|| {
+                TrainError::Invalid(format!("averaging: the module's {name} changed shape"))
+            })?;
+        for (a, &b) in m.values.iter_mut().zip(&v.values) {
+            *a += (b - *a) / k;
+        }
+    }
+    Ok(())
+}
+
 /// The learning rate at `iteration` (0-based) of `iterations`: `lr` at the first, `lr *
 /// lr_final` at the last (and after it), a half cosine in between.
 pub fn cosine_lr(lr: f64, lr_final: f64, iteration: usize, iterations: usize) -> f64 {
@@ -105,6 +141,7 @@ impl Default for TrainOptions {
             iterations: 1000,
             lr: 1e-3,
             lr_final: 1.0,
+            average_tail: 0.0,
             seed: 1,
             gaussians: 20_000,
             max_subjects: None,
@@ -158,6 +195,8 @@ pub struct Trainer<'m> {
     device: Device,
     model: Option<GarmentDynamics>,
     optim: ModuleOptimizer,
+    /// Running mean of the iterates since [`Trainer::average_start`] (tail averaging).
+    average: Option<dynamics::weights::NamedTensors>,
     sequences: Vec<Sequence>,
     subjects: Vec<PreparedSubject<'m>>,
     rng: SplitMix,
@@ -191,6 +230,12 @@ impl<'m> Trainer<'m> {
             return Err(TrainError::Invalid(format!(
                 "training options: need lr > 0 and lr_final in [0, 1], got lr {lr}, lr_final \
                  {lr_final}"
+            )));
+        }
+        let tail = options.average_tail;
+        if !(tail.is_finite() && (0.0..1.0).contains(&tail)) {
+            return Err(TrainError::Invalid(format!(
+                "training options: need average_tail in [0, 1), got {tail}"
             )));
         }
         let device = Device::flex().autodiff();
@@ -239,6 +284,7 @@ impl<'m> Trainer<'m> {
             rng: SplitMix::new(options.seed ^ 0x005e_ed0f_7a1e),
             samples_drawn: 0,
             iteration: 0,
+            average: None,
             history: Vec::new(),
             data: set.root.clone(),
             config,
@@ -276,6 +322,15 @@ impl<'m> Trainer<'m> {
             })?;
         let mut options = state.options.clone();
         if let Some(n) = iterations {
+            if n != options.iterations && state.iteration > average_start(&options) {
+                return Err(TrainError::Invalid(format!(
+                    "{}: the run has begun averaging its last {} of {} iterations; its total \
+                     can no longer change",
+                    ckpt.display(),
+                    options.iterations - average_start(&options),
+                    options.iterations
+                )));
+            }
             options.iterations = n;
         }
         let mut t = Self::with_module(model, set, config, options, net, progress)?;
@@ -290,6 +345,10 @@ impl<'m> Trainer<'m> {
         t.samples_drawn = state.samples_drawn;
         t.iteration = state.iteration;
         t.history = state.history;
+        if t.iteration > average_start(&t.options) {
+            // Inside the averaged tail the checkpoint holds the running mean.
+            t.average = Some(dynamics::checkpoint::read(ckpt)?.1);
+        }
         Ok(t)
     }
 
@@ -358,8 +417,18 @@ impl<'m> Trainer<'m> {
         };
         let grads = loss.backward();
         let gp = GradientsParams::from_grads(grads, &net);
-        self.model = Some(self.optim.step(self.learning_rate(), net, gp));
+        let net = self.optim.step(self.learning_rate(), net, gp);
         self.iteration += 1;
+        let start = average_start(&self.options);
+        if self.iteration > start {
+            let x = dynamics::weights::export(&net).map_err(TrainError::Invalid)?;
+            let k = (self.iteration - start) as f32;
+            match &mut self.average {
+                Some(mean) => accumulate_mean(mean, &x, k)?,
+                None => self.average = Some(x),
+            }
+        }
+        self.model = Some(net);
         Ok(report)
     }
 
@@ -371,7 +440,10 @@ impl<'m> Trainer<'m> {
     /// Saves the module to `path` (the checkpoint `animate` and `eval` read) and, beside it,
     /// the optimizer state and the training state for [`Trainer::resume`].
     pub fn save(&self, path: &Path) -> Result<()> {
-        dynamics::checkpoint::save_module(self.module(), &self.config, path)?;
+        match &self.average {
+            Some(mean) => dynamics::checkpoint::save_tensors(&self.config, mean, path)?,
+            None => dynamics::checkpoint::save_module(self.module(), &self.config, path)?,
+        }
         let (state_path, optim_path, module_path) = sidecars(path);
         self.module()
             .clone()
