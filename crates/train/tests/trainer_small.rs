@@ -31,6 +31,15 @@ fn write_set(out: &Path) {
     synth::write_dataset(&opts, out, &|| {}).unwrap();
 }
 
+/// The small synthetic set in a fresh temporary folder (kept alive by the returned guard).
+fn small_set() -> (tempfile::TempDir, TrainSet) {
+    let dir = tempfile::tempdir().unwrap();
+    let data = dir.path().join("set");
+    write_set(&data);
+    let set = TrainSet::open(&data).unwrap();
+    (dir, set)
+}
+
 fn options(iterations: usize) -> TrainOptions {
     TrainOptions {
         iterations,
@@ -42,10 +51,7 @@ fn options(iterations: usize) -> TrainOptions {
 
 #[test]
 fn training_is_seeded_resumable_and_evaluates() {
-    let dir = tempfile::tempdir().unwrap();
-    let data = dir.path().join("set");
-    write_set(&data);
-    let set = TrainSet::open(&data).unwrap();
+    let (dir, set) = small_set();
     let model = body::builtin::builtin().unwrap();
     let cfg = dynamics::DynamicsConfig::default();
 
@@ -196,10 +202,7 @@ fn full(d: &dynamics::Dynamics) -> EvalModels<'_> {
 
 #[test]
 fn tail_averaging_is_the_mean_of_the_last_iterates_and_resumes_exactly() {
-    let dir = tempfile::tempdir().unwrap();
-    let data = dir.path().join("set");
-    write_set(&data);
-    let set = TrainSet::open(&data).unwrap();
+    let (dir, set) = small_set();
     let model = body::builtin::builtin().unwrap();
     let cfg = dynamics::DynamicsConfig::default();
     // The last 3 of 4 iterates are averaged.
