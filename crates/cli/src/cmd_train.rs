@@ -26,6 +26,9 @@ pub struct TrainArgs {
     /// Adam learning rate.
     #[arg(long, default_value_t = 1e-3)]
     pub lr: f64,
+    /// Samples per Adam step, their losses averaged (default 1; a resumed run keeps its own).
+    #[arg(long)]
+    pub batch: Option<usize>,
     /// Seed of the sample order and the initial weights.
     #[arg(long, default_value_t = 1)]
     pub seed: u64,
@@ -65,10 +68,13 @@ pub fn run(a: TrainArgs) -> Result<()> {
     if a.iterations == 0 {
         bail!("--iterations must be at least 1");
     }
-    if a.resume && (a.options.is_some() || a.no_shading) {
+    if a.batch == Some(0) {
+        bail!("--batch must be at least 1");
+    }
+    if a.resume && (a.options.is_some() || a.no_shading || a.batch.is_some()) {
         bail!(
             "--resume continues with the options and module saved beside the checkpoint; drop \
-             --options and --no-shading"
+             --options, --no-shading and --batch"
         );
     }
     if a.resume && (!a.output.is_file() || !sidecars(&a.output).0.is_file()) {
@@ -96,6 +102,7 @@ pub fn run(a: TrainArgs) -> Result<()> {
         let opts = TrainOptions {
             iterations: a.iterations,
             lr: a.lr,
+            batch: a.batch.unwrap_or(1),
             seed: a.seed,
             gaussians: a.gaussians,
             max_subjects: a.max_subjects,

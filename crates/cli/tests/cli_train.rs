@@ -89,7 +89,15 @@ fn train_and_eval_reject_missing_or_unknown_datasets() {
     );
     fails_naming(
         &["train", "--data", e, "-o", c, "--resume", "--no-shading"],
-        "drop --options and --no-shading",
+        "drop --options, --no-shading and --batch",
+    );
+    fails_naming(
+        &["train", "--data", e, "-o", c, "--resume", "--batch", "2"],
+        "drop --options, --no-shading and --batch",
+    );
+    fails_naming(
+        &["train", "--data", e, "-o", c, "--batch", "0"],
+        "--batch must be at least 1",
     );
 }
 

@@ -266,3 +266,56 @@ fn tail_averaging_is_the_mean_of_the_last_iterates_and_resumes_exactly() {
     };
     assert!(Trainer::new(model, &set, cfg, bad, &|_| {}).is_err());
 }
+
+#[test]
+fn batched_steps_draw_their_samples_and_resume_exactly() {
+    let (dir, set) = small_set();
+    let model = body::builtin::builtin().unwrap();
+    let cfg = dynamics::DynamicsConfig::default();
+    let opts = TrainOptions {
+        batch: 2,
+        ..options(2)
+    };
+    let mut a = Trainer::new(model, &set, cfg.clone(), opts.clone(), &|_| {}).unwrap();
+    for _ in 0..2 {
+        let r = a.step().unwrap();
+        assert!(r.image.is_finite() && r.image > 0.0, "{}", r.image);
+    }
+    let pa = dir.path().join("a.ckpt");
+    a.save(&pa).unwrap();
+    // Two samples per step, two draws (sequence, then frame and view) per sample.
+    let state: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(train::trainer::sidecars(&pa).0).unwrap())
+            .unwrap();
+    assert_eq!(state["samples_drawn"], 8);
+    assert_eq!(state["options"]["batch"], 2);
+
+    // One step, save, resume, one more: the same weights.
+    let mut b = Trainer::new(model, &set, cfg.clone(), opts.clone(), &|_| {}).unwrap();
+    b.step().unwrap();
+    let pb = dir.path().join("b.ckpt");
+    b.save(&pb).unwrap();
+    drop(b);
+    let mut b = Trainer::resume(model, &set, &pb, None, &|_| {}).unwrap();
+    b.step().unwrap();
+    b.save(&pb).unwrap();
+    let (_, ta) = dynamics::checkpoint::read(&pa).unwrap();
+    let (_, tb) = dynamics::checkpoint::read(&pb).unwrap();
+    assert!(
+        ta == tb,
+        "resumed batched run differs from the uninterrupted one"
+    );
+
+    // Not the same run as one sample per step.
+    let mut c = Trainer::new(model, &set, cfg.clone(), options(2), &|_| {}).unwrap();
+    c.step().unwrap();
+    c.step().unwrap();
+    let pc = dir.path().join("c.ckpt");
+    c.save(&pc).unwrap();
+    let (_, tc) = dynamics::checkpoint::read(&pc).unwrap();
+    assert!(ta != tc, "batch 2 trained exactly like batch 1");
+
+    let zero = TrainOptions { batch: 0, ..opts };
+    let e = Trainer::new(model, &set, cfg, zero, &|_| {}).err().unwrap();
+    assert!(e.to_string().contains("batch"), "{e}");
+}

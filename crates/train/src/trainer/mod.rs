@@ -16,7 +16,7 @@ use avatar::AnimatorOptions;
 use body::BodyModel;
 use burn::module::Module;
 use burn::optim::{AdamConfig, GradientsParams, ModuleOptimizer, OptimizerRecord};
-use burn::tensor::Device;
+use burn::tensor::{Device, Tensor};
 use dynamics::rng::SplitMix;
 use dynamics::{DynamicsConfig, GarmentDynamics};
 use serde::{Deserialize, Serialize};
@@ -49,6 +49,10 @@ pub struct TrainOptions {
     /// it existed used).
     #[serde(default)]
     pub average_tail: f64,
+    /// Samples per Adam step: their losses are averaged before one backward (1: one sample
+    /// per step, what runs saved before it existed used).
+    #[serde(default = "one_sample")]
+    pub batch: usize,
     /// Seed of the sample order and of the module's initialisation.
     pub seed: u64,
     /// Gaussians of each reconstructed avatar.
@@ -79,6 +83,10 @@ fn default_true() -> bool {
 
 fn constant_lr() -> f64 {
     1.0
+}
+
+fn one_sample() -> usize {
+    1
 }
 
 /// The iteration after which iterates are averaged: `iterations` less the averaged tail
@@ -142,6 +150,7 @@ impl Default for TrainOptions {
             lr: 1e-3,
             lr_final: 1.0,
             average_tail: 0.0,
+            batch: 1,
             seed: 1,
             gaussians: 20_000,
             max_subjects: None,
@@ -237,6 +246,11 @@ impl<'m> Trainer<'m> {
             return Err(TrainError::Invalid(format!(
                 "training options: need average_tail in [0, 1), got {tail}"
             )));
+        }
+        if options.batch == 0 {
+            return Err(TrainError::Invalid(
+                "training options: need batch >= 1, got 0".into(),
+            ));
         }
         let device = Device::flex().autodiff();
         let net = GarmentDynamics::new(&config, options.seed, &device)?;
@@ -374,46 +388,31 @@ impl<'m> Trainer<'m> {
         (self.rng.next_u64() % n.max(1) as u64) as usize
     }
 
-    /// One iteration: draws a (subject, target frame, view), computes every loss and takes one
-    /// Adam step.
+    /// One iteration: draws `batch` (subject, target frame, view) samples, computes every loss
+    /// of each, averages them and takes one Adam step. The report is the samples' mean.
     pub fn step(&mut self) -> Result<StepReport> {
-        let si = self.draw(self.subjects.len());
-        let targets = self.sequences[si].targets();
-        if targets.is_empty() {
-            return Err(TrainError::Data {
-                path: self.sequences[si].root.clone(),
-                msg: "the sequence has no target frames besides its input".into(),
-            });
-        }
-        let (frame, view) = targets[self.draw(targets.len())];
-        let seq = &self.sequences[si];
-        let data = seq.load_frame(view, frame)?;
-        let camera = seq.camera(view, frame)?;
         let net = self
             .model
             .take()
             .expect("the module is present between steps");
-        let res = sample_loss(
-            &net,
-            &mut self.subjects[si],
-            &seq.poses,
-            frame,
-            seq.fps,
-            &Target {
-                frame: &data,
-                camera,
-                background: BACKGROUND,
-            },
-            &self.options,
-            &self.config,
-            &self.device,
-        );
-        let (loss, report) = match res {
-            Ok(v) => v,
-            Err(e) => {
-                self.model = Some(net);
-                return Err(e);
+        let batch = self.options.batch.max(1);
+        let mut losses = Vec::with_capacity(batch);
+        let mut reports = Vec::with_capacity(batch);
+        for _ in 0..batch {
+            match self.sample(&net) {
+                Ok((loss, report)) => {
+                    losses.push(loss);
+                    reports.push(report);
+                }
+                Err(e) => {
+                    self.model = Some(net);
+                    return Err(e);
+                }
             }
+        }
+        let loss = match losses.len() {
+            1 => losses.remove(0),
+            n => Tensor::cat(losses, 0).sum().div_scalar(n as f32),
         };
         let grads = loss.backward();
         let gp = GradientsParams::from_grads(grads, &net);
@@ -429,7 +428,38 @@ impl<'m> Trainer<'m> {
             }
         }
         self.model = Some(net);
-        Ok(report)
+        Ok(StepReport::mean(reports))
+    }
+
+    /// Draws one (subject, target frame, view) sample and returns its loss and report.
+    fn sample(&mut self, net: &GarmentDynamics) -> Result<(Tensor<1>, StepReport)> {
+        let si = self.draw(self.subjects.len());
+        let targets = self.sequences[si].targets();
+        if targets.is_empty() {
+            return Err(TrainError::Data {
+                path: self.sequences[si].root.clone(),
+                msg: "the sequence has no target frames besides its input".into(),
+            });
+        }
+        let (frame, view) = targets[self.draw(targets.len())];
+        let seq = &self.sequences[si];
+        let data = seq.load_frame(view, frame)?;
+        let camera = seq.camera(view, frame)?;
+        sample_loss(
+            net,
+            &mut self.subjects[si],
+            &seq.poses,
+            frame,
+            seq.fps,
+            &Target {
+                frame: &data,
+                camera,
+                background: BACKGROUND,
+            },
+            &self.options,
+            &self.config,
+            &self.device,
+        )
     }
 
     /// Records a block's mean losses in the history saved with the checkpoint.

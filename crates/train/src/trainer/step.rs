@@ -100,6 +100,36 @@ pub struct StepReport {
     pub terms: Vec<(String, f64)>,
 }
 
+impl StepReport {
+    /// The mean of several samples' reports (terms matched by name, in the first's order).
+    pub fn mean(mut reports: Vec<StepReport>) -> StepReport {
+        if reports.len() <= 1 {
+            return reports.pop().unwrap_or_default();
+        }
+        let n = reports.len() as f64;
+        let mut out = StepReport {
+            terms: reports[0]
+                .terms
+                .iter()
+                .map(|(k, _)| (k.clone(), 0.0))
+                .collect(),
+            ..Default::default()
+        };
+        for r in &reports {
+            out.image += r.image / n;
+            out.shading += r.shading / n;
+            out.regular += r.regular / n;
+            for (k, v) in &r.terms {
+                match out.terms.iter_mut().find(|(name, _)| name == k) {
+                    Some((_, acc)) => *acc += v / n,
+                    None => out.terms.push((k.clone(), v / n)),
+                }
+            }
+        }
+        out
+    }
+}
+
 /// The truth of one target frame as the losses want it.
 pub struct Target<'a> {
     /// The decoded frame.
@@ -373,4 +403,32 @@ pub fn scalar(t: &Tensor<1>) -> Result<f64> {
         .try_into_vec::<f32>()
         .map_err(|e| TrainError::Invalid(format!("could not read a loss value: {e:?}")))?;
     Ok(v.first().copied().unwrap_or(0.0) as f64)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::StepReport;
+
+    #[test]
+    fn mean_report_averages_totals_and_terms_by_name() {
+        let r = |img: f64, terms: &[(&str, f64)]| StepReport {
+            image: img,
+            shading: 2.0 * img,
+            regular: 1.0,
+            terms: terms.iter().map(|(k, v)| (k.to_string(), *v)).collect(),
+        };
+        let m = StepReport::mean(vec![
+            r(1.0, &[("l1", 1.0), ("ssim", 4.0)]),
+            r(3.0, &[("ssim", 2.0), ("l1", 3.0), ("temporal", 6.0)]),
+        ]);
+        assert_eq!((m.image, m.shading, m.regular), (2.0, 4.0, 1.0));
+        let names: Vec<&str> = m.terms.iter().map(|(k, _)| k.as_str()).collect();
+        assert_eq!(names, ["l1", "ssim", "temporal"]);
+        // A term only one sample has counts as 0 in the others.
+        let values: Vec<f64> = m.terms.iter().map(|(_, v)| *v).collect();
+        assert_eq!(values, [2.0, 3.0, 3.0]);
+        let one = StepReport::mean(vec![r(5.0, &[("l1", 7.0)])]);
+        assert_eq!((one.image, one.terms[0].1), (5.0, 7.0));
+        assert_eq!(StepReport::mean(Vec::new()).image, 0.0);
+    }
 }
