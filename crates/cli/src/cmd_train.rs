@@ -20,8 +20,8 @@ pub struct TrainArgs {
     /// The checkpoint to write (sidecars `.train.json` and `.optim` are written beside it).
     #[arg(short, long)]
     pub output: PathBuf,
-    /// Iterations in all.
-    #[arg(long, default_value_t = 1000)]
+    /// Iterations in all (the shipped checkpoint's 3000 by default).
+    #[arg(long, default_value_t = 3000)]
     pub iterations: usize,
     /// Adam learning rate.
     #[arg(long, default_value_t = 1e-3)]

@@ -142,11 +142,12 @@ impl Default for TrainOptions {
     /// BENCHMARKS.md, "Dynamic module"): a full-image L1 of 10 (at 0.5 the garment terms, which
     /// are normalised by far fewer pixels, outweighed a background pixel ~70 to 1 and the
     /// module traded full-canvas accuracy for the garment region), silhouette 4, shading 0.1
-    /// with its true-background band of 8 px, the silhouette chamfer at 300, and a constant
-    /// learning rate.
+    /// with its true-background band of 8 px, the silhouette chamfer at 300, a constant
+    /// learning rate, and 3000 one-sample iterations (1500 were worse in the garment region
+    /// and twice as seed-dependent; two samples per step for 1500 steps were in between).
     fn default() -> Self {
         TrainOptions {
-            iterations: 1000,
+            iterations: 3000,
             lr: 1e-3,
             lr_final: 1.0,
             average_tail: 0.0,
