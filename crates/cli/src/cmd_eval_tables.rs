@@ -146,7 +146,16 @@ pub fn run(a: TablesArgs) -> Result<()> {
         sheets: a.sheets.clone(),
     };
     if let Some(dir) = &a.sheets {
-        std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
+        // The sheets are staged beside the folder and moved in at the end (see EvalOptions).
+        if let Some(parent) = dir.parent().filter(|p| !p.as_os_str().is_empty()) {
+            if !parent.is_dir() {
+                bail!(
+                    "--sheets {}: {} is not a folder",
+                    dir.display(),
+                    parent.display()
+                );
+            }
+        }
     }
     let report = evaluate(
         model,

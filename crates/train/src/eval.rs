@@ -121,7 +121,8 @@ pub struct EvalOptions {
     /// e.g. generated with another seed than the training set).
     pub all_sequences: bool,
     /// Write a contact sheet per sequence and view into this folder (`<id>_view<k>.png`: one
-    /// row per target frame; the truth, then each row's prediction, on the canvas).
+    /// row per target frame; the truth, then each row's prediction, on the canvas). They are
+    /// staged in `<folder>.partial` and moved in only when the whole evaluation succeeds.
     pub sheets: Option<std::path::PathBuf>,
 }
 
@@ -191,6 +192,61 @@ impl Sheet {
             path: path.to_path_buf(),
             source: std::io::Error::other(e.to_string()),
         })
+    }
+}
+
+/// Where the contact sheets are written while the evaluation runs: a sibling `<dir>.partial`
+/// folder, moved into `dir` only when every sequence has been evaluated and removed when the
+/// evaluation fails (so a failed run leaves no sheets behind).
+struct SheetStaging {
+    dir: std::path::PathBuf,
+    staging: std::path::PathBuf,
+    done: bool,
+}
+
+impl SheetStaging {
+    fn new(dir: &std::path::Path) -> Result<SheetStaging> {
+        let staging = std::path::PathBuf::from(format!("{}.partial", dir.display()));
+        let io = |source| TrainError::Io {
+            path: staging.clone(),
+            source,
+        };
+        if staging.exists() {
+            std::fs::remove_dir_all(&staging).map_err(io)?;
+        }
+        std::fs::create_dir_all(&staging).map_err(io)?;
+        Ok(SheetStaging {
+            dir: dir.to_path_buf(),
+            staging,
+            done: false,
+        })
+    }
+
+    /// Moves every staged sheet into the final folder (created if needed).
+    fn commit(mut self) -> Result<()> {
+        let io = |path: &std::path::Path| {
+            let path = path.to_path_buf();
+            move |source| TrainError::Io { path, source }
+        };
+        std::fs::create_dir_all(&self.dir).map_err(io(&self.dir))?;
+        for entry in std::fs::read_dir(&self.staging).map_err(io(&self.staging))? {
+            let from = entry.map_err(io(&self.staging))?.path();
+            if let Some(name) = from.file_name() {
+                let to = self.dir.join(name);
+                std::fs::rename(&from, &to).map_err(io(&to))?;
+            }
+        }
+        std::fs::remove_dir_all(&self.staging).map_err(io(&self.staging))?;
+        self.done = true;
+        Ok(())
+    }
+}
+
+impl Drop for SheetStaging {
+    fn drop(&mut self) {
+        if !self.done {
+            let _ = std::fs::remove_dir_all(&self.staging);
+        }
     }
 }
 
@@ -303,6 +359,10 @@ pub fn evaluate(
             },
         });
     }
+    let staging = match &opts.sheets {
+        Some(dir) => Some(SheetStaging::new(dir)?),
+        None => None,
+    };
     let mut rows = new_rows(variants);
     let mut sequences = Vec::with_capacity(seqs.len());
     let mut view_rows: Vec<Vec<MetricRow>> = Vec::new();
@@ -391,12 +451,15 @@ pub fn evaluate(
                 }
             }
         }
-        if let Some(dir) = &opts.sheets {
+        if let Some(st) = &staging {
             for (view, sh) in sheets.iter().enumerate() {
-                sh.save(&dir.join(format!("{}_view{view}.png", seq.id)))?;
+                sh.save(&st.staging.join(format!("{}_view{view}.png", seq.id)))?;
             }
         }
         sequences.push((seq.id.clone(), finish(variants, seq_rows)));
+    }
+    if let Some(st) = staging {
+        st.commit()?;
     }
     Ok(EvalReport {
         table: finish(variants, rows),

@@ -141,6 +141,7 @@ fn training_is_seeded_resumable_and_evaluates() {
             );
         }
     }
+    assert!(!sheets_staging(sheets.path()).exists());
     let opts = EvalOptions {
         sheets: None,
         ..opts
@@ -318,4 +319,64 @@ fn batched_steps_draw_their_samples_and_resume_exactly() {
     let zero = TrainOptions { batch: 0, ..opts };
     let e = Trainer::new(model, &set, cfg, zero, &|_| {}).err().unwrap();
     assert!(e.to_string().contains("batch"), "{e}");
+}
+
+/// Where `evaluate` stages the contact sheets of `dir` while it runs.
+fn sheets_staging(dir: &Path) -> std::path::PathBuf {
+    std::path::PathBuf::from(format!("{}.partial", dir.display()))
+}
+
+fn remove_pngs(dir: &Path) {
+    for e in std::fs::read_dir(dir).unwrap() {
+        let p = e.unwrap().path();
+        if p.is_dir() {
+            remove_pngs(&p);
+        } else if p.extension().is_some_and(|x| x == "png") {
+            std::fs::remove_file(&p).unwrap();
+        }
+    }
+}
+
+#[test]
+fn a_failed_evaluation_leaves_no_contact_sheets() {
+    let (dir, set) = small_set();
+    let model = body::builtin::builtin().unwrap();
+    let untrained = dynamics::Dynamics::new(&dynamics::DynamicsConfig::default(), 5).unwrap();
+    // The second sequence's images vanish after the set was opened: the first sequence's
+    // sheets are already drawn when its reconstruction fails.
+    assert_eq!(set.sequences.len(), 2);
+    remove_pngs(&set.sequences[1].root);
+    // An existing folder (as a user's would be) stays as it was.
+    let out = dir.path().join("sheets");
+    std::fs::create_dir(&out).unwrap();
+    let opts = EvalOptions {
+        gaussians: 3000,
+        frames_per_sequence: 1,
+        canvas: 32,
+        all_sequences: true,
+        sheets: Some(out.clone()),
+        ..Default::default()
+    };
+    let e = evaluate(
+        model,
+        &set,
+        full(&untrained),
+        &[EvalVariant::NoDynamics],
+        None,
+        &opts,
+        &|_| {},
+    )
+    .map(|_| ())
+    .expect_err("the second sequence has no frames");
+    assert!(e.to_string().contains(".png"), "{e}");
+    assert_eq!(
+        std::fs::read_dir(&out).unwrap().count(),
+        0,
+        "a failed evaluation left sheets in {}",
+        out.display()
+    );
+    assert!(
+        !sheets_staging(&out).exists(),
+        "the staging folder was left"
+    );
 }
