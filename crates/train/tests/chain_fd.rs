@@ -277,7 +277,8 @@ fn residual_gradients_match_finite_differences_of_the_rendered_frame() {
 
 /// The skinning-weight gradient of F_skin's slots against central differences of a linear
 /// functional of the posed centres (the path `skin_slot_grads` covers; the frame's rotation
-/// path is left out by design, so the functional has no rotation part). The centres are
+/// path, `skin_slot_rotation_grads`, is checked by the next test, so this functional has no
+/// rotation part). The centres are
 /// linear in the weights, so the difference quotient is exact up to float32 rounding.
 #[test]
 fn skin_slot_gradients_match_finite_differences_of_the_posed_centres() {
@@ -331,5 +332,69 @@ fn skin_slot_gradients_match_finite_differences_of_the_posed_centres() {
     assert!(
         an.abs() > 1.0,
         "the test direction must move the centres: {an}"
+    );
+}
+
+/// Both paths of the skinning-weight gradient (centres and the blended frame's rotation)
+/// against central differences of a linear functional of the posed centres and rotations.
+/// The rotations are smooth but not linear in the weights: the quotient's truncation error is
+/// O(eps^2) per Gaussian, ~1e-6 at eps = 1e-3, far below the float32 budget of the test above.
+#[test]
+fn skin_slot_gradients_with_the_rotation_path_match_finite_differences() {
+    let (mut anim, pose) = skirt_at_kick();
+    let ng = anim.num_garment();
+    let k3 = anim.canonical_cloud().sh_k() * 3;
+    let mut rng = Rng(9);
+    let r = residual(ng, k3, &mut rng, 1.0);
+    let feats = dynamics::AssetFeatures::from_animator(&anim).unwrap();
+    let slots = dynamics::features::asset::TOP_K;
+    let w0 = feats.top_weights().to_vec();
+    let mut lin = Linear::new(anim.len(), k3, &mut rng);
+    lin.g.log_scales.iter_mut().for_each(|s| *s = [0.0; 3]);
+    lin.g.logit_opacities.iter_mut().for_each(|o| *o = 0.0);
+    lin.g.sh.iter_mut().for_each(|s| *s = 0.0);
+    anim.set_garment_skin(feats.skin_from_slots(&w0)).unwrap();
+    let frames = train::trainer::chain::lbs_frames(&anim, &pose).unwrap();
+    let args = (feats.top_joints(), feats.top_count());
+    let centres =
+        train::trainer::chain::skin_slot_grads(&anim, &pose, args.0, args.1, slots, &r, &lin.g)
+            .unwrap();
+    let rotation = train::trainer::chain::skin_slot_rotation_grads(
+        &anim, &pose, &frames, args.0, args.1, slots, &r, &lin.g,
+    )
+    .unwrap();
+    let d: Vec<f32> = (0..ng * slots)
+        .map(|k| {
+            if (k % slots) < feats.top_count()[k / slots] as usize {
+                rng.next()
+            } else {
+                0.0
+            }
+        })
+        .collect();
+    let eps = 1e-3f32;
+    let mut at = |e: f32| {
+        let w: Vec<f32> = w0.iter().zip(&d).map(|(a, b)| a + e * b).collect();
+        anim.set_garment_skin(feats.skin_from_slots(&w)).unwrap();
+        lin.eval(&anim.frame(&pose, Some(&r)).unwrap())
+    };
+    let fd = (at(eps) - at(-eps)) / (2.0 * eps as f64);
+    let dot = |g: &[f32]| -> f64 { g.iter().zip(&d).map(|(a, b)| (a * b) as f64).sum() };
+    let (an_c, an_r) = (dot(&centres), dot(&rotation));
+    let an = an_c + an_r;
+    let err = (fd - an).abs();
+    eprintln!(
+        "skin slots with rotation: finite difference {fd:.4}, chain {an:.4} (centres {an_c:.4}, \
+         rotation {an_r:.4}), error {err:.4}"
+    );
+    // Rounding budget: ~1e4 randomly signed O(1) float32 terms (6e-8 relative each) summed in
+    // both evaluations, divided by 2 eps: ~100 * 6e-8 / 2e-3 = 3e-3; 0.02 leaves a margin.
+    let tol = 0.02;
+    assert!(err < tol, "{fd} vs {an}");
+    // The rotation path is not negligible in this test: without it the error would be its
+    // whole size, far above the tolerance.
+    assert!(
+        an_r.abs() > 10.0 * tol,
+        "the rotation path {an_r} is too small to be checked"
     );
 }

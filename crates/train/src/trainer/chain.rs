@@ -139,12 +139,10 @@ pub fn residual_grads(
 }
 
 /// dL/d(skinning weight) of every garment Gaussian's top-K slots (`[N_garment * slots]`, 0 in
-/// padded slots), for the skinning adapter F_skin (Eq. 14). The centre is
+/// padded slots), for the skinning adapter F_skin (Eq. 14), through the centres. The centre is
 /// x = sum_s w_s (R_j(s) x' + t_j(s)) with x' the canonical centre plus dx, so
 /// dL/dw_s = dL/dx . (R_j(s) x' + t_j(s)). The weights also blend the frame that rotates each
-/// Gaussian; that path is left out (the centre's displacement is what a weight change does
-/// first, and the orthonormalised frame's derivative is second order for the small logit
-/// changes F_skin makes).
+/// Gaussian: that path is [`skin_slot_rotation_grads`].
 pub fn skin_slot_grads(
     anim: &Animator,
     pose: &body::Pose,
@@ -190,6 +188,95 @@ pub fn skin_slot_grads(
                 })?;
                 let p = t.apply(x);
                 *o = gm[0] * p[0] + gm[1] * p[1] + gm[2] * p[2];
+            }
+            Ok::<(), TrainError>(())
+        })?;
+    Ok(out)
+}
+
+/// The rotation path of the skinning-weight gradient: the weights blend the frame
+/// A = sum_s w_s R_j(s), whose Gram-Schmidt orthonormalisation M (columns x, y, z = x cross y of
+/// A's first two columns) rotates each Gaussian, p = quat(M) * u. A change dA = R_j(s) turns M
+/// by the angular velocity w = (x cross dx + y cross dy + z cross dz) / 2, so dp = (0, w) p / 2
+/// and dL/dw_s = vec(dL/dp * conj(p)) . w / 2. Same layout as [`skin_slot_grads`], to which
+/// it adds. `frames` are [`lbs_frames`] at the same pose.
+#[allow(clippy::too_many_arguments)]
+pub fn skin_slot_rotation_grads(
+    anim: &Animator,
+    pose: &body::Pose,
+    frames: &[[f32; 9]],
+    slot_joints: &[u16],
+    slot_count: &[u8],
+    slots: usize,
+    residual: &GarmentResidual,
+    g: &render::Gradients,
+) -> Result<Vec<f32>> {
+    use glam::Vec3;
+    let n = anim.len();
+    let ng = anim.num_garment();
+    let nb = n - ng;
+    if slot_joints.len() != ng * slots
+        || slot_count.len() != ng
+        || g.quats.len() != n
+        || frames.len() != n
+    {
+        return Err(TrainError::Invalid(format!(
+            "skin rotation gradient: {ng} garment Gaussians but {} slot joints, {} slot counts, \
+             {} rotation gradients and {} frames",
+            slot_joints.len(),
+            slot_count.len(),
+            g.quats.len(),
+            frames.len()
+        )));
+    }
+    if !(residual.d_rotation.is_empty() || residual.d_rotation.len() == ng) {
+        return Err(TrainError::Invalid(
+            "skin rotation gradient: the residual does not match the avatar's garments".into(),
+        ));
+    }
+    let transforms = anim.body.transforms_to(pose)?;
+    let tpl = anim.canonical_cloud();
+    let col = |m: &[f32; 9], c: usize| Vec3::new(m[c], m[3 + c], m[6 + c]);
+    let mut out = vec![0.0f32; ng * slots];
+    out.par_chunks_mut(slots)
+        .enumerate()
+        .with_min_len(512)
+        .try_for_each(|(i, row)| {
+            let a_idx = nb + i;
+            let f = &frames[a_idx];
+            let (a, b) = (col(f, 0), col(f, 1));
+            let (la, x) = (a.length(), a.normalize_or_zero());
+            let yp = b - x * x.dot(b);
+            let (ly, y) = (yp.length(), yp.normalize_or_zero());
+            if !(la > 1e-8 && ly > 1e-8) {
+                // The frame degenerates (orthonormal() falls back to the identity): no gradient.
+                return Ok(());
+            }
+            let z = x.cross(y);
+            // The posed rotation exactly as the animator builds it.
+            let mut q0 = tpl.quats[a_idx];
+            if let Some(d) = residual.d_rotation.get(i) {
+                q0 = [q0[0] + d[0], q0[1] + d[1], q0[2] + d[2], q0[3] + d[3]];
+            }
+            let u = Quat::from_xyzw(q0[1], q0[2], q0[3], q0[0]).normalize();
+            let p = (Quat::from_mat3(&orthonormal(f)) * u).normalize();
+            let gq = g.quats[a_idx];
+            let h = Quat::from_xyzw(gq[1], gq[2], gq[3], gq[0]) * p.conjugate();
+            let hv = Vec3::new(h.x, h.y, h.z);
+            for (s, o) in row.iter_mut().enumerate().take(slot_count[i] as usize) {
+                let j = slot_joints[i * slots + s] as usize;
+                let t = transforms.get(j).ok_or_else(|| {
+                    TrainError::Invalid(format!(
+                        "skin rotation gradient: joint {j} is not in the body"
+                    ))
+                })?;
+                let (da, db) = (col(&t.rot, 0), col(&t.rot, 1));
+                let dx = (da - x * x.dot(da)) / la;
+                let dyp = db - dx * x.dot(b) - x * (dx.dot(b) + x.dot(db));
+                let dy = (dyp - y * y.dot(dyp)) / ly;
+                let dz = dx.cross(y) + x.cross(dy);
+                let w = 0.5 * (x.cross(dx) + y.cross(dy) + z.cross(dz));
+                *o = 0.5 * hv.dot(w);
             }
             Ok::<(), TrainError>(())
         })?;

@@ -75,6 +75,11 @@ pub struct TrainOptions {
     /// Train the skinning adapter F_skin (Eq. 14) through the centres' gradient.
     #[serde(default = "default_true")]
     pub train_skin: bool,
+    /// Also pass F_skin the gradient through the blended frame that rotates each Gaussian
+    /// ([`chain::skin_slot_rotation_grads`]; off: the centres only, what runs saved before it
+    /// existed used).
+    #[serde(default)]
+    pub skin_rotation: bool,
 }
 
 fn default_true() -> bool {
@@ -166,6 +171,7 @@ impl Default for TrainOptions {
             chamfer: ChamferParams::default(),
             checkpoint_every: 250,
             train_skin: true,
+            skin_rotation: false,
         }
     }
 }
