@@ -275,55 +275,121 @@ fn residual_gradients_match_finite_differences_of_the_rendered_frame() {
     }
 }
 
+/// A skinning-weight gradient check: the skirt at the kick, a random residual, a linear
+/// functional of the posed cloud, and a random direction over the used top-K slots.
+struct SkinCase {
+    anim: Animator<'static>,
+    pose: body::Pose,
+    feats: dynamics::AssetFeatures,
+    r: GarmentResidual,
+    lin: Linear,
+    w0: Vec<f32>,
+    d: Vec<f32>,
+}
+
+const SLOTS: usize = dynamics::features::asset::TOP_K;
+
+impl SkinCase {
+    /// The functional weighs the posed centres, and the rotations when `rotations`.
+    fn new(seed: u64, rotations: bool) -> SkinCase {
+        let (mut anim, pose) = skirt_at_kick();
+        let ng = anim.num_garment();
+        let k3 = anim.canonical_cloud().sh_k() * 3;
+        let mut rng = Rng(seed);
+        let r = residual(ng, k3, &mut rng, 1.0);
+        let feats = dynamics::AssetFeatures::from_animator(&anim).unwrap();
+        let w0 = feats.top_weights().to_vec();
+        let mut lin = Linear::new(anim.len(), k3, &mut rng);
+        if !rotations {
+            lin.g.quats.iter_mut().for_each(|q| *q = [0.0; 4]);
+        }
+        lin.g.log_scales.iter_mut().for_each(|s| *s = [0.0; 3]);
+        lin.g.logit_opacities.iter_mut().for_each(|o| *o = 0.0);
+        lin.g.sh.iter_mut().for_each(|s| *s = 0.0);
+        anim.set_garment_skin(feats.skin_from_slots(&w0)).unwrap();
+        let d: Vec<f32> = (0..ng * SLOTS)
+            .map(|k| {
+                if (k % SLOTS) < feats.top_count()[k / SLOTS] as usize {
+                    rng.next()
+                } else {
+                    0.0
+                }
+            })
+            .collect();
+        SkinCase {
+            anim,
+            pose,
+            feats,
+            r,
+            lin,
+            w0,
+            d,
+        }
+    }
+
+    fn centre_grads(&self) -> Vec<f32> {
+        let f = &self.feats;
+        let (joints, count) = (f.top_joints(), f.top_count());
+        let g = &self.lin.g;
+        train::trainer::chain::skin_slot_grads(
+            &self.anim, &self.pose, joints, count, SLOTS, &self.r, g,
+        )
+        .unwrap()
+    }
+
+    fn rotation_grads(&self) -> Vec<f32> {
+        let f = &self.feats;
+        let (joints, count) = (f.top_joints(), f.top_count());
+        let frames = lbs_frames(&self.anim, &self.pose).unwrap();
+        train::trainer::chain::skin_slot_rotation_grads(
+            &self.anim,
+            &self.pose,
+            &frames,
+            joints,
+            count,
+            SLOTS,
+            &self.r,
+            &self.lin.g,
+        )
+        .unwrap()
+    }
+
+    /// The gradient's component along the test direction.
+    fn along(&self, g: &[f32]) -> f64 {
+        g.iter().zip(&self.d).map(|(a, b)| (a * b) as f64).sum()
+    }
+
+    /// Central difference of the functional along the test direction, at `eps`.
+    fn finite_difference(&mut self, eps: f32) -> f64 {
+        let mut at = |e: f32| {
+            let w: Vec<f32> = self
+                .w0
+                .iter()
+                .zip(&self.d)
+                .map(|(a, b)| a + e * b)
+                .collect();
+            self.anim
+                .set_garment_skin(self.feats.skin_from_slots(&w))
+                .unwrap();
+            self.lin
+                .eval(&self.anim.frame(&self.pose, Some(&self.r)).unwrap())
+        };
+        (at(eps) - at(-eps)) / (2.0 * eps as f64)
+    }
+}
+
 /// The skinning-weight gradient of F_skin's slots against central differences of a linear
 /// functional of the posed centres (the path `skin_slot_grads` covers; the frame's rotation
 /// path, `skin_slot_rotation_grads`, is checked by the next test, so this functional has no
-/// rotation part). The centres are
-/// linear in the weights, so the difference quotient is exact up to float32 rounding.
+/// rotation part). The centres are linear in the weights, so the difference quotient is exact
+/// up to float32 rounding.
 #[test]
 fn skin_slot_gradients_match_finite_differences_of_the_posed_centres() {
-    let (mut anim, pose) = skirt_at_kick();
-    let ng = anim.num_garment();
-    let k3 = anim.canonical_cloud().sh_k() * 3;
-    let mut rng = Rng(5);
-    let r = residual(ng, k3, &mut rng, 1.0);
-    let feats = dynamics::AssetFeatures::from_animator(&anim).unwrap();
-    let slots = dynamics::features::asset::TOP_K;
-    let w0 = feats.top_weights().to_vec();
-    let mut lin = Linear::new(anim.len(), k3, &mut rng);
-    lin.g.quats.iter_mut().for_each(|q| *q = [0.0; 4]);
-    lin.g.log_scales.iter_mut().for_each(|s| *s = [0.0; 3]);
-    lin.g.logit_opacities.iter_mut().for_each(|o| *o = 0.0);
-    lin.g.sh.iter_mut().for_each(|s| *s = 0.0);
-    anim.set_garment_skin(feats.skin_from_slots(&w0)).unwrap();
-    let gw = train::trainer::chain::skin_slot_grads(
-        &anim,
-        &pose,
-        feats.top_joints(),
-        feats.top_count(),
-        slots,
-        &r,
-        &lin.g,
-    )
-    .unwrap();
-    assert_eq!(gw.len(), ng * slots);
-    let d: Vec<f32> = (0..ng * slots)
-        .map(|k| {
-            if (k % slots) < feats.top_count()[k / slots] as usize {
-                rng.next()
-            } else {
-                0.0
-            }
-        })
-        .collect();
-    let eps = 1e-3f32;
-    let mut at = |e: f32| {
-        let w: Vec<f32> = w0.iter().zip(&d).map(|(a, b)| a + e * b).collect();
-        anim.set_garment_skin(feats.skin_from_slots(&w)).unwrap();
-        lin.eval(&anim.frame(&pose, Some(&r)).unwrap())
-    };
-    let fd = (at(eps) - at(-eps)) / (2.0 * eps as f64);
-    let an: f64 = gw.iter().zip(&d).map(|(a, b)| (a * b) as f64).sum();
+    let mut case = SkinCase::new(5, false);
+    let gw = case.centre_grads();
+    assert_eq!(gw.len(), case.anim.num_garment() * SLOTS);
+    let fd = case.finite_difference(1e-3);
+    let an = case.along(&gw);
     // Same float32 budget as the residual test above: ~1e4 randomly signed O(1) centre terms
     // rounded at 6e-8 relative give ~1e-2 in the quotient at eps = 1e-3.
     let err = (fd - an).abs();
@@ -341,46 +407,12 @@ fn skin_slot_gradients_match_finite_differences_of_the_posed_centres() {
 /// O(eps^2) per Gaussian, ~1e-6 at eps = 1e-3, far below the float32 budget of the test above.
 #[test]
 fn skin_slot_gradients_with_the_rotation_path_match_finite_differences() {
-    let (mut anim, pose) = skirt_at_kick();
-    let ng = anim.num_garment();
-    let k3 = anim.canonical_cloud().sh_k() * 3;
-    let mut rng = Rng(9);
-    let r = residual(ng, k3, &mut rng, 1.0);
-    let feats = dynamics::AssetFeatures::from_animator(&anim).unwrap();
-    let slots = dynamics::features::asset::TOP_K;
-    let w0 = feats.top_weights().to_vec();
-    let mut lin = Linear::new(anim.len(), k3, &mut rng);
-    lin.g.log_scales.iter_mut().for_each(|s| *s = [0.0; 3]);
-    lin.g.logit_opacities.iter_mut().for_each(|o| *o = 0.0);
-    lin.g.sh.iter_mut().for_each(|s| *s = 0.0);
-    anim.set_garment_skin(feats.skin_from_slots(&w0)).unwrap();
-    let frames = train::trainer::chain::lbs_frames(&anim, &pose).unwrap();
-    let args = (feats.top_joints(), feats.top_count());
-    let centres =
-        train::trainer::chain::skin_slot_grads(&anim, &pose, args.0, args.1, slots, &r, &lin.g)
-            .unwrap();
-    let rotation = train::trainer::chain::skin_slot_rotation_grads(
-        &anim, &pose, &frames, args.0, args.1, slots, &r, &lin.g,
-    )
-    .unwrap();
-    let d: Vec<f32> = (0..ng * slots)
-        .map(|k| {
-            if (k % slots) < feats.top_count()[k / slots] as usize {
-                rng.next()
-            } else {
-                0.0
-            }
-        })
-        .collect();
-    let eps = 1e-3f32;
-    let mut at = |e: f32| {
-        let w: Vec<f32> = w0.iter().zip(&d).map(|(a, b)| a + e * b).collect();
-        anim.set_garment_skin(feats.skin_from_slots(&w)).unwrap();
-        lin.eval(&anim.frame(&pose, Some(&r)).unwrap())
-    };
-    let fd = (at(eps) - at(-eps)) / (2.0 * eps as f64);
-    let dot = |g: &[f32]| -> f64 { g.iter().zip(&d).map(|(a, b)| (a * b) as f64).sum() };
-    let (an_c, an_r) = (dot(&centres), dot(&rotation));
+    let mut case = SkinCase::new(9, true);
+    let (an_c, an_r) = (
+        case.along(&case.centre_grads()),
+        case.along(&case.rotation_grads()),
+    );
+    let fd = case.finite_difference(1e-3);
     let an = an_c + an_r;
     let err = (fd - an).abs();
     eprintln!(

@@ -155,19 +155,13 @@ pub fn skin_slot_grads(
     let n = anim.len();
     let ng = anim.num_garment();
     let nb = n - ng;
-    if slot_joints.len() != ng * slots || slot_count.len() != ng || g.means.len() != n {
+    check_slots("skin gradient", ng, slot_joints, slot_count, slots)?;
+    if g.means.len() != n || !(residual.dx.is_empty() || residual.dx.len() == ng) {
         return Err(TrainError::Invalid(format!(
-            "skin gradient: {ng} garment Gaussians but {} slot joints, {} slot counts and {} \
-             mean gradients",
-            slot_joints.len(),
-            slot_count.len(),
+            "skin gradient: {n} Gaussians but {} mean gradients, or a residual that does not \
+             match the avatar's {ng} garment Gaussians",
             g.means.len()
         )));
-    }
-    if !(residual.dx.is_empty() || residual.dx.len() == ng) {
-        return Err(TrainError::Invalid(
-            "skin gradient: the residual does not match the avatar's garments".into(),
-        ));
     }
     let transforms = anim.body.transforms_to(pose)?;
     let canon = anim.canonical_means();
@@ -194,6 +188,24 @@ pub fn skin_slot_grads(
     Ok(out)
 }
 
+/// Checks the top-K slot tables against `ng` garment Gaussians (`what` names the caller).
+fn check_slots(
+    what: &str,
+    ng: usize,
+    slot_joints: &[u16],
+    slot_count: &[u8],
+    slots: usize,
+) -> Result<()> {
+    if slot_joints.len() != ng * slots || slot_count.len() != ng {
+        return Err(TrainError::Invalid(format!(
+            "{what}: {ng} garment Gaussians but {} slot joints and {} slot counts",
+            slot_joints.len(),
+            slot_count.len()
+        )));
+    }
+    Ok(())
+}
+
 /// The rotation path of the skinning-weight gradient: the weights blend the frame
 /// A = sum_s w_s R_j(s), whose Gram-Schmidt orthonormalisation M (columns x, y, z = x cross y of
 /// A's first two columns) rotates each Gaussian, p = quat(M) * u. A change dA = R_j(s) turns M
@@ -215,24 +227,15 @@ pub fn skin_slot_rotation_grads(
     let n = anim.len();
     let ng = anim.num_garment();
     let nb = n - ng;
-    if slot_joints.len() != ng * slots
-        || slot_count.len() != ng
-        || g.quats.len() != n
-        || frames.len() != n
-    {
+    check_slots("skin rotation gradient", ng, slot_joints, slot_count, slots)?;
+    let rotations_match = residual.d_rotation.is_empty() || residual.d_rotation.len() == ng;
+    if g.quats.len() != n || frames.len() != n || !rotations_match {
         return Err(TrainError::Invalid(format!(
-            "skin rotation gradient: {ng} garment Gaussians but {} slot joints, {} slot counts, \
-             {} rotation gradients and {} frames",
-            slot_joints.len(),
-            slot_count.len(),
+            "skin rotation gradient: {n} Gaussians but {} rotation gradients and {} frames, or \
+             a residual that does not match the avatar's {ng} garment Gaussians",
             g.quats.len(),
             frames.len()
         )));
-    }
-    if !(residual.d_rotation.is_empty() || residual.d_rotation.len() == ng) {
-        return Err(TrainError::Invalid(
-            "skin rotation gradient: the residual does not match the avatar's garments".into(),
-        ));
     }
     let transforms = anim.body.transforms_to(pose)?;
     let tpl = anim.canonical_cloud();
