@@ -426,15 +426,16 @@ impl<'m> Trainer<'m> {
         let net = self.optim.step(self.learning_rate(), net, gp);
         self.iteration += 1;
         let start = average_start(&self.options);
+        // Back in place before anything else can fail.
+        let net = &*self.model.insert(net);
         if self.iteration > start {
-            let x = dynamics::weights::export(&net).map_err(TrainError::Invalid)?;
+            let x = dynamics::weights::export(net).map_err(TrainError::Invalid)?;
             let k = (self.iteration - start) as f32;
             match &mut self.average {
                 Some(mean) => accumulate_mean(mean, &x, k)?,
                 None => self.average = Some(x),
             }
         }
-        self.model = Some(net);
         Ok(StepReport::mean(reports))
     }
 
