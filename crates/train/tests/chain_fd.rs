@@ -4,7 +4,7 @@
 use avatar::animate::cameras::CameraPath;
 use avatar::{Animator, AnimatorOptions, GarmentResidual};
 use render::{Camera, RenderOptions};
-use train::trainer::chain::{lbs_frames, residual_grads, ResidualGrads};
+use train::trainer::chain::{lbs_frames, residual_grads, ResidualGrads, SlotTable};
 
 struct Rng(u64);
 impl Rng {
@@ -327,29 +327,24 @@ impl SkinCase {
         }
     }
 
+    fn table(&self) -> SlotTable<'_> {
+        SlotTable {
+            joints: self.feats.top_joints(),
+            count: self.feats.top_count(),
+            slots: SLOTS,
+        }
+    }
+
     fn centre_grads(&self) -> Vec<f32> {
-        let f = &self.feats;
-        let (joints, count) = (f.top_joints(), f.top_count());
-        let g = &self.lin.g;
-        train::trainer::chain::skin_slot_grads(
-            &self.anim, &self.pose, joints, count, SLOTS, &self.r, g,
-        )
-        .unwrap()
+        let (t, g) = (self.table(), &self.lin.g);
+        train::trainer::chain::skin_slot_grads(&self.anim, &self.pose, &t, &self.r, g).unwrap()
     }
 
     fn rotation_grads(&self) -> Vec<f32> {
-        let f = &self.feats;
-        let (joints, count) = (f.top_joints(), f.top_count());
         let frames = lbs_frames(&self.anim, &self.pose).unwrap();
+        let (t, g) = (self.table(), &self.lin.g);
         train::trainer::chain::skin_slot_rotation_grads(
-            &self.anim,
-            &self.pose,
-            &frames,
-            joints,
-            count,
-            SLOTS,
-            &self.r,
-            &self.lin.g,
+            &self.anim, &self.pose, &frames, &t, &self.r, g,
         )
         .unwrap()
     }

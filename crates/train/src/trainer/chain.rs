@@ -138,6 +138,32 @@ pub fn residual_grads(
     Ok(out)
 }
 
+/// Each garment Gaussian's top-K skinning slots: `slots` joint indices per Gaussian
+/// (`joints`, `[N_garment * slots]`), of which the first `count[i]` are used.
+#[derive(Clone, Copy, Debug)]
+pub struct SlotTable<'a> {
+    /// Joint of each slot.
+    pub joints: &'a [u16],
+    /// Used slots of each garment Gaussian.
+    pub count: &'a [u8],
+    /// Slots per Gaussian.
+    pub slots: usize,
+}
+
+impl SlotTable<'_> {
+    /// Checks the table against `ng` garment Gaussians (`what` names the caller).
+    fn check(&self, what: &str, ng: usize) -> Result<()> {
+        if self.joints.len() != ng * self.slots || self.count.len() != ng {
+            return Err(TrainError::Invalid(format!(
+                "{what}: {ng} garment Gaussians but {} slot joints and {} slot counts",
+                self.joints.len(),
+                self.count.len()
+            )));
+        }
+        Ok(())
+    }
+}
+
 /// dL/d(skinning weight) of every garment Gaussian's top-K slots (`[N_garment * slots]`, 0 in
 /// padded slots), for the skinning adapter F_skin (Eq. 14), through the centres. The centre is
 /// x = sum_s w_s (R_j(s) x' + t_j(s)) with x' the canonical centre plus dx, so
@@ -146,16 +172,15 @@ pub fn residual_grads(
 pub fn skin_slot_grads(
     anim: &Animator,
     pose: &body::Pose,
-    slot_joints: &[u16],
-    slot_count: &[u8],
-    slots: usize,
+    table: &SlotTable,
     residual: &GarmentResidual,
     g: &render::Gradients,
 ) -> Result<Vec<f32>> {
     let n = anim.len();
     let ng = anim.num_garment();
     let nb = n - ng;
-    check_slots("skin gradient", ng, slot_joints, slot_count, slots)?;
+    table.check("skin gradient", ng)?;
+    let (slot_joints, slot_count, slots) = (table.joints, table.count, table.slots);
     if g.means.len() != n || !(residual.dx.is_empty() || residual.dx.len() == ng) {
         return Err(TrainError::Invalid(format!(
             "skin gradient: {n} Gaussians but {} mean gradients, or a residual that does not \
@@ -188,38 +213,17 @@ pub fn skin_slot_grads(
     Ok(out)
 }
 
-/// Checks the top-K slot tables against `ng` garment Gaussians (`what` names the caller).
-fn check_slots(
-    what: &str,
-    ng: usize,
-    slot_joints: &[u16],
-    slot_count: &[u8],
-    slots: usize,
-) -> Result<()> {
-    if slot_joints.len() != ng * slots || slot_count.len() != ng {
-        return Err(TrainError::Invalid(format!(
-            "{what}: {ng} garment Gaussians but {} slot joints and {} slot counts",
-            slot_joints.len(),
-            slot_count.len()
-        )));
-    }
-    Ok(())
-}
-
 /// The rotation path of the skinning-weight gradient: the weights blend the frame
 /// A = sum_s w_s R_j(s), whose Gram-Schmidt orthonormalisation M (columns x, y, z = x cross y of
 /// A's first two columns) rotates each Gaussian, p = quat(M) * u. A change dA = R_j(s) turns M
 /// by the angular velocity w = (x cross dx + y cross dy + z cross dz) / 2, so dp = (0, w) p / 2
 /// and dL/dw_s = vec(dL/dp * conj(p)) . w / 2. Same layout as [`skin_slot_grads`], to which
 /// it adds. `frames` are [`lbs_frames`] at the same pose.
-#[allow(clippy::too_many_arguments)]
 pub fn skin_slot_rotation_grads(
     anim: &Animator,
     pose: &body::Pose,
     frames: &[[f32; 9]],
-    slot_joints: &[u16],
-    slot_count: &[u8],
-    slots: usize,
+    table: &SlotTable,
     residual: &GarmentResidual,
     g: &render::Gradients,
 ) -> Result<Vec<f32>> {
@@ -227,7 +231,8 @@ pub fn skin_slot_rotation_grads(
     let n = anim.len();
     let ng = anim.num_garment();
     let nb = n - ng;
-    check_slots("skin rotation gradient", ng, slot_joints, slot_count, slots)?;
+    table.check("skin rotation gradient", ng)?;
+    let (slot_joints, slot_count, slots) = (table.joints, table.count, table.slots);
     let rotations_match = residual.d_rotation.is_empty() || residual.d_rotation.len() == ng;
     if g.quats.len() != n || frames.len() != n || !rotations_match {
         return Err(TrainError::Invalid(format!(

@@ -18,7 +18,7 @@ use crate::loss::image::{image_loss, ImageTarget};
 use crate::loss::regular::{regularisers, RegularInputs};
 use crate::loss::shading::{shading_loss, ShadingMasks};
 use crate::trainer::chain::{
-    lbs_frames, residual_grads, skin_slot_grads, skin_slot_rotation_grads, ResidualGrads,
+    lbs_frames, residual_grads, skin_slot_grads, skin_slot_rotation_grads, ResidualGrads, SlotTable,
 };
 use crate::trainer::subject::PreparedSubject;
 use crate::trainer::TrainOptions;
@@ -307,11 +307,14 @@ pub fn sample_loss(
     let mut sur = surrogate(&out, &rg, device);
     if let Some((w, _)) = &skin {
         let slots = dynamics::features::asset::TOP_K;
-        let (joints, count) = (subject.features.top_joints(), subject.features.top_count());
-        let mut gw = skin_slot_grads(anim, pose, joints, count, slots, &residual, &g)?;
+        let table = SlotTable {
+            joints: subject.features.top_joints(),
+            count: subject.features.top_count(),
+            slots,
+        };
+        let mut gw = skin_slot_grads(anim, pose, &table, &residual, &g)?;
         if opts.skin_rotation {
-            let gr =
-                skin_slot_rotation_grads(anim, pose, &frames, joints, count, slots, &residual, &g)?;
+            let gr = skin_slot_rotation_grads(anim, pose, &frames, &table, &residual, &g)?;
             gw.iter_mut().zip(&gr).for_each(|(a, b)| *a += b);
         }
         sur = sur + (w.clone() * grads_tensor(gw, slots, device)).sum();
