@@ -187,6 +187,11 @@ pub struct SmoothOptions {
     /// Connected garment (or body) regions with fewer Gaussians than this fraction of all of
     /// them are flipped to the label around them.
     pub min_region: f32,
+    /// Garment regions with fewer Gaussians than this fraction of the largest garment region
+    /// become body: a garment is one connected piece in canonical space, so a patch far from
+    /// it (stray Gaussians beside the neck that the canonical segmentation marks garment) is
+    /// not part of it, however many Gaussians it holds.
+    pub min_garment_part: f32,
 }
 
 impl Default for SmoothOptions {
@@ -197,6 +202,7 @@ impl Default for SmoothOptions {
             iters: 3,
             self_weight: 0.4,
             min_region: 0.004,
+            min_garment_part: 0.1,
         }
     }
 }
@@ -228,7 +234,9 @@ pub fn knn_graph(pts: &[[f32; 3]], k: usize, radius: f32) -> Vec<Vec<u32>> {
 
 /// Cleans memberships spatially: a few rounds of averaging over the canonical kNN graph of
 /// the centres `canon`, then connected regions (same side of `eta`, linked by graph edges)
-/// smaller than `min_region` of all Gaussians take the label around them. Stray skin Gaussians
+/// smaller than `min_region` of all Gaussians take the label around them (when something is
+/// around them: a speck with no neighbour of the other label keeps its own), and garment
+/// regions smaller than `min_garment_part` of the largest garment region become body. Stray skin Gaussians
 /// labelled garment (and garment specks labelled skin) go; region borders stay where they were.
 pub fn smooth_membership(canon: &[[f32; 3]], m: &[f32], eta: f32, o: &SmoothOptions) -> Vec<f32> {
     let n = m.len().min(canon.len());
@@ -260,29 +268,39 @@ pub fn smooth_membership(canon: &[[f32; 3]], m: &[f32], eta: f32, o: &SmoothOpti
             }
         }
     }
-    let min = (o.min_region * n as f32).ceil() as usize;
-    let mut region = vec![u32::MAX; n];
-    let mut stack = Vec::new();
-    let mut members = Vec::new();
-    for s in 0..n {
-        if region[s] != u32::MAX {
-            continue;
-        }
-        members.clear();
-        region[s] = s as u32;
-        stack.push(s);
-        while let Some(i) = stack.pop() {
-            members.push(i);
-            for &j in &adj[i] {
-                if region[j as usize] == u32::MAX {
-                    region[j as usize] = s as u32;
-                    stack.push(j as usize);
-                }
+    let regions = label_regions(&adj);
+    // A region touches the other label when a graph edge leaves it; only those can take the
+    // label around them (an isolated speck has none around it).
+    let mut region_of = vec![0u32; n];
+    for (r, members) in regions.iter().enumerate() {
+        members
+            .iter()
+            .for_each(|&i| region_of[i as usize] = r as u32);
+    }
+    let mut bordered = vec![false; regions.len()];
+    for (i, nb) in graph.iter().enumerate() {
+        for &j in nb {
+            if label[i] != label[j as usize] {
+                bordered[region_of[i] as usize] = true;
+                bordered[region_of[j as usize] as usize] = true;
             }
         }
-        if members.len() < min {
-            for &i in &members {
-                cur[i] = if label[i] {
+    }
+    let min = (o.min_region * n as f32).ceil() as usize;
+    let largest_garment = regions
+        .iter()
+        .filter(|r| label[r[0] as usize])
+        .map(Vec::len)
+        .max()
+        .unwrap_or(0);
+    let min_garment = (o.min_garment_part * largest_garment as f32).ceil() as usize;
+    for (members, &bordered) in regions.iter().zip(&bordered) {
+        let garment = label[members[0] as usize];
+        let speck = members.len() < min && bordered;
+        if speck || (garment && members.len() < min_garment) {
+            for &i in members {
+                let i = i as usize;
+                cur[i] = if garment {
                     cur[i].min(eta - 0.05)
                 } else {
                     cur[i].max(eta + 0.05)
@@ -292,4 +310,80 @@ pub fn smooth_membership(canon: &[[f32; 3]], m: &[f32], eta: f32, o: &SmoothOpti
     }
     cur.extend_from_slice(&m[n..]);
     cur
+}
+
+/// The connected components of the graph `adj` (symmetric), each a list of its members, in
+/// order of their smallest member.
+fn label_regions(adj: &[Vec<u32>]) -> Vec<Vec<u32>> {
+    let n = adj.len();
+    let mut seen = vec![false; n];
+    let mut stack = Vec::new();
+    let mut regions = Vec::new();
+    for s in 0..n {
+        if seen[s] {
+            continue;
+        }
+        seen[s] = true;
+        stack.push(s as u32);
+        let mut members = Vec::new();
+        while let Some(i) = stack.pop() {
+            members.push(i);
+            for &j in &adj[i as usize] {
+                if !seen[j as usize] {
+                    seen[j as usize] = true;
+                    stack.push(j);
+                }
+            }
+        }
+        regions.push(members);
+    }
+    regions
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Points on a regular grid of `nx * ny` with spacing `h`, offset by `origin`.
+    fn patch(origin: [f32; 3], nx: usize, ny: usize, h: f32) -> Vec<[f32; 3]> {
+        (0..nx * ny)
+            .map(|k| {
+                let (x, y) = ((k % nx) as f32, (k / nx) as f32);
+                [origin[0] + x * h, origin[1] + y * h, origin[2]]
+            })
+            .collect()
+    }
+
+    #[test]
+    fn detached_garment_patches_become_body_and_lone_specks_keep_their_label() {
+        // A skirt-sized garment patch (40 x 40), a body patch beside it, and a detached garment
+        // patch of 10 x 10 far away: 100 of 3700 Gaussians, above `min_region` (15) but under a
+        // tenth of the skirt (160).
+        let h = 0.01;
+        let mut pts = patch([0.0, 0.0, 0.0], 40, 40, h);
+        let mut m = vec![0.9; pts.len()];
+        let body = patch([0.0, 0.41, 0.0], 40, 50, h);
+        m.extend(std::iter::repeat_n(0.1, body.len()));
+        pts.extend(body);
+        let island = patch([1.0, 1.0, 0.0], 10, 10, h);
+        m.extend(std::iter::repeat_n(0.9, island.len()));
+        pts.extend(island);
+        // A lone body speck far from everything: nothing around it to take a label from.
+        pts.push([3.0, 3.0, 0.0]);
+        m.push(0.1);
+        let o = SmoothOptions::default();
+        let out = smooth_membership(&pts, &m, 0.5, &o);
+        let garment = |r: std::ops::Range<usize>| r.filter(|&i| out[i] > 0.5).count();
+        assert_eq!(garment(0..1600), 1600, "the skirt stays garment");
+        assert_eq!(garment(1600..3600), 0, "the body stays body");
+        assert_eq!(garment(3600..3700), 0, "the detached patch becomes body");
+        assert_eq!(garment(3700..3701), 0, "the lone body speck stays body");
+        // With the rule off, the detached patch (above min_region) stays garment.
+        let keep = SmoothOptions {
+            min_garment_part: 0.0,
+            ..o
+        };
+        let out = smooth_membership(&pts, &m, 0.5, &keep);
+        assert_eq!((3600..3700).filter(|&i| out[i] > 0.5).count(), 100);
+    }
 }
