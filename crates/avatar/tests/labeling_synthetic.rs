@@ -270,3 +270,65 @@ fn refine_raises_input_view_psnr() {
     assert_eq!(g2.sh, sa.gaussians.sh);
     assert_eq!(g2.offsets, sa.gaussians.offsets);
 }
+
+/// The backbone's silhouette offsets never carry a Gaussian out of the person mask in the
+/// photo (every point of the person projects into it), and the loose-garment hull stays below
+/// the upper chest: above `spine3` no offset is longer than the rim cap. Before both rules, rim
+/// smoothing left fans beside the neck and the hull pushed the back of the neck 0.3 m behind
+/// the head.
+#[test]
+fn offsets_stay_in_the_person_mask_and_the_hull_below_the_chest() {
+    let model = body::builtin::builtin().unwrap();
+    let rim_cap = avatar::backbone::silhouette::SilhouetteOptions::default().max_rim_offset;
+    for (seed, kind) in [(200, GarmentKind::Skirt), (202, GarmentKind::Dress)] {
+        let syn = common::synthetic(seed, kind, 384);
+        let s = &syn.subject;
+        let cb = CanonicalBody::new(model, &ShapeParams::Macro(s.spec.macro_sliders())).unwrap();
+        let input = StaticInput {
+            photo: &syn.photo,
+            person_mask: &syn.person,
+            pose0: &s.poses[0],
+            camera: &s.cameras[0],
+        };
+        let (sa, det) = ProjectiveBackbone::default()
+            .build_detailed(&cb, &input)
+            .unwrap();
+        let tr = cb.transforms_to(&s.poses[0]).unwrap();
+        let (cloud, _) = sa.gaussians.posed_cloud(&cb, &tr).unwrap();
+        let proj = avatar::imaging::Projector::new(&s.cameras[0]);
+        let in_mask = |p: [f32; 3]| {
+            proj.project(p)
+                .and_then(|a| proj.pixel(a[0], a[1]))
+                .is_some_and(|k| syn.person[k] >= 0.5)
+        };
+        let offset: Vec<usize> = (0..sa.gaussians.len())
+            .filter(|&i| det.offset_len[i] > 0.0)
+            .collect();
+        let outside = offset.iter().filter(|&&i| !in_mask(cloud.means[i])).count();
+        assert!(!offset.is_empty());
+        assert_eq!(
+            outside,
+            0,
+            "{kind:?}: {outside} of {} offset Gaussians leave the mask",
+            offset.len()
+        );
+        let spine3 = body::joints::JOINT_NAMES
+            .iter()
+            .position(|&n| n == "spine3")
+            .unwrap();
+        let chest = cb.da.joints[spine3][1];
+        let surface = {
+            let mut g = sa.gaussians.clone();
+            g.offsets.iter_mut().for_each(|d| *d = [0.0; 3]);
+            g.canonical_means(&cb)
+        };
+        let longest_above = (0..surface.len())
+            .filter(|&i| surface[i][1] > chest)
+            .map(|i| det.offset_len[i])
+            .fold(0.0f32, f32::max);
+        assert!(
+            longest_above <= rim_cap * 1.0001,
+            "{kind:?}: an offset of {longest_above} m above the upper chest"
+        );
+    }
+}

@@ -134,7 +134,7 @@ impl ProjectiveBackbone {
                 .collect();
             let canon = g.canonical_means(body);
             let runs = super::hull::RowRuns::new(&person, &raster.face_id, proj.width, proj.height);
-            let hull_ok: Vec<bool> = groups.iter().map(|&gr| matches!(gr / 3, 5 | 6)).collect();
+            let hull_ok = hull_eligible(&groups, &canon, body);
             let root = body.kinematics(input.pose0)?.joints[0];
             offset_len = fit_offsets(
                 &proj,
@@ -255,4 +255,26 @@ pub fn person_height_px(person: &[bool], w: usize) -> f32 {
 /// A rotation's action on a vector (kept for callers posing normals).
 pub fn rotate(r: &Mat3, v: [f32; 3]) -> [f32; 3] {
     (*r * Vec3::from(v)).to_array()
+}
+
+/// Whether each Gaussian may take part in the loose-garment hull: the legs, and the torso below
+/// the `spine3` joint (the upper chest: skirts and dresses flare below it, and a dress's bodice
+/// takes the hull when the fit is narrower than the photo). The hull's cross-sections are
+/// centred at the root's depth, so on the shoulders and the neck a loose mask row would push
+/// the back's Gaussians tens of centimetres behind the head.
+fn hull_eligible(groups: &[u8], canon: &[[f32; 3]], body: &CanonicalBody) -> Vec<bool> {
+    let chest = body::joints::JOINT_NAMES
+        .iter()
+        .position(|&n| n == "spine3")
+        .and_then(|j| body.da.joints.get(j))
+        .map_or(f32::INFINITY, |j| j[1]);
+    groups
+        .iter()
+        .zip(canon)
+        .map(|(&gr, c)| match gr / 3 {
+            6 => true,
+            5 => c[1] < chest,
+            _ => false,
+        })
+        .collect()
 }

@@ -127,7 +127,44 @@ pub fn fit_offsets(
                 .map_or(0.0, |l| (l / px_per_m).min(opts.max_rim_offset))
         })
         .collect();
-    smooth(&raw, inp, opts)
+    let mut out = smooth(&raw, inp, opts);
+    keep_inside_mask(&mut out, proj, inp);
+    out
+}
+
+/// Shortens every outward offset whose end falls outside the person mask to the longest that
+/// stays inside (bisection, to about 1 % of the offset): every point of the person projects
+/// into its mask from the photo's camera, so an offset that leaves it (smoothing carried a
+/// rim Gaussian's march to a neighbour whose normal points off the body, beside the neck or
+/// behind the head) makes a floater the photo contradicts. Offsets whose start is already
+/// outside are left to the inward pull.
+fn keep_inside_mask(offsets: &mut [f32], proj: &Projector, inp: &RimInput) {
+    let (w, h) = (proj.width, proj.height);
+    let inside = |i: usize, l: f32| {
+        let (p, n) = (inp.posed[i], inp.posed_normals[i]);
+        proj.project([p[0] + l * n[0], p[1] + l * n[1], p[2] + l * n[2]])
+            .and_then(|a| pixel(a, w, h))
+            .is_some_and(|k| inp.person[k])
+    };
+    offsets
+        .par_iter_mut()
+        .enumerate()
+        .with_min_len(1024)
+        .for_each(|(i, l)| {
+            if *l <= 0.0 || inside(i, *l) || !inside(i, 0.0) {
+                return;
+            }
+            let (mut lo, mut hi) = (0.0f32, *l);
+            for _ in 0..7 {
+                let mid = 0.5 * (lo + hi);
+                if inside(i, mid) {
+                    lo = mid;
+                } else {
+                    hi = mid;
+                }
+            }
+            *l = lo;
+        });
 }
 
 /// Hull-mode offset if the Gaussian's mask run is loose.
