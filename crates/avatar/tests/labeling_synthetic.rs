@@ -4,8 +4,8 @@
 
 mod common;
 
-use avatar::backbone::projective::ProjectiveBackbone;
-use avatar::backbone::{StaticBackbone, StaticInput};
+use avatar::backbone::projective::{ProjectiveBackbone, ProjectiveDetails};
+use avatar::backbone::{StaticAvatar, StaticBackbone, StaticInput};
 use avatar::imaging::{psnr_masked, rgb_to_f32};
 use avatar::label::logistic::LogisticClassifier;
 use avatar::label::rule::RuleClassifier;
@@ -31,23 +31,58 @@ struct Case {
 
 const REFINE_STEPS: usize = 100;
 
-fn case(seed: u64, kind: GarmentKind, refine_too: bool) -> Case {
-    let size = 384;
-    let syn = common::synthetic(seed, kind, size);
+/// A synthetic subject at 384 px and its projective static avatar, posed to the photo.
+struct Built {
+    syn: common::Synthetic,
+    cb: CanonicalBody<'static>,
+    sa: StaticAvatar,
+    det: ProjectiveDetails,
+    tr: Vec<body::kinematics::Rigid>,
+    cloud: render::GaussianCloud,
+}
+
+fn build(seed: u64, kind: GarmentKind) -> Built {
+    let syn = common::synthetic(seed, kind, 384);
     let s = &syn.subject;
     let model = body::builtin::builtin().unwrap();
     let cb = CanonicalBody::new(model, &ShapeParams::Macro(s.spec.macro_sliders())).unwrap();
-    let input = StaticInput {
-        photo: &syn.photo,
-        person_mask: &syn.person,
-        pose0: &s.poses[0],
-        camera: &s.cameras[0],
-    };
     let (sa, det) = ProjectiveBackbone::default()
-        .build_detailed(&cb, &input)
+        .build_detailed(&cb, &photo_input(&syn))
         .unwrap();
     let tr = cb.transforms_to(&s.poses[0]).unwrap();
     let (cloud, _) = sa.gaussians.posed_cloud(&cb, &tr).unwrap();
+    Built {
+        syn,
+        cb,
+        sa,
+        det,
+        tr,
+        cloud,
+    }
+}
+
+/// The backbone's input: the subject's photo from its first camera and pose.
+fn photo_input(syn: &common::Synthetic) -> StaticInput<'_> {
+    StaticInput {
+        photo: &syn.photo,
+        person_mask: &syn.person,
+        pose0: &syn.subject.poses[0],
+        camera: &syn.subject.cameras[0],
+    }
+}
+
+fn case(seed: u64, kind: GarmentKind, refine_too: bool) -> Case {
+    let Built {
+        syn,
+        cb,
+        sa,
+        det,
+        tr,
+        cloud,
+    } = build(seed, kind);
+    let s = &syn.subject;
+    let model = cb.model;
+    let input = photo_input(&syn);
     let ro = render::RenderOptions {
         background: synth::subject::BACKGROUND,
         ..Default::default()
@@ -278,24 +313,17 @@ fn refine_raises_input_view_psnr() {
 /// the head.
 #[test]
 fn offsets_stay_in_the_person_mask_and_the_hull_below_the_chest() {
-    let model = body::builtin::builtin().unwrap();
     let rim_cap = avatar::backbone::silhouette::SilhouetteOptions::default().max_rim_offset;
     for (seed, kind) in [(200, GarmentKind::Skirt), (202, GarmentKind::Dress)] {
-        let syn = common::synthetic(seed, kind, 384);
-        let s = &syn.subject;
-        let cb = CanonicalBody::new(model, &ShapeParams::Macro(s.spec.macro_sliders())).unwrap();
-        let input = StaticInput {
-            photo: &syn.photo,
-            person_mask: &syn.person,
-            pose0: &s.poses[0],
-            camera: &s.cameras[0],
-        };
-        let (sa, det) = ProjectiveBackbone::default()
-            .build_detailed(&cb, &input)
-            .unwrap();
-        let tr = cb.transforms_to(&s.poses[0]).unwrap();
-        let (cloud, _) = sa.gaussians.posed_cloud(&cb, &tr).unwrap();
-        let proj = avatar::imaging::Projector::new(&s.cameras[0]);
+        let Built {
+            syn,
+            cb,
+            sa,
+            det,
+            cloud,
+            ..
+        } = build(seed, kind);
+        let proj = avatar::imaging::Projector::new(&syn.subject.cameras[0]);
         let in_mask = |p: [f32; 3]| {
             proj.project(p)
                 .and_then(|a| proj.pixel(a[0], a[1]))
