@@ -16,6 +16,7 @@ use crate::canonical::CanonicalBody;
 use crate::error::{AvatarError, Result};
 use crate::imaging::{rgb_to_f32, Projector};
 use crate::sample::{sample_canonical, SampleOptions};
+use vision::parts::BodyPart;
 
 /// Settings of the projective backbone.
 #[derive(Clone, Debug, PartialEq)]
@@ -271,10 +272,10 @@ fn hull_eligible(groups: &[u8], canon: &[[f32; 3]], body: &CanonicalBody) -> Vec
     groups
         .iter()
         .zip(canon)
-        .map(|(&gr, c)| match gr / 3 {
-            6 => true,
-            5 => c[1] < chest,
-            _ => false,
+        .map(|(&gr, c)| {
+            // A group is its body part times 3 plus its side (`vertex_groups`).
+            let part = gr / 3;
+            part == BodyPart::Legs as u8 || (part == BodyPart::Torso as u8 && c[1] < chest)
         })
         .collect()
 }

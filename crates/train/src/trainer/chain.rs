@@ -14,6 +14,7 @@
 
 use avatar::gaussians::{orthonormal, SH_C0};
 use avatar::{Animator, GarmentResidual};
+use body::kinematics::Rigid;
 use glam::{Quat, Vec4};
 use rayon::prelude::*;
 
@@ -160,8 +161,27 @@ impl SlotTable<'_> {
                 self.count.len()
             )));
         }
+        if let Some(c) = self.count.iter().find(|&&c| c as usize > self.slots) {
+            return Err(TrainError::Invalid(format!(
+                "{what}: a slot count of {c} in a table of {} slots",
+                self.slots
+            )));
+        }
         Ok(())
     }
+
+    /// The used slots' joints of garment Gaussian `i` (after [`SlotTable::check`]).
+    fn used(&self, i: usize) -> &[u16] {
+        let start = i * self.slots;
+        &self.joints[start..start + self.count[i] as usize]
+    }
+}
+
+/// The transform of joint `j` (a slot's joint), or an error naming `what`.
+fn slot_transform<'t>(transforms: &'t [Rigid], j: u16, what: &str) -> Result<&'t Rigid> {
+    transforms
+        .get(j as usize)
+        .ok_or_else(|| TrainError::Invalid(format!("{what}: joint {j} is not in the body")))
 }
 
 /// dL/d(skinning weight) of every garment Gaussian's top-K slots (`[N_garment * slots]`, 0 in
@@ -180,7 +200,6 @@ pub fn skin_slot_grads(
     let ng = anim.num_garment();
     let nb = n - ng;
     table.check("skin gradient", ng)?;
-    let (slot_joints, slot_count, slots) = (table.joints, table.count, table.slots);
     if g.means.len() != n || !(residual.dx.is_empty() || residual.dx.len() == ng) {
         return Err(TrainError::Invalid(format!(
             "skin gradient: {n} Gaussians but {} mean gradients, or a residual that does not \
@@ -190,8 +209,8 @@ pub fn skin_slot_grads(
     }
     let transforms = anim.body.transforms_to(pose)?;
     let canon = anim.canonical_means();
-    let mut out = vec![0.0f32; ng * slots];
-    out.par_chunks_mut(slots)
+    let mut out = vec![0.0f32; ng * table.slots];
+    out.par_chunks_mut(table.slots)
         .enumerate()
         .with_min_len(512)
         .try_for_each(|(i, row)| {
@@ -200,11 +219,8 @@ pub fn skin_slot_grads(
                 x = [x[0] + d[0], x[1] + d[1], x[2] + d[2]];
             }
             let gm = g.means[nb + i];
-            for (s, o) in row.iter_mut().enumerate().take(slot_count[i] as usize) {
-                let j = slot_joints[i * slots + s] as usize;
-                let t = transforms.get(j).ok_or_else(|| {
-                    TrainError::Invalid(format!("skin gradient: joint {j} is not in the body"))
-                })?;
+            for (o, &j) in row.iter_mut().zip(table.used(i)) {
+                let t = slot_transform(&transforms, j, "skin gradient")?;
                 let p = t.apply(x);
                 *o = gm[0] * p[0] + gm[1] * p[1] + gm[2] * p[2];
             }
@@ -232,7 +248,6 @@ pub fn skin_slot_rotation_grads(
     let ng = anim.num_garment();
     let nb = n - ng;
     table.check("skin rotation gradient", ng)?;
-    let (slot_joints, slot_count, slots) = (table.joints, table.count, table.slots);
     let rotations_match = residual.d_rotation.is_empty() || residual.d_rotation.len() == ng;
     if g.quats.len() != n || frames.len() != n || !rotations_match {
         return Err(TrainError::Invalid(format!(
@@ -245,8 +260,8 @@ pub fn skin_slot_rotation_grads(
     let transforms = anim.body.transforms_to(pose)?;
     let tpl = anim.canonical_cloud();
     let col = |m: &[f32; 9], c: usize| Vec3::new(m[c], m[3 + c], m[6 + c]);
-    let mut out = vec![0.0f32; ng * slots];
-    out.par_chunks_mut(slots)
+    let mut out = vec![0.0f32; ng * table.slots];
+    out.par_chunks_mut(table.slots)
         .enumerate()
         .with_min_len(512)
         .try_for_each(|(i, row)| {
@@ -271,13 +286,8 @@ pub fn skin_slot_rotation_grads(
             let gq = g.quats[a_idx];
             let h = Quat::from_xyzw(gq[1], gq[2], gq[3], gq[0]) * p.conjugate();
             let hv = Vec3::new(h.x, h.y, h.z);
-            for (s, o) in row.iter_mut().enumerate().take(slot_count[i] as usize) {
-                let j = slot_joints[i * slots + s] as usize;
-                let t = transforms.get(j).ok_or_else(|| {
-                    TrainError::Invalid(format!(
-                        "skin rotation gradient: joint {j} is not in the body"
-                    ))
-                })?;
+            for (o, &j) in row.iter_mut().zip(table.used(i)) {
+                let t = slot_transform(&transforms, j, "skin rotation gradient")?;
                 let (da, db) = (col(&t.rot, 0), col(&t.rot, 1));
                 let dx = (da - x * x.dot(da)) / la;
                 let dyp = db - dx * x.dot(b) - x * (dx.dot(b) + x.dot(db));
@@ -289,4 +299,29 @@ pub fn skin_slot_rotation_grads(
             Ok::<(), TrainError>(())
         })?;
     Ok(out)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::SlotTable;
+
+    #[test]
+    fn a_slot_table_refuses_wrong_lengths_and_counts_over_its_slots() {
+        let joints = [1u16, 2, 3, 4, 5, 6];
+        let ok = SlotTable {
+            joints: &joints,
+            count: &[2, 3],
+            slots: 3,
+        };
+        assert!(ok.check("t", 2).is_ok());
+        assert_eq!(ok.used(0), &[1, 2]);
+        assert_eq!(ok.used(1), &[4, 5, 6]);
+        assert!(ok.check("t", 3).is_err(), "three Gaussians, two rows");
+        let over = SlotTable {
+            count: &[2, 4],
+            ..ok
+        };
+        let err = over.check("t", 2).unwrap_err().to_string();
+        assert!(err.contains("slot count of 4"), "{err}");
+    }
 }
