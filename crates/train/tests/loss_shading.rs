@@ -255,9 +255,10 @@ fn size_mismatches_are_invalid() {
     }
 }
 
-/// Brute-force `B`: within `band` (Chebyshev) of a garment pixel and no person pixel within
-/// `erode`.
+/// Brute-force `B`: within `band` (Chebyshev) of a garment pixel and no garment pixel (with
+/// `band_over_body`) or no person pixel (without) within `erode`.
 fn band_brute(garment: &[f32], person: &[f32], w: usize, h: usize, p: &ShadingParams) -> Vec<f32> {
+    let excluded = if p.band_over_body { garment } else { person };
     let near = |m: &[f32], i: usize, j: usize, r: usize| {
         (i.saturating_sub(r)..(i + r + 1).min(h))
             .any(|a| (j.saturating_sub(r)..(j + r + 1).min(w)).any(|b| m[a * w + b] > 0.5))
@@ -265,7 +266,7 @@ fn band_brute(garment: &[f32], person: &[f32], w: usize, h: usize, p: &ShadingPa
     let mut out = vec![0.0; w * h];
     for i in 0..h {
         for j in 0..w {
-            if near(garment, i, j, p.background_band) && !near(person, i, j, p.erode) {
+            if near(garment, i, j, p.background_band) && !near(excluded, i, j, p.erode) {
                 out[i * w + j] = 1.0;
             }
         }
@@ -281,11 +282,17 @@ fn background_band_matches_brute_force_and_targets_one() {
         background_band: 6,
         ..ShadingParams::default()
     };
-    // 8 px by default (the shipped checkpoint's), all zeros when off; a saved run without the
-    // field reads back as off.
+    // 8 px over background and body by default, all zeros when off; a saved run without the
+    // fields reads back as off (and as background only).
     assert_eq!(ShadingParams::default().background_band, 8);
+    assert!(ShadingParams::default().band_over_body);
     let old: ShadingParams = serde_json::from_str(r#"{"erode": 2}"#).unwrap();
     assert_eq!(old.background_band, 0);
+    assert!(!old.band_over_body);
+    let background_only = ShadingParams {
+        band_over_body: false,
+        ..p.clone()
+    };
     let mut rng = Rng(7);
     for trial in 0..4 {
         // A random garment blob inside a person blob grown by a random margin.
@@ -311,13 +318,29 @@ fn background_band_matches_brute_force_and_targets_one() {
                 }
             }
         }
-        let b = background_band(&garment, &person, w, h, &p).unwrap();
-        assert_eq!(b, band_brute(&garment, &person, w, h, &p), "trial {trial}");
+        let bg = background_band(&garment, &person, w, h, &background_only).unwrap();
+        assert_eq!(
+            bg,
+            band_brute(&garment, &person, w, h, &background_only),
+            "trial {trial}"
+        );
         assert!(
-            b.iter().any(|&v| v > 0.0),
+            bg.iter().any(|&v| v > 0.0),
             "trial {trial}: the band is empty"
         );
-        assert!(b.iter().zip(&person).all(|(&v, &q)| v == 0.0 || q == 0.0));
+        assert!(bg.iter().zip(&person).all(|(&v, &q)| v == 0.0 || q == 0.0));
+        // Over the body too: a superset, never on the garment, and on the body ring wherever
+        // the person is wider than the garment by more than the erosion.
+        let b = background_band(&garment, &person, w, h, &p).unwrap();
+        assert_eq!(b, band_brute(&garment, &person, w, h, &p), "trial {trial}");
+        assert!(b.iter().zip(&bg).all(|(&v, &u)| v >= u));
+        assert!(b.iter().zip(&garment).all(|(&v, &q)| v == 0.0 || q == 0.0));
+        if grow > p.erode {
+            assert!(
+                b.iter().zip(&person).any(|(&v, &q)| v > 0.0 && q > 0.0),
+                "trial {trial}: the band misses the body"
+            );
+        }
         let off = ShadingParams {
             background_band: 0,
             ..ShadingParams::default()

@@ -9,13 +9,14 @@
 //!   `(2 erode + 1)^2` neighbourhood is garment (borders are uncertain), where the base is not
 //!   dark (`Y(I_base) >= y_min`) and not textured (`|grad Y(I_base)| <= g_max`, each axis'
 //!   difference the larger of the forward and backward one, so period-2 patterns count).
-//! - `B` (only with a person mask and [`ShadingParams::background_band`] > 0): true background
-//!   pixels (the whole `(2 erode + 1)^2` neighbourhood outside the person) within
-//!   `background_band` pixels (Chebyshev) of the true garment. There the truth shows no garment
-//!   at all, so nothing may be darkened: `S* = 1`. This is where a one-photo avatar's garment,
-//!   wider and blurrier than the truth, spills over the background; without `B` the gain
-//!   learnt inside the garment carries over to those spilling Gaussians and darkens the
-//!   background.
+//! - `B` (only with a person mask and [`ShadingParams::background_band`] > 0): true
+//!   non-garment pixels (the whole `(2 erode + 1)^2` neighbourhood outside the garment; with
+//!   [`ShadingParams::band_over_body`] off, outside the person) within `background_band` pixels
+//!   (Chebyshev) of the true garment. There the truth shows no garment at all, so nothing may
+//!   be darkened: `S* = 1`. This is where a one-photo avatar's garment, wider and blurrier than
+//!   the truth, spills over the background and the body (the legs below a hem, the arms);
+//!   without `B` the gain learnt inside the garment carries over to those spilling Gaussians
+//!   and darkens them.
 //! - `L = sum_{R u B} SmoothL1(S_hat - S*) / (|R u B| + norm_eps)`, SmoothL1 with threshold
 //!   `beta` (`0.5 x^2 / beta` below it, `|x| - 0.5 beta` above).
 //!
@@ -56,6 +57,11 @@ pub struct ShadingParams {
     /// is 1 (`B` in the module docs; 0: off, what runs saved before it existed used).
     #[serde(default)]
     pub background_band: usize,
+    /// The band also covers the true body pixels near the garment (where the truth shows
+    /// skin, not garment), not only the true background (false: what runs saved before it
+    /// existed used).
+    #[serde(default)]
+    pub band_over_body: bool,
 }
 
 impl Default for ShadingParams {
@@ -70,6 +76,7 @@ impl Default for ShadingParams {
             beta: 0.1,
             norm_eps: 1e-6,
             background_band: 8,
+            band_over_body: true,
         }
     }
 }
@@ -258,7 +265,12 @@ pub fn background_band(
     // NaN counts as person: never call a pixel background on bad data.
     let person: Vec<bool> = person_mask.iter().map(|&v| !(v <= thr)).collect();
     let near = dilate(&garment, w, h, params.background_band);
-    let near_person = dilate(&person, w, h, params.erode);
+    // Excluded: the (dilated) person, or with `band_over_body` only the (dilated) garment.
+    let near_person = if params.band_over_body {
+        dilate(&garment, w, h, params.erode)
+    } else {
+        dilate(&person, w, h, params.erode)
+    };
     Ok(near
         .iter()
         .zip(&near_person)

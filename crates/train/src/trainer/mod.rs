@@ -146,10 +146,13 @@ impl Default for TrainOptions {
     /// The weights the shipped checkpoint was trained with, chosen on held-out sets (see
     /// BENCHMARKS.md, "Dynamic module"): a full-image L1 of 10 (at 0.5 the garment terms, which
     /// are normalised by far fewer pixels, outweighed a background pixel ~70 to 1 and the
-    /// module traded full-canvas accuracy for the garment region), silhouette 4, shading 0.1
-    /// with its true-background band of 8 px, the silhouette chamfer at 300, a constant
-    /// learning rate, and 3000 one-sample iterations (1500 were worse in the garment region
-    /// and twice as seed-dependent; two samples per step for 1500 steps were in between).
+    /// module traded full-canvas accuracy for the garment region) and a full-image MSE of 20
+    /// (what PSNR measures: without it the full canvas fell below the baseline's on avatars
+    /// without stray Gaussians), garment L1 2, silhouette 4, shading 0.1 with its 8 px band of
+    /// true background and body around the true garment, the silhouette chamfer at 300, a
+    /// constant learning rate, and 3000 one-sample iterations (1500 were worse in the garment
+    /// region and twice as seed-dependent; two samples per step for 1500 steps were in
+    /// between).
     fn default() -> Self {
         TrainOptions {
             iterations: 3000,
@@ -162,6 +165,8 @@ impl Default for TrainOptions {
             max_subjects: None,
             image: ImageLossWeights {
                 l1: 10.0,
+                l2: 20.0,
+                garment_l1: 2.0,
                 silhouette: 4.0,
                 ..ImageLossWeights::default()
             },
