@@ -262,18 +262,18 @@ pub fn background_band(
     }
     let thr = params.mask_threshold;
     let garment: Vec<bool> = garment_mask.iter().map(|&v| v > thr).collect();
-    // NaN counts as person: never call a pixel background on bad data.
-    let person: Vec<bool> = person_mask.iter().map(|&v| !(v <= thr)).collect();
     let near = dilate(&garment, w, h, params.background_band);
-    // Excluded: the (dilated) person, or with `band_over_body` only the (dilated) garment.
-    let near_person = if params.band_over_body {
+    // Excluded: the (dilated) garment, or without `band_over_body` the (dilated) person.
+    let excluded = if params.band_over_body {
         dilate(&garment, w, h, params.erode)
     } else {
+        // NaN counts as person: never call a pixel background on bad data.
+        let person: Vec<bool> = person_mask.iter().map(|&v| !(v <= thr)).collect();
         dilate(&person, w, h, params.erode)
     };
     Ok(near
         .iter()
-        .zip(&near_person)
+        .zip(&excluded)
         .map(|(&g, &p)| if g && !p { 1.0 } else { 0.0 })
         .collect())
 }
