@@ -215,7 +215,7 @@ fn weight_errors_name_file_and_key() {
 
 /// Timing of `distance` on 256x256 and 512x512 pairs (run with `--ignored --nocapture`).
 #[test]
-#[ignore]
+#[ignore = "timing; run with --ignored --nocapture"]
 fn timing() {
     let lp = Lpips::load(weights_path()).expect("weights load");
     for side in [256usize, 512] {
