@@ -257,7 +257,23 @@ pub fn smooth_membership(canon: &[[f32; 3]], m: &[f32], eta: f32, o: &SmoothOpti
             })
             .collect();
     }
-    // Connected regions of equal label (edges made symmetric).
+    // Garment regions go first (specks, and parts far smaller than the garment), then body
+    // specks on the labels that are left: a body speck takes the garment label only when the
+    // garment around it stays (one pass flipped a speck of skin beside an armpit patch to
+    // garment while the patch itself went back to body, leaving garment Gaussians alone on
+    // the chest).
+    flip_regions(&graph, &mut cur, eta, o, true);
+    flip_regions(&graph, &mut cur, eta, o, false);
+    cur.extend_from_slice(&m[n..]);
+    cur
+}
+
+/// One clean-up pass of [`smooth_membership`] over the connected regions of the labels
+/// `cur > eta` (linked by edges of `graph`): with `garment` the garment regions that are
+/// bordered specks or smaller than `min_garment_part` of the largest garment region become
+/// body, otherwise the bordered body specks become garment.
+fn flip_regions(graph: &[Vec<u32>], cur: &mut [f32], eta: f32, o: &SmoothOptions, garment: bool) {
+    let n = graph.len();
     let label: Vec<bool> = cur.iter().map(|&v| v > eta).collect();
     let mut adj: Vec<Vec<u32>> = vec![Vec::new(); n];
     for (i, nb) in graph.iter().enumerate() {
@@ -295,7 +311,9 @@ pub fn smooth_membership(canon: &[[f32; 3]], m: &[f32], eta: f32, o: &SmoothOpti
         .unwrap_or(0);
     let min_garment = (o.min_garment_part * largest_garment as f32).ceil() as usize;
     for (members, &bordered) in regions.iter().zip(&bordered) {
-        let garment = label[members[0] as usize];
+        if label[members[0] as usize] != garment {
+            continue;
+        }
         let speck = members.len() < min && bordered;
         if speck || (garment && members.len() < min_garment) {
             for &i in members {
@@ -308,8 +326,6 @@ pub fn smooth_membership(canon: &[[f32; 3]], m: &[f32], eta: f32, o: &SmoothOpti
             }
         }
     }
-    cur.extend_from_slice(&m[n..]);
-    cur
 }
 
 /// The connected components of the graph `adj` (symmetric), each a list of its members, in
@@ -385,5 +401,40 @@ mod tests {
         };
         let out = smooth_membership(&pts, &m, 0.5, &keep);
         assert_eq!((3600..3700).filter(|&i| out[i] > 0.5).count(), 100);
+    }
+
+    #[test]
+    fn a_skin_speck_inside_a_detached_patch_goes_back_to_body_with_the_patch() {
+        // As above, with a 4 x 4 body speck punched into the middle of the detached garment
+        // patch (under `min_region`'s 15 Gaussians once the averaging has blurred its rim):
+        // the patch goes back to body, and so must the speck, which touches only the patch.
+        // (The single-pass clean-up turned the speck into garment.)
+        let h = 0.01;
+        let mut pts = patch([0.0, 0.0, 0.0], 40, 40, h);
+        let mut m = vec![0.9; pts.len()];
+        let body = patch([0.0, 0.41, 0.0], 40, 50, h);
+        m.extend(std::iter::repeat_n(0.1, body.len()));
+        pts.extend(body);
+        let island = patch([1.0, 1.0, 0.0], 12, 12, h);
+        let first = pts.len();
+        for p in &island {
+            let (ix, iy) = ((p[0] - 1.0) / h, (p[1] - 1.0) / h);
+            let inside = (4.0..7.5).contains(&ix.round()) && (4.0..7.5).contains(&iy.round());
+            m.push(if inside { 0.02 } else { 0.95 });
+        }
+        pts.extend(island);
+        // The speck survives the neighbour averaging as body.
+        let o = SmoothOptions::default();
+        let out = smooth_membership(&pts, &m, 0.5, &o);
+        let garment = |r: std::ops::Range<usize>| r.filter(|&i| out[i] > 0.5).count();
+        assert_eq!(garment(0..1600), 1600, "the skirt stays garment");
+        assert_eq!(garment(first..first + 144), 0, "patch and speck are body");
+        // A speck inside the skirt itself still takes the skirt's label.
+        let mut m2 = m.clone();
+        for k in [820usize, 821, 860, 861] {
+            m2[k] = 0.02;
+        }
+        let out = smooth_membership(&pts, &m2, 0.5, &o);
+        assert!([820usize, 821, 860, 861].iter().all(|&k| out[k] > 0.5));
     }
 }
