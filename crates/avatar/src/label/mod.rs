@@ -370,17 +370,24 @@ mod tests {
             .collect()
     }
 
+    /// A skirt-sized garment patch (40 x 40, m 0.9) and a body patch (40 x 50, m 0.1) beside
+    /// it, spacing `h`: centres and memberships.
+    fn skirt_and_body(h: f32) -> (Vec<[f32; 3]>, Vec<f32>) {
+        let mut pts = patch([0.0, 0.0, 0.0], 40, 40, h);
+        let mut m = vec![0.9; pts.len()];
+        let body = patch([0.0, 0.41, 0.0], 40, 50, h);
+        m.extend(std::iter::repeat_n(0.1, body.len()));
+        pts.extend(body);
+        (pts, m)
+    }
+
     #[test]
     fn detached_garment_patches_become_body_and_lone_specks_keep_their_label() {
         // A skirt-sized garment patch (40 x 40), a body patch beside it, and a detached garment
         // patch of 10 x 10 far away: 100 of 3700 Gaussians, above `min_region` (15) but under a
         // tenth of the skirt (160).
         let h = 0.01;
-        let mut pts = patch([0.0, 0.0, 0.0], 40, 40, h);
-        let mut m = vec![0.9; pts.len()];
-        let body = patch([0.0, 0.41, 0.0], 40, 50, h);
-        m.extend(std::iter::repeat_n(0.1, body.len()));
-        pts.extend(body);
+        let (mut pts, mut m) = skirt_and_body(h);
         let island = patch([1.0, 1.0, 0.0], 10, 10, h);
         m.extend(std::iter::repeat_n(0.9, island.len()));
         pts.extend(island);
@@ -410,11 +417,7 @@ mod tests {
         // the patch goes back to body, and so must the speck, which touches only the patch.
         // (The single-pass clean-up turned the speck into garment.)
         let h = 0.01;
-        let mut pts = patch([0.0, 0.0, 0.0], 40, 40, h);
-        let mut m = vec![0.9; pts.len()];
-        let body = patch([0.0, 0.41, 0.0], 40, 50, h);
-        m.extend(std::iter::repeat_n(0.1, body.len()));
-        pts.extend(body);
+        let (mut pts, mut m) = skirt_and_body(h);
         let island = patch([1.0, 1.0, 0.0], 12, 12, h);
         let first = pts.len();
         for p in &island {
