@@ -13,7 +13,7 @@ use body::ShapeParams;
 use synth::GarmentKind;
 use vision::describe::GarmentDescription;
 
-fn avatar_of(seed: u64, kind: GarmentKind, cat: &str) -> (Avatar, [f32; 3]) {
+fn avatar_of(seed: u64, kind: GarmentKind, cat: &str) -> (Avatar, synth::SubjectSpec) {
     let s = common::synthetic(seed, kind, 256);
     let model = body::builtin::builtin().unwrap();
     let desc = GarmentDescription {
@@ -51,7 +51,7 @@ fn avatar_of(seed: u64, kind: GarmentKind, cat: &str) -> (Avatar, [f32; 3]) {
         &|_| {},
     )
     .unwrap();
-    (rec.avatar, s.subject.spec.skin)
+    (rec.avatar, s.subject.spec)
 }
 
 fn render(av: &Avatar) -> image::RgbImage {
@@ -131,7 +131,8 @@ fn recolour_moves_the_base_and_keeps_the_shading() {
 fn try_on_moves_a_skirt_onto_a_trousers_avatar() {
     let model = body::builtin::builtin().unwrap();
     let (alice, _) = avatar_of(11, GarmentKind::Skirt, "skirt");
-    let (bob, bob_skin) = avatar_of(12, GarmentKind::Trousers, "trousers");
+    let (bob, bob_spec) = avatar_of(12, GarmentKind::Trousers, "trousers");
+    let bob_skin = bob_spec.skin;
     let skirt = &alice.garments[0];
     let (out, rep) = try_on(model, &bob, skirt, &alice.shape, &TryOnOptions::default()).unwrap();
     assert_eq!(out.garments.len(), 1);
@@ -165,6 +166,115 @@ fn try_on_moves_a_skirt_onto_a_trousers_avatar() {
     let e = try_on(model, &other, skirt, &alice.shape, &TryOnOptions::default()).unwrap_err();
     assert!(e.to_string().contains("body model"), "{e}");
     let _ = ShapeJson::Neutral;
+}
+
+/// The body part (`vision::parts::BodyPart` as u8) of each of `layer`'s anchors.
+fn parts_of(layer: &avatar::AvatarGaussians) -> Vec<u8> {
+    let model = body::builtin::builtin().unwrap();
+    let groups = avatar::backbone::vertex_groups(model);
+    (0..layer.len())
+        .map(|i| {
+            let f = (layer.anchor_face[i], layer.anchor_bary[i]);
+            groups[avatar::backbone::dominant_vertex(model, f.0, f.1)] / 3
+        })
+        .collect()
+}
+
+/// Counts of `layer`'s Gaussians on the legs: (whose colour is nearest one of `spec`'s garment
+/// colours among its garment, skin, hair and shoe albedos; that stand more than 3 cm off the
+/// surface).
+fn garment_looking_legs(
+    layer: &avatar::AvatarGaussians,
+    spec: &synth::SubjectSpec,
+) -> (usize, usize) {
+    let parts = parts_of(layer);
+    let albedos = [
+        spec.texture.primary,
+        spec.texture.secondary,
+        spec.skin,
+        spec.hair,
+        spec.shoes,
+    ];
+    let (mut looking, mut off) = (0, 0);
+    for (i, &part) in parts.iter().enumerate() {
+        if part != vision::parts::BodyPart::Legs as u8 {
+            continue;
+        }
+        let c = layer.base_colour(i);
+        let d = |a: [f32; 3]| (0..3).map(|k| (a[k] - c[k]).powi(2)).sum::<f32>();
+        let nearest = (0..albedos.len())
+            .min_by(|&a, &b| d(albedos[a]).total_cmp(&d(albedos[b])))
+            .unwrap();
+        looking += usize::from(nearest < 2);
+        off += usize::from(glam::Vec3::from(layer.offsets[i]).length() > 0.03);
+    }
+    (looking, off)
+}
+
+#[test]
+fn try_on_takes_the_old_garments_residue_out_of_the_body_layer() {
+    // Alice's skirt leaves body Gaussians on her legs that carry the skirt's colours (hidden
+    // under the skirt, the photo coloured them with the skirt in front) and hull fragments the
+    // labelling kept as body; dressed in Bob's trousers, none of that may stay.
+    let model = body::builtin::builtin().unwrap();
+    let (alice, alice_spec) = avatar_of(11, GarmentKind::Skirt, "skirt");
+    let (bob, _) = avatar_of(12, GarmentKind::Trousers, "trousers");
+    let (before_look, before_off) = garment_looking_legs(&alice.body, &alice_spec);
+    let (out, rep) = try_on(
+        model,
+        &alice,
+        &bob.garments[0],
+        &bob.shape,
+        &TryOnOptions::default(),
+    )
+    .unwrap();
+    let (after_look, after_off) = garment_looking_legs(&out.body, &alice_spec);
+    eprintln!(
+        "alice's leg body Gaussians looking like the skirt {before_look} -> {after_look}, off the \
+         surface {before_off} -> {after_off}; residue {}, filled {}",
+        rep.residue, rep.filled
+    );
+    assert!(
+        before_look >= 100 && before_off >= 20,
+        "the fixture has residue to remove"
+    );
+    assert!(
+        after_look * 10 <= before_look,
+        "skirt-coloured legs {before_look} -> {after_look}"
+    );
+    assert!(
+        after_off * 10 <= before_off,
+        "off-surface legs {before_off} -> {after_off}"
+    );
+    assert_eq!(
+        out.body.len(),
+        alice.body.len() + rep.filled,
+        "residue is replaced, not added"
+    );
+    // Parts the skirt does not reach (head, arms, hands, feet) are left alone.
+    let untouched = |layer: &avatar::AvatarGaussians| {
+        use vision::parts::BodyPart::{Legs, Torso};
+        parts_of(layer)
+            .iter()
+            .filter(|&&p| p != Legs as u8 && p != Torso as u8)
+            .count()
+    };
+    assert_eq!(untouched(&out.body), untouched(&alice.body));
+    // Switched off, the body layer is kept as it was.
+    let keep = TryOnOptions {
+        residue: None,
+        ..Default::default()
+    };
+    let (kept, rep) = try_on(model, &alice, &bob.garments[0], &bob.shape, &keep).unwrap();
+    assert_eq!(rep.residue, 0);
+    assert_eq!(
+        garment_looking_legs(&kept.body, &alice_spec),
+        (before_look, before_off)
+    );
+    look(
+        "tryon_residue.png",
+        &[render(&alice), render(&out), render(&kept)],
+    );
 }
 
 fn std(v: &[f32]) -> f32 {

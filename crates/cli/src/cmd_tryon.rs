@@ -1,13 +1,14 @@
 //! `forwardrobe tryon bob.fwr --garment alice.fwr -o bob_in_skirt.fwr`: removes the target's
 //! garments and inserts the source garment through the shared canonical anchors, re-evaluated
-//! on the target's body shape; exposed body surface gets the target's skin colour.
+//! on the target's body shape; exposed body surface gets the target's skin colour, and body
+//! Gaussians that carried the removed garment's look (its residue) become body surface too.
 
 use std::path::{Path, PathBuf};
 
 use anyhow::{bail, Context, Result};
 use avatar::asset::GarmentAsset;
 use avatar::recolor::parse_hex_colour;
-use avatar::tryon::{try_on, FillColour, TryOnOptions};
+use avatar::tryon::{try_on, FillColour, ResidueOptions, TryOnOptions};
 use avatar::{Avatar, ShapeJson};
 
 /// Arguments of `tryon`.
@@ -24,6 +25,10 @@ pub struct TryOnArgs {
     /// Fill exposed body with this colour (`#rrggbb`) instead of the target's skin.
     #[arg(long)]
     pub fill: Option<String>,
+    /// Leave the removed garment's residue in the body layer (garment-coloured body Gaussians
+    /// where it was, pieces of its hull) as it is.
+    #[arg(long)]
+    pub keep_residue: bool,
     /// Output avatar file.
     #[arg(short = 'o', long = "output")]
     pub output: PathBuf,
@@ -87,6 +92,11 @@ pub fn run(a: TryOnArgs) -> Result<()> {
         &shape,
         &TryOnOptions {
             fill,
+            residue: if a.keep_residue {
+                None
+            } else {
+                Some(ResidueOptions::default())
+            },
             ..Default::default()
         },
     )?;
@@ -94,10 +104,12 @@ pub fn run(a: TryOnArgs) -> Result<()> {
         .with_context(|| format!("writing {}", a.output.display()))?;
     let c = rep.fill_colour.map(|v| (v * 255.0).round() as u8);
     eprintln!(
-        "removed {:?} ({} Gaussians), filled {} exposed with #{:02x}{:02x}{:02x}, inserted {} ({}, {})",
+        "removed {:?} ({} Gaussians), filled {} exposed and {} of its residue in the body layer \
+         with #{:02x}{:02x}{:02x}, inserted {} ({}, {})",
         rep.removed_layers,
         rep.removed_gaussians,
         rep.filled,
+        rep.residue,
         c[0],
         c[1],
         c[2],

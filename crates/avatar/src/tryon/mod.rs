@@ -5,9 +5,11 @@
 //! into the target's, so offsets stand off along the target's normals. The garment keeps its
 //! appearance, skinning, z_i and dynamic-module reference; the target keeps its body layer,
 //! theta_0 and camera. Body surface the removed garment covered and the new one does not is
-//! filled ([`fill`]).
+//! filled ([`fill`]), and body Gaussians that carried the removed garment's look are made body
+//! surface too ([`residue`]).
 
 pub mod fill;
+pub mod residue;
 
 use body::BodyModel;
 use glam::{Mat3, Quat, Vec3};
@@ -18,6 +20,7 @@ use crate::error::{AvatarError, Result};
 use crate::gaussians::AvatarGaussians;
 use crate::grid::PointGrid;
 pub use fill::FillColour;
+pub use residue::ResidueOptions;
 
 /// Options of a try-on.
 #[derive(Clone, Debug, PartialEq)]
@@ -29,6 +32,8 @@ pub struct TryOnOptions {
     /// A removed-garment point counts as covered when a new-garment anchor lies this close
     /// (metres, canonical target body).
     pub cover_radius: f32,
+    /// How the removed garment's residue in the body layer is found (None: left as it is).
+    pub residue: Option<ResidueOptions>,
 }
 
 impl Default for TryOnOptions {
@@ -37,6 +42,7 @@ impl Default for TryOnOptions {
             fill: FillColour::Skin,
             remove: None,
             cover_radius: 0.03,
+            residue: Some(ResidueOptions::default()),
         }
     }
 }
@@ -50,6 +56,8 @@ pub struct TryOnReport {
     pub removed_gaussians: usize,
     /// Removed Gaussians turned into body fill (exposed surface).
     pub filled: usize,
+    /// Body Gaussians that carried the removed garment's look, turned into body fill too.
+    pub residue: usize,
     /// The fill colour used.
     pub fill_colour: [f32; 3],
     /// Gaussians of the inserted garment.
@@ -133,16 +141,20 @@ pub fn try_on(
             }
         }
     }
+    let skin = fill::skin_colour(&dst, &target.body).unwrap_or(fill::DEFAULT_SKIN);
     let fill_colour = match opts.fill {
         FillColour::Fixed(c) => c,
-        FillColour::Skin => fill::skin_colour(&dst, &target.body).unwrap_or(fill::DEFAULT_SKIN),
+        FillColour::Skin => skin,
     };
 
     // Exposed: removed-garment Gaussians whose anchor has no new-garment anchor nearby.
     let new_anchors = new_g.anchors(&dst);
     let grid = PointGrid::new(&new_anchors, opts.cover_radius, |_| true);
     let r2 = opts.cover_radius * opts.cover_radius;
-    let mut body = target.body.clone();
+    let (mut body, residue_n) = match &opts.residue {
+        Some(ro) => without_residue(&dst, &target.body, &removed, skin, fill_colour, ro)?,
+        None => (target.body.clone(), 0),
+    };
     let mut removed_n = 0;
     let mut filled = 0;
     for g in &removed {
@@ -180,6 +192,7 @@ pub fn try_on(
         removed_layers: removed.iter().map(|g| g.name.clone()).collect(),
         removed_gaussians: removed_n,
         filled,
+        residue: residue_n,
         fill_colour,
         inserted: garment.gaussians.len(),
     };
@@ -194,6 +207,85 @@ pub fn try_on(
         },
         report,
     ))
+}
+
+/// `body` with the residue of the `removed` garments ([`residue`]) made body surface coloured
+/// `fill_colour` (moved to the end of the layer), and how many Gaussians that was. `skin` is the
+/// target's skin, against which garment-like colours are told.
+fn without_residue(
+    dst: &CanonicalBody,
+    body: &AvatarGaussians,
+    removed: &[&GarmentAsset],
+    skin: [f32; 3],
+    fill_colour: [f32; 3],
+    opts: &ResidueOptions,
+) -> Result<(AvatarGaussians, usize)> {
+    let mut g = LayerData::default();
+    for r in removed {
+        g.append(LayerData::of(dst, &r.gaussians));
+    }
+    let b = LayerData::of(dst, body);
+    let found = residue::find_residue(&b.look(), &g.look(), skin, opts);
+    if found.is_empty() {
+        return Ok((body.clone(), 0));
+    }
+    let mut is_residue = vec![false; body.len()];
+    found.iter().for_each(|&i| is_residue[i] = true);
+    let kept: Vec<usize> = (0..body.len()).filter(|&i| !is_residue[i]).collect();
+    let mut out = body.select(&kept);
+    let surface = fill::to_body_fill(dst, &body.select(&found), fill_colour);
+    out.extend(&match_layout(surface, body.sh_degree, body.feature_dim))?;
+    Ok((out, found.len()))
+}
+
+/// What [`residue::find_residue`] needs of one layer, computed on `dst`.
+#[derive(Default)]
+struct LayerData {
+    anchors: Vec<[f32; 3]>,
+    centres: Vec<[f32; 3]>,
+    colours: Vec<[f32; 3]>,
+    offset_len: Vec<f32>,
+    part: Vec<u8>,
+}
+
+impl LayerData {
+    fn of(dst: &CanonicalBody, g: &AvatarGaussians) -> LayerData {
+        let groups = crate::backbone::vertex_groups(dst.model);
+        LayerData {
+            anchors: g.anchors(dst),
+            centres: g.canonical_means(dst),
+            colours: (0..g.len()).map(|i| g.base_colour(i)).collect(),
+            offset_len: g.offsets.iter().map(|o| Vec3::from(*o).length()).collect(),
+            part: (0..g.len())
+                .map(|i| {
+                    let v = crate::backbone::dominant_vertex(
+                        dst.model,
+                        g.anchor_face[i],
+                        g.anchor_bary[i],
+                    );
+                    groups[v] / 3
+                })
+                .collect(),
+        }
+    }
+
+    fn append(&mut self, mut o: LayerData) {
+        self.anchors.append(&mut o.anchors);
+        self.centres.append(&mut o.centres);
+        self.colours.append(&mut o.colours);
+        self.offset_len.append(&mut o.offset_len);
+        self.part.append(&mut o.part);
+    }
+
+    fn look(&self) -> residue::LayerLook<'_> {
+        residue::LayerLook {
+            anchors: &self.anchors,
+            centres: &self.centres,
+            colours: &self.colours,
+            offset_len: &self.offset_len,
+            part: &self.part,
+        }
+    }
 }
 
 /// `g` with SH degree `deg` (bands added as zero or dropped) and z_i of size `dim` (zeros).
