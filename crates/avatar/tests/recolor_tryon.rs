@@ -290,3 +290,98 @@ fn correlation(a: &[f32], b: &[f32]) -> f32 {
     let cov: f32 = a.iter().zip(b).map(|(x, y)| (x - ma) * (y - mb)).sum();
     cov / (std(a) * std(b) * a.len() as f32)
 }
+
+/// `av` with the body Gaussians on its torso and arms above the spine2 joint moved into its
+/// garment layer and painted blue: a crop top that the labelling merged with the skirt into
+/// one layer. Returns it and the top's size.
+fn with_merged_top(av: &Avatar) -> (Avatar, usize) {
+    use vision::parts::BodyPart::{Arms, Torso};
+    let model = body::builtin::builtin().unwrap();
+    let cb = CanonicalBody::new(model, &av.shape.to_params()).unwrap();
+    let chest = cb.da.kinematics.joints[6][1];
+    let parts = parts_of(&av.body);
+    let anchors = av.body.anchors(&cb);
+    let (top, rest): (Vec<usize>, Vec<usize>) = (0..av.body.len()).partition(|&i| {
+        (parts[i] == Torso as u8 || parts[i] == Arms as u8) && anchors[i][1] > chest
+    });
+    let mut shirt = av.body.select(&top);
+    for i in 0..shirt.len() {
+        shirt.set_base_colour(i, BLUE);
+    }
+    let mut out = av.clone();
+    out.body = av.body.select(&rest);
+    out.garments[0].gaussians.extend(&shirt).unwrap();
+    (out, top.len())
+}
+
+const BLUE: [f32; 3] = [0.1, 0.2, 0.8];
+
+fn blue_count(g: &avatar::AvatarGaussians) -> usize {
+    // The colour goes through the SH DC coefficient and back: equal to float rounding.
+    (0..g.len())
+        .filter(|&i| (0..3).all(|c| (g.base_colour(i)[c] - BLUE[c]).abs() < 1e-4))
+        .count()
+}
+
+#[test]
+fn trousers_replace_the_skirt_half_of_a_merged_layer_and_keep_the_top() {
+    let model = body::builtin::builtin().unwrap();
+    let (alice, _) = avatar_of(11, GarmentKind::Skirt, "skirt");
+    let (bob, _) = avatar_of(12, GarmentKind::Trousers, "trousers");
+    let (merged, n_top) = with_merged_top(&alice);
+    let skirt_n = alice.garments[0].gaussians.len();
+    assert!(n_top >= 500, "the fixture's top has {n_top} Gaussians");
+    let trousers = &bob.garments[0];
+    let (out, rep) = try_on(
+        model,
+        &merged,
+        trousers,
+        &bob.shape,
+        &TryOnOptions::default(),
+    )
+    .unwrap();
+    eprintln!(
+        "top {n_top}, skirt {skirt_n}: split {:?}, removed {}",
+        rep.split, rep.removed_gaussians
+    );
+    assert_eq!(out.garments.len(), 2);
+    let top = &out.garments[0];
+    assert_eq!(top.name, "garment0_upper");
+    assert_eq!(rep.split, vec![(top.name.clone(), top.gaussians.len())]);
+    // All of the top is kept, and at most a few skirt Gaussians (label noise above the waist)
+    // come with it.
+    assert_eq!(blue_count(&top.gaussians), n_top);
+    assert!(
+        top.gaussians.len() - n_top <= skirt_n / 20,
+        "{} kept",
+        top.gaussians.len()
+    );
+    assert_eq!(top.description.category, "top");
+    assert!(!top.description.skirt_like);
+    assert_eq!(out.garments[1].description.category, "trousers");
+    assert_eq!(rep.removed_gaussians + top.gaussians.len(), n_top + skirt_n);
+    // A dress dresses both halves: the whole layer goes. So it does when asked to.
+    let mut dress = trousers.clone();
+    dress.description.category = "dress".into();
+    let (out, rep) = try_on(model, &merged, &dress, &bob.shape, &TryOnOptions::default()).unwrap();
+    assert!(rep.split.is_empty());
+    assert_eq!(out.garments.len(), 1);
+    assert_eq!(rep.removed_gaussians, n_top + skirt_n);
+    let whole = TryOnOptions {
+        split_at_waist: false,
+        ..Default::default()
+    };
+    let (_, rep) = try_on(model, &merged, trousers, &bob.shape, &whole).unwrap();
+    assert_eq!(rep.removed_gaussians, n_top + skirt_n);
+    // The skirt alone: what lies above its waist is label noise, and nothing is kept.
+    let (out, rep) = try_on(
+        model,
+        &alice,
+        trousers,
+        &bob.shape,
+        &TryOnOptions::default(),
+    )
+    .unwrap();
+    assert!(rep.split.is_empty(), "{:?}", rep.split);
+    assert_eq!(out.garments.len(), 1);
+}

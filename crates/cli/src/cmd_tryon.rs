@@ -29,6 +29,10 @@ pub struct TryOnArgs {
     /// where it was, pieces of its hull) as it is.
     #[arg(long)]
     pub keep_residue: bool,
+    /// Remove the target's garment layers whole, even the half of a layer (a top merged with a
+    /// skirt) that the new garment does not dress.
+    #[arg(long)]
+    pub whole_layers: bool,
     /// Output avatar file.
     #[arg(short = 'o', long = "output")]
     pub output: PathBuf,
@@ -97,6 +101,7 @@ pub fn run(a: TryOnArgs) -> Result<()> {
             } else {
                 Some(ResidueOptions::default())
             },
+            split_at_waist: !a.whole_layers,
             ..Default::default()
         },
     )?;
@@ -117,6 +122,11 @@ pub fn run(a: TryOnArgs) -> Result<()> {
         garment.name,
         garment.description.category
     );
+    for (name, n) in &rep.split {
+        eprintln!(
+            "kept {name} ({n} Gaussians): the half of the layer the new garment does not dress"
+        );
+    }
     eprintln!("{} -> {}", a.target.display(), a.output.display());
     Ok(())
 }

@@ -10,6 +10,7 @@
 
 pub mod fill;
 pub mod residue;
+pub mod slot;
 
 use body::BodyModel;
 use glam::{Mat3, Quat, Vec3};
@@ -21,6 +22,7 @@ use crate::gaussians::AvatarGaussians;
 use crate::grid::PointGrid;
 pub use fill::FillColour;
 pub use residue::ResidueOptions;
+pub use slot::Slot;
 
 /// Options of a try-on.
 #[derive(Clone, Debug, PartialEq)]
@@ -34,6 +36,10 @@ pub struct TryOnOptions {
     pub cover_radius: f32,
     /// How the removed garment's residue in the body layer is found (None: left as it is).
     pub residue: Option<ResidueOptions>,
+    /// With `remove` None: a target layer that dresses both halves of the body (the labelling
+    /// merges a top and a skirt into one) loses only the half the new garment dresses
+    /// ([`slot`]); false removes every layer whole.
+    pub split_at_waist: bool,
 }
 
 impl Default for TryOnOptions {
@@ -43,6 +49,7 @@ impl Default for TryOnOptions {
             remove: None,
             cover_radius: 0.03,
             residue: Some(ResidueOptions::default()),
+            split_at_waist: true,
         }
     }
 }
@@ -58,6 +65,8 @@ pub struct TryOnReport {
     pub filled: usize,
     /// Body Gaussians that carried the removed garment's look, turned into body fill too.
     pub residue: usize,
+    /// Target layers split at the waist: (the kept half's layer name, its Gaussians).
+    pub split: Vec<(String, usize)>,
     /// The fill colour used.
     pub fill_colour: [f32; 3],
     /// Gaussians of the inserted garment.
@@ -127,20 +136,16 @@ pub fn try_on(
             crate::continuity::requery_weights(&field, &means, &new_g.quats, &new_g.log_scales)?;
     }
 
-    let (removed, kept): (Vec<&GarmentAsset>, Vec<&GarmentAsset>) =
-        target.garments.iter().partition(|g| match &opts.remove {
-            None => true,
-            Some(names) => names.contains(&g.name),
-        });
     if let Some(names) = &opts.remove {
         for n in names {
-            if !removed.iter().any(|g| &g.name == n) {
+            if !target.garments.iter().any(|g| &g.name == n) {
                 return Err(AvatarError::Invalid(format!(
                     "try-on: the target has no garment layer {n:?}"
                 )));
             }
         }
     }
+    let (removed, kept, split) = choose_removed(&dst, target, garment, opts);
     let skin = fill::skin_colour(&dst, &target.body).unwrap_or(fill::DEFAULT_SKIN);
     let fill_colour = match opts.fill {
         FillColour::Fixed(c) => c,
@@ -180,7 +185,7 @@ pub fn try_on(
         name = format!("garment{k}");
         k += 1;
     }
-    let mut garments: Vec<GarmentAsset> = kept.into_iter().cloned().collect();
+    let mut garments: Vec<GarmentAsset> = kept;
     garments.push(GarmentAsset {
         name,
         gaussians: new_g,
@@ -193,6 +198,7 @@ pub fn try_on(
         removed_gaussians: removed_n,
         filled,
         residue: residue_n,
+        split,
         fill_colour,
         inserted: garment.gaussians.len(),
     };
@@ -209,13 +215,102 @@ pub fn try_on(
     ))
 }
 
+/// A kept half smaller than this share of its layer (or [`MIN_KEPT`]) is label noise, not a
+/// garment: the layer goes whole.
+const MIN_KEPT_SHARE: f32 = 0.1;
+/// Fewest Gaussians of a kept half.
+const MIN_KEPT: usize = 200;
+
+/// The target's garments split into those (or the halves of them) the try-on of `garment`
+/// removes and those it keeps, and the layers kept in part (name, Gaussians).
+fn choose_removed(
+    dst: &CanonicalBody,
+    target: &Avatar,
+    garment: &GarmentAsset,
+    opts: &TryOnOptions,
+) -> (Vec<GarmentAsset>, Vec<GarmentAsset>, Vec<(String, usize)>) {
+    let (mut removed, mut kept, mut split) = (Vec::new(), Vec::new(), Vec::new());
+    let new_slot = slot::slot_of(&garment.description.category);
+    for g in &target.garments {
+        let named = match &opts.remove {
+            None => true,
+            Some(names) => names.contains(&g.name),
+        };
+        if !named {
+            kept.push(g.clone());
+            continue;
+        }
+        let own_slot = slot::slot_of(&g.description.category);
+        if opts.remove.is_some()
+            || !opts.split_at_waist
+            || new_slot == Slot::Whole
+            || own_slot == Slot::Whole
+        {
+            removed.push(g.clone());
+            continue;
+        }
+        let (upper, lower, _) = slot::split_at_waist(dst, &g.gaussians);
+        let (gone, stay, stay_slot) = match new_slot {
+            Slot::Lower => (lower, upper, Slot::Upper),
+            _ => (upper, lower, Slot::Lower),
+        };
+        let big = stay.len() >= MIN_KEPT
+            && stay.len() as f32 >= MIN_KEPT_SHARE * g.gaussians.len() as f32;
+        if !big || gone.is_empty() {
+            if big {
+                kept.push(g.clone());
+            } else {
+                removed.push(g.clone());
+            }
+            continue;
+        }
+        let half = |idx: &[usize], slot: Slot, name: String| GarmentAsset {
+            name,
+            gaussians: g.gaussians.select(idx),
+            description: if slot == own_slot {
+                g.description.clone()
+            } else {
+                half_description(&g.description, slot)
+            },
+            dynamics: g.dynamics.clone(),
+            continuity: g.continuity.clone(),
+        };
+        let suffix = if stay_slot == Slot::Upper {
+            "upper"
+        } else {
+            "lower"
+        };
+        let stay_name = format!("{}_{suffix}", g.name);
+        split.push((stay_name.clone(), stay.len()));
+        removed.push(half(&gone, new_slot, g.name.clone()));
+        kept.push(half(&stay, stay_slot, stay_name));
+    }
+    (removed, kept, split)
+}
+
+/// The description of the half of a layer described by `d` that dresses `slot` (the other
+/// half of what `d` describes): a generic top or lower garment in `d`'s colours.
+fn half_description(
+    d: &vision::describe::GarmentDescription,
+    slot: Slot,
+) -> vision::describe::GarmentDescription {
+    let category = if slot == Slot::Upper { "top" } else { "other" };
+    vision::describe::GarmentDescription {
+        category: category.into(),
+        skirt_like: false,
+        length: None,
+        source: format!("{} (split at the waist by try-on)", d.source),
+        ..d.clone()
+    }
+}
+
 /// `body` with the residue of the `removed` garments ([`residue`]) made body surface coloured
 /// `fill_colour` (moved to the end of the layer), and how many Gaussians that was. `skin` is the
 /// target's skin, against which garment-like colours are told.
 fn without_residue(
     dst: &CanonicalBody,
     body: &AvatarGaussians,
-    removed: &[&GarmentAsset],
+    removed: &[GarmentAsset],
     skin: [f32; 3],
     fill_colour: [f32; 3],
     opts: &ResidueOptions,
