@@ -96,3 +96,46 @@ fn large_images_work_at_the_reduced_resolution() {
     assert!(mean >= 0.95, "mean garment IoU {mean:.3}");
     assert_eq!(right, picked.len());
 }
+
+/// `seg` with the part map's feet below the ankle row labelled lower garment (light shoes that
+/// the colour model takes for the skirt's or the trousers' fabric).
+fn shoes_as_lower(
+    seg: &vision::segment::Segmentation,
+    parts: &vision::parts::PartMap,
+) -> vision::segment::Segmentation {
+    let mut out = seg.clone();
+    let w = out.width;
+    for (i, l) in out.labels.iter_mut().enumerate() {
+        if parts.labels[i] == vision::parts::BodyPart::Feet
+            && *l != SegLabel::Background
+            && (i / w) as f32 > parts.ankle_y
+        {
+            *l = SegLabel::Lower;
+        }
+    }
+    out
+}
+
+#[test]
+fn shoes_segmented_as_the_lower_garment_do_not_change_its_category() {
+    let desc = HeuristicDescriber::default();
+    let specs = standard_set(200, 320).expect("specs");
+    let mut tested = 0;
+    for spec in specs
+        .iter()
+        .filter(|s| matches!(s.lower, LowerKind::Skirt | LowerKind::Trousers))
+    {
+        let s = render_subject(spec).expect("render");
+        let plain = desc.describe(&s.rgb, &s.truth, &s.parts).expect("describe");
+        let shod = desc
+            .describe(&s.rgb, &shoes_as_lower(&s.truth, &s.parts), &s.parts)
+            .expect("describe");
+        assert_eq!(
+            (shod.category.as_str(), shod.skirt_like),
+            (plain.category.as_str(), plain.skirt_like),
+            "{spec:?}"
+        );
+        tested += 1;
+    }
+    assert!(tested >= 2);
+}

@@ -25,6 +25,12 @@ pub struct HeuristicDescriber {
     pub legs_apart: f32,
     /// Not skirt-like when this fraction of the rows towards the hem split into one run per leg.
     pub hem_split: f32,
+    /// Skirt-like whatever the hem looks like when the gap rows bridge and this fraction of
+    /// the lower garment below the crotch lies off the fitted legs: flared fabric, not trouser
+    /// legs (on the vision tests' synthetic subjects trousers and shorts reach at most 0.46,
+    /// skirts and dresses at least 0.57). A light shoe or the hem's own colour breaking the
+    /// segmentation near the ground splits a skirt's hem into runs per leg.
+    pub hangs_off: f32,
     /// One colour model: neither region's pixels are worse explained (mean log-likelihood,
     /// nats) by the other region's mixture than by their own by more than this.
     pub one_model_nats: f32,
@@ -44,6 +50,7 @@ impl Default for HeuristicDescriber {
             dress_delta_e: 14.0,
             legs_apart: 0.25,
             hem_split: 0.4,
+            hangs_off: 0.6,
             one_model_nats: 2.0,
             shorts_delta_e: 15.0,
             working_long_side: WORKING_LONG_SIDE,
@@ -126,9 +133,11 @@ impl HeuristicDescriber {
         // Rows with the legs visibly apart that (nearly) all bridge are a long skirt or dress,
         // which reaches the ankles too.
         let fully_bridged = informative >= 3 && bridged * 10 >= informative * 9;
+        let flared = informative >= 3 && off_body_fraction >= self.hangs_off;
         let skirt_like = gap_filled
-            && hem_split_fraction.is_none_or(|f| f < self.hem_split)
-            && (!both_ankles || fully_bridged);
+            && (flared
+                || (hem_split_fraction.is_none_or(|f| f < self.hem_split)
+                    && (!both_ankles || fully_bridged)));
         BridgeEvidence {
             informative_rows: informative,
             bridged_rows: bridged,
@@ -473,6 +482,7 @@ impl HeuristicDescriber {
         seg: &Segmentation,
         parts: &PartMap,
     ) -> Result<GarmentDescription, VisionError> {
+        let seg = &without_feet(seg, parts);
         let lower = seg.count(SegLabel::Lower);
         let upper = seg.count(SegLabel::Upper);
         if lower == 0 && upper == 0 {
@@ -569,6 +579,23 @@ pub fn hem_position(seg: &Segmentation, parts: &PartMap) -> Option<f32> {
     } else {
         1.0 + (hem - knee) / shin
     })
+}
+
+/// `seg` with the lower-garment pixels on the part map's feet below the ankle joints taken for
+/// shoes (`Other`). A garment does not dress the feet, and a light shoe under a skirt whose
+/// colours it shares would otherwise reach the ground on each leg apart, the mark of trousers.
+pub fn without_feet(seg: &Segmentation, parts: &PartMap) -> Segmentation {
+    let mut out = seg.clone();
+    let w = seg.width.max(1);
+    for (i, l) in out.labels.iter_mut().enumerate() {
+        if *l == SegLabel::Lower
+            && parts.labels[i] == BodyPart::Feet
+            && leg_position(parts, (i / w) as f32 + 0.5) > 2.0
+        {
+            *l = SegLabel::Other;
+        }
+    }
+    out
 }
 
 /// Position of image row `y` along the legs (0 at the hip joints, 1 at the knees, 2 at the
