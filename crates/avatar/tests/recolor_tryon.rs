@@ -170,14 +170,7 @@ fn try_on_moves_a_skirt_onto_a_trousers_avatar() {
 
 /// The body part (`vision::parts::BodyPart` as u8) of each of `layer`'s anchors.
 fn parts_of(layer: &avatar::AvatarGaussians) -> Vec<u8> {
-    let model = body::builtin::builtin().unwrap();
-    let groups = avatar::backbone::vertex_groups(model);
-    (0..layer.len())
-        .map(|i| {
-            let f = (layer.anchor_face[i], layer.anchor_bary[i]);
-            groups[avatar::backbone::dominant_vertex(model, f.0, f.1)] / 3
-        })
-        .collect()
+    avatar::backbone::gaussian_parts(layer, body::builtin::builtin().unwrap())
 }
 
 /// Counts of `layer`'s Gaussians on the legs: (whose colour is nearest one of `spec`'s garment

@@ -78,6 +78,15 @@ pub fn gaussian_groups(g: &AvatarGaussians, model: &body::BodyModel, vgroups: &[
         .collect()
 }
 
+/// The body part (`vision::parts::BodyPart` as u8) of each Gaussian's anchor: that of its
+/// anchor face's vertex with the largest barycentric.
+pub fn gaussian_parts(g: &AvatarGaussians, model: &body::BodyModel) -> Vec<u8> {
+    let parts = vision::parts::vertex_parts(model);
+    (0..g.len())
+        .map(|i| parts[dominant_vertex(model, g.anchor_face[i], g.anchor_bary[i])] as u8)
+        .collect()
+}
+
 /// The vertex of `face` with the largest barycentric weight.
 pub fn dominant_vertex(model: &body::BodyModel, face: u32, b: [f32; 3]) -> usize {
     let k = if b[0] >= b[1] && b[0] >= b[2] {

@@ -345,22 +345,12 @@ struct LayerData {
 
 impl LayerData {
     fn of(dst: &CanonicalBody, g: &AvatarGaussians) -> LayerData {
-        let groups = crate::backbone::vertex_groups(dst.model);
         LayerData {
             anchors: g.anchors(dst),
             centres: g.canonical_means(dst),
             colours: (0..g.len()).map(|i| g.base_colour(i)).collect(),
             offset_len: g.offsets.iter().map(|o| Vec3::from(*o).length()).collect(),
-            part: (0..g.len())
-                .map(|i| {
-                    let v = crate::backbone::dominant_vertex(
-                        dst.model,
-                        g.anchor_face[i],
-                        g.anchor_bary[i],
-                    );
-                    groups[v] / 3
-                })
-                .collect(),
+            part: crate::backbone::gaussian_parts(g, dst.model),
         }
     }
 

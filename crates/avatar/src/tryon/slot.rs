@@ -51,11 +51,10 @@ pub fn waist_height(body: &CanonicalBody, g: &AvatarGaussians) -> f32 {
         return fallback;
     }
     let nb = ((hi - lo) / BIN) as usize;
-    let groups = crate::backbone::vertex_groups(body.model);
+    let parts = crate::backbone::gaussian_parts(g, body.model);
     let mut count = vec![0usize; nb];
-    for (i, a) in g.anchors(body).iter().enumerate() {
-        let v = crate::backbone::dominant_vertex(body.model, g.anchor_face[i], g.anchor_bary[i]);
-        if groups[v] / 3 != BodyPart::Torso as u8 || a[1] < lo || a[1] >= hi {
+    for (a, &p) in g.anchors(body).iter().zip(&parts) {
+        if p != BodyPart::Torso as u8 || a[1] < lo || a[1] >= hi {
             continue;
         }
         count[(((a[1] - lo) / BIN) as usize).min(nb - 1)] += 1;
