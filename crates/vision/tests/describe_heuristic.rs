@@ -1,6 +1,7 @@
 //! The heuristic describer on synthetic subjects: the skirt-like decision, category, length,
 //! colour and texture, on the segmenter's output (not the truth).
 
+use vision::describe::heuristic::without_feet;
 use vision::describe::{GarmentDescriber, HeuristicDescriber};
 use vision::segment::synthetic::{render_subject, standard_set, LowerKind, Pattern};
 use vision::segment::{ColorModelSegmenter, GarmentSegmenter};
@@ -20,7 +21,7 @@ fn skirt_like_decision_on_synthetic_subjects() {
         let dt = desc
             .describe(&s.rgb, &s.truth, &s.parts)
             .expect("describe truth");
-        let ev = desc.bridge_evidence(&out, &s.parts);
+        let ev = desc.bridge_evidence(&without_feet(&out, &s.parts), &s.parts);
         println!(
             "{n:2} {:?} {:?}: {} skirt_like={} len={:?} colour={} {:?} texture={} (rows {}/{}, off {:.2}) truth-seg: {} {}",
             spec.lower, spec.pattern, d.category, d.skirt_like, d.length, d.colour, d.colour_rgb,

@@ -10,6 +10,7 @@
 
 use std::collections::BTreeMap;
 
+use vision::describe::heuristic::without_feet;
 use vision::describe::{GarmentDescriber, HeuristicDescriber};
 use vision::parts::part_map;
 use vision::segment::{mask_iou, ColorModelSegmenter, GarmentSegmenter, SegLabel};
@@ -71,7 +72,7 @@ fn garment_mask_and_skirt_like_on_synth_subjects() {
                 let iou = mask_iou(&out.garment_mask(), &truth_mask);
                 let (upper, lower) = (out.count(SegLabel::Upper), out.count(SegLabel::Lower));
                 let d = desc.describe(&rgb, &out, &parts);
-                let ev = desc.bridge_evidence(&out, &parts);
+                let ev = desc.bridge_evidence(&without_feet(&out, &parts), &parts);
                 let (category, skirt_like) = match &d {
                     Ok(d) => (d.category.clone(), Some(d.skirt_like)),
                     Err(e) => (format!("error: {e}"), None),

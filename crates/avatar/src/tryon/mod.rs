@@ -256,12 +256,14 @@ fn choose_removed(
         };
         let big = stay.len() >= MIN_KEPT
             && stay.len() as f32 >= MIN_KEPT_SHARE * g.gaussians.len() as f32;
-        if !big || gone.is_empty() {
-            if big {
-                kept.push(g.clone());
-            } else {
-                removed.push(g.clone());
-            }
+        if !big {
+            // What lies in the other half is label noise: the layer goes whole.
+            removed.push(g.clone());
+            continue;
+        }
+        if gone.is_empty() {
+            // All of it dresses the other half (a top under new trousers): kept whole.
+            kept.push(g.clone());
             continue;
         }
         let half = |idx: &[usize], slot: Slot, name: String| GarmentAsset {

@@ -44,6 +44,15 @@ const GAP: f32 = 0.25;
 
 /// The canonical height of the waist of layer `g` on `body` (see the module doc).
 pub fn waist_height(body: &CanonicalBody, g: &AvatarGaussians) -> f32 {
+    waist_of(
+        body,
+        &g.anchors(body),
+        &crate::backbone::gaussian_parts(g, body.model),
+    )
+}
+
+/// [`waist_height`] from the layer's canonical anchors and their body parts.
+fn waist_of(body: &CanonicalBody, anchors: &[[f32; 3]], parts: &[u8]) -> f32 {
     let joints = &body.da.kinematics.joints;
     let (lo, hi) = (joints[PELVIS][1], joints[SPINE3][1]);
     let fallback = joints[SPINE1][1];
@@ -51,9 +60,8 @@ pub fn waist_height(body: &CanonicalBody, g: &AvatarGaussians) -> f32 {
         return fallback;
     }
     let nb = ((hi - lo) / BIN) as usize;
-    let parts = crate::backbone::gaussian_parts(g, body.model);
     let mut count = vec![0usize; nb];
-    for (a, &p) in g.anchors(body).iter().zip(&parts) {
+    for (a, &p) in anchors.iter().zip(parts) {
         if p != BodyPart::Torso as u8 || a[1] < lo || a[1] >= hi {
             continue;
         }
@@ -81,18 +89,14 @@ pub fn waist_height(body: &CanonicalBody, g: &AvatarGaussians) -> f32 {
 /// Indices of `g`'s Gaussians whose anchors lie above and at or below the waist
 /// ([`waist_height`]), and that height.
 pub fn split_at_waist(body: &CanonicalBody, g: &AvatarGaussians) -> (Vec<usize>, Vec<usize>, f32) {
-    let y = waist_height(body, g);
-    let (upper, lower) = g
-        .anchors(body)
-        .iter()
-        .enumerate()
-        .map(|(i, a)| (i, a[1]))
-        .partition::<Vec<_>, _>(|&(_, ay)| ay > y);
-    (
-        upper.into_iter().map(|e| e.0).collect(),
-        lower.into_iter().map(|e| e.0).collect(),
-        y,
-    )
+    let anchors = g.anchors(body);
+    let y = waist_of(
+        body,
+        &anchors,
+        &crate::backbone::gaussian_parts(g, body.model),
+    );
+    let (upper, lower) = (0..g.len()).partition(|&i| anchors[i][1] > y);
+    (upper, lower, y)
 }
 
 #[cfg(test)]

@@ -75,7 +75,8 @@ pub struct BridgeEvidence {
 }
 
 impl HeuristicDescriber {
-    /// The skirt-like rule alone.
+    /// The skirt-like rule alone, on `seg` as given: [`GarmentDescriber::describe`] measures
+    /// the segmentation after [`without_feet`], so pass that to see what it decided on.
     pub fn bridge_evidence(&self, seg: &Segmentation, parts: &PartMap) -> BridgeEvidence {
         let (w, h) = (seg.width, seg.height);
         let hem = lowest_row(seg, SegLabel::Lower).unwrap_or(0);
