@@ -5,15 +5,13 @@ use body::builtin::convert::convert_makehuman_with_report;
 use body::builtin::{builtin, file};
 use std::path::PathBuf;
 
-fn assets() -> Option<PathBuf> {
-    let p = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../../shared/makehuman");
-    p.join("3dobjs/base.obj").is_file().then_some(p)
+fn assets(test: &str) -> Option<PathBuf> {
+    testkit::shared(test, "makehuman", "3dobjs/base.obj")
 }
 
 #[test]
 fn converter_reproduces_the_shipped_file() {
-    let Some(dir) = assets() else {
-        eprintln!("skipped: ../shared/makehuman not found");
+    let Some(dir) = assets("converter_reproduces_the_shipped_file") else {
         return;
     };
     let (model, report) = convert_makehuman_with_report(&dir).unwrap();

@@ -54,19 +54,12 @@ fn loads_and_validates() {
     assert!(m.shape_dirs.count > 0);
 }
 
+/// The embedded bytes parse to the model `builtin()` serves (its load time is measured by
+/// `forwardrobe bench body`, not here).
 #[test]
-fn load_time_is_small() {
-    let t = std::time::Instant::now();
+fn embedded_bytes_parse_to_the_served_model() {
     let m = from_bytes(EMBEDDED, Path::new("embedded")).unwrap();
-    let ms = t.elapsed().as_secs_f64() * 1e3;
-    println!(
-        "embedded model parsed in {ms:.1} ms ({} bytes)",
-        EMBEDDED.len()
-    );
     assert_eq!(&m, model());
-    if !cfg!(debug_assertions) {
-        assert!(ms < 100.0, "load took {ms} ms");
-    }
 }
 
 #[test]

@@ -37,7 +37,7 @@ pub struct BenchAnimateArgs {
     #[arg(long)]
     pub dynamics: bool,
     /// Dynamic-module checkpoint for `--dynamics` (default: the shipped one).
-    #[arg(long)]
+    #[arg(long, requires = "dynamics")]
     pub model: Option<PathBuf>,
 }
 
@@ -56,18 +56,22 @@ pub fn run(a: BenchAnimateArgs) -> Result<()> {
     };
     let mut anim = Animator::new(model, &av, &AnimatorOptions::full())?;
     let m = body::motion::resolve_motion(&a.motion, 30.0)?;
-    let driver = if a.dynamics {
-        Some(crate::cmd_animate::GarmentDriver::with_model(
+    let module = match (&a.model, a.dynamics) {
+        (Some(p), true) => Some(dynamics::Dynamics::load(p)?),
+        (None, true) => Some(dynamics::Dynamics::shipped()?),
+        (_, false) => None,
+    };
+    let driver = match (&module, av.garments.first()) {
+        (Some(d), Some(g)) => Some(dynamics::GarmentDriver::attach(
+            d,
             &mut anim,
-            &av,
-            a.model.as_deref(),
-        )?)
-    } else {
-        None
+            &g.description,
+        )?),
+        _ => None,
     };
     let setup_ms = t.elapsed().as_secs_f64() * 1e3;
     let mut cloud = anim.frame(&m.frame(0), None)?;
-    let (centre, height) = crate::cmd_animate::framing(&cloud);
+    let (centre, height) = pipeline::animate::framing(&cloud);
     let path = CameraPath::front(centre, height, [a.size, a.size])?;
     let cam = path.camera(0, 1)?;
     let opts = RenderOptions::default();

@@ -88,7 +88,7 @@ pub fn run(a: BenchRenderArgs) -> Result<()> {
     let opts = RenderOptions::default();
     let warm = render(&cloud, &cam, &opts)?;
     if let Some(p) = &a.png {
-        crate::cmd_render::save_png(p, &warm.rgb)?;
+        pipeline::images::save_png(p, &warm.rgb)?;
     }
     if let Some(d) = &a.dump {
         std::fs::create_dir_all(d)?;

@@ -170,8 +170,11 @@ fn export_obj(model: &str, motion: &str, frame: usize, output: &Path) -> Result<
             mo.num_frames()
         );
     }
-    let pose: Pose = mo.frame(frame);
-    let posed = m.forward(&motion_shape(&m, &mo), &pose)?;
+    let shape = motion_shape(&m, &mo);
+    let shaped = m.shape(&shape)?;
+    // The file's world turn, made rigid about this body's own pelvis.
+    let pose: Pose = mo.for_body(shaped.joints[0]).frame(frame);
+    let posed = m.pose_shaped(&shaped, &pose)?;
     let obj = to_obj(&posed.vertices, &m.faces, &m.id);
     body::atomic::write_atomic(output, obj.as_bytes())?;
     println!(

@@ -6,11 +6,9 @@
 use std::path::PathBuf;
 use std::time::Instant;
 
-use anyhow::{bail, Context, Result};
-use avatar::eval::continuity::{evaluate, Case, ContinuityEvalOptions, TruthFrame, Variant};
-use body::ShapeParams;
-use synth::{GarmentKind, MakeOptions};
-use vision::describe::GarmentDescription;
+use anyhow::{Context, Result};
+use avatar::eval::continuity::Variant;
+use pipeline::continuity::{run_continuity, shown_in_strips, table_json, ContinuitySettings};
 
 /// `eval --data DIR --model CKPT [--ablation]` (the paper's tables), or `eval continuity`.
 #[derive(clap::Args)]
@@ -60,76 +58,6 @@ pub struct ContinuityArgs {
     pub debug_dir: Option<PathBuf>,
 }
 
-fn description(kind: GarmentKind, spec: &synth::SubjectSpec) -> GarmentDescription {
-    let d = spec.description();
-    let cat = match kind {
-        GarmentKind::Dress => "dress",
-        _ => "skirt",
-    };
-    GarmentDescription {
-        category: cat.into(),
-        skirt_like: true,
-        colour: d.colour.clone(),
-        colour_rgb: d
-            .colour_rgb
-            .map(|v| (v.clamp(0.0, 1.0) * 255.0).round() as u8),
-        texture: "solid".into(),
-        material: d.material.clone(),
-        length: Some(d.length.clone()),
-        source: "synthetic truth".into(),
-    }
-}
-
-/// Builds case `i`.
-fn make_case(i: usize, a: &ContinuityArgs, motions: &[String]) -> Result<Case> {
-    let kinds = [GarmentKind::Skirt, GarmentKind::Dress];
-    let kind = kinds[i % 2];
-    let motion = &motions[(i / 2) % motions.len()];
-    let seed = a.seed + i as u64;
-    let (s, frames) = synth::make_subject(
-        seed,
-        Some(kind),
-        Some(motion),
-        &MakeOptions {
-            frames: a.frames,
-            size: a.size,
-            ramp: 6,
-            ..Default::default()
-        },
-    )
-    .with_context(|| format!("synthetic subject {seed} ({kind:?}, {motion})"))?;
-    let f0 = frames
-        .iter()
-        .find(|f| f.view == 0 && f.frame == 0)
-        .context("no frames")?;
-    let photo = image::RgbImage::from_raw(a.size, a.size, f0.rgb.clone()).context("photo")?;
-    let truth = (0..s.cameras.len())
-        .map(|v| {
-            frames
-                .iter()
-                .filter(|f| f.view == v)
-                .map(|f| TruthFrame {
-                    rgb: f.rgb.iter().map(|&x| x as f32 / 255.0).collect(),
-                    garment: f.garment.iter().map(|&x| x > 127).collect(),
-                })
-                .collect()
-        })
-        .collect();
-    Ok(Case {
-        label: format!("{kind:?}/{motion}/seed {seed}").to_lowercase(),
-        motion: motion.clone(),
-        photo,
-        person_mask: f0.person.iter().map(|&v| v as f32 / 255.0).collect(),
-        garment_mask: f0.garment.iter().map(|&v| v as f32 / 255.0).collect(),
-        shape: ShapeParams::Macro(s.spec.macro_sliders()),
-        poses: s.poses.clone(),
-        cameras: s.cameras.clone(),
-        truth,
-        background: synth::subject::BACKGROUND,
-        description: description(kind, &s.spec),
-    })
-}
-
 /// Runs `eval`.
 pub fn run(a: EvalArgs) -> Result<()> {
     match a.command {
@@ -139,56 +67,35 @@ pub fn run(a: EvalArgs) -> Result<()> {
 }
 
 fn continuity(a: ContinuityArgs) -> Result<()> {
-    if a.subjects == 0 || a.frames < 2 || a.size < 32 || a.gaussians == 0 {
-        bail!("need --subjects >= 1, --frames >= 2, --size >= 32 and --gaussians >= 1");
-    }
-    let motions: Vec<String> = a
-        .motions
-        .split(',')
-        .map(|m| m.trim().to_string())
-        .filter(|m| !m.is_empty())
-        .collect();
-    if motions.is_empty() {
-        bail!("--motions: no motion named");
-    }
-    for m in &motions {
-        body::motion::resolve_motion(m, 30.0).with_context(|| format!("--motions: {m:?}"))?;
-    }
-    let t0 = Instant::now();
-    let model = body::builtin::builtin()?;
-    eprintln!(
-        "[{:6.1} s] generating {} synthetic subjects",
-        0.0, a.subjects
-    );
-    let cases: Vec<Case> = {
-        use rayon::prelude::*;
-        (0..a.subjects)
-            .into_par_iter()
-            .map(|i| make_case(i, &a, &motions))
-            .collect::<Result<_>>()?
-    };
-    let opts = ContinuityEvalOptions {
+    let settings = ContinuitySettings {
+        subjects: a.subjects,
+        frames: a.frames,
+        size: a.size,
         gaussians: a.gaussians,
-        ..Default::default()
+        seed: a.seed,
+        motions: a
+            .motions
+            .split(',')
+            .map(|m| m.trim().to_string())
+            .filter(|m| !m.is_empty())
+            .collect(),
     };
+    settings.validate()?;
     if let Some(d) = &a.debug_dir {
         std::fs::create_dir_all(d).with_context(|| format!("cannot create {}", d.display()))?;
     }
+    let t0 = Instant::now();
+    let models = pipeline::Models::load()?;
     let size = a.size as usize;
     // Strips of (truth | baseline | full) for a few frames, per case.
-    let mut strips: Vec<Vec<(usize, Variant, Vec<f32>)>> = vec![Vec::new(); cases.len()];
+    let mut strips: Vec<Vec<(usize, Variant, Vec<f32>)>> = vec![Vec::new(); a.subjects];
     let pick = |k: usize| k.is_multiple_of(6);
-    let table = evaluate(
-        model,
-        &cases,
-        &opts,
+    let (cases, table) = run_continuity(
+        &models,
+        &settings,
         &|s| eprintln!("[{:6.1} s] {s}", t0.elapsed().as_secs_f64()),
         &mut |ci, v, vi, k, rgb, _| {
-            if vi == 1
-                && a.debug_dir.is_some()
-                && pick(k)
-                && matches!(v, Variant::Baseline | Variant::Full)
-            {
+            if vi == 1 && a.debug_dir.is_some() && pick(k) && shown_in_strips(v) {
                 strips[ci].push((k, v, rgb.to_vec()));
             }
         },
@@ -231,21 +138,7 @@ fn continuity(a: ContinuityArgs) -> Result<()> {
         );
     }
     if a.json {
-        let mut out = serde_json::Map::new();
-        for (m, rows) in &table {
-            let mut o = serde_json::Map::new();
-            for (v, r) in rows {
-                o.insert(v.name().into(), serde_json::to_value(r)?);
-            }
-            out.insert(m.clone(), serde_json::Value::Object(o));
-        }
-        // Top-level variant keys: the rows over all subjects and motions.
-        if let Some((_, rows)) = table.iter().find(|(m, _)| m == "all") {
-            for (v, r) in rows {
-                out.insert(v.name().into(), serde_json::to_value(r)?);
-            }
-        }
-        println!("{}", serde_json::to_string_pretty(&out)?);
+        println!("{}", serde_json::to_string_pretty(&table_json(&table))?);
     } else {
         for (m, rows) in &table {
             let base = rows[0].1.split_fraction;

@@ -93,6 +93,15 @@ pub fn print_table(title: &str, table: &EvalTable) {
     }
 }
 
+/// The dynamic module at `path`, or the shipped one.
+fn load_dynamics(path: Option<&std::path::Path>) -> Result<dynamics::Dynamics> {
+    Ok(match path {
+        Some(p) => dynamics::Dynamics::load(p)?,
+        None => dynamics::Dynamics::shipped()
+            .context("loading the shipped dynamic-module checkpoint")?,
+    })
+}
+
 /// Runs the tables.
 pub fn run(a: TablesArgs) -> Result<()> {
     let Some(data) = &a.data else {
@@ -109,7 +118,7 @@ pub fn run(a: TablesArgs) -> Result<()> {
             if !a.ablation {
                 bail!("--no-shading-model is only used by --ablation (Table 3)");
             }
-            let d = crate::cmd_animate::load_dynamics(Some(p))?;
+            let d = load_dynamics(Some(p))?;
             if d.config().g_min < 1.0 {
                 bail!(
                     "{}: this module was trained with the shading branch (g_min {}); the \
@@ -127,7 +136,7 @@ pub fn run(a: TablesArgs) -> Result<()> {
         None => None,
     };
     let set = TrainSet::open(data)?;
-    let dynamics = crate::cmd_animate::load_dynamics(a.model.as_deref())?;
+    let dynamics = load_dynamics(a.model.as_deref())?;
     let lpips = match &a.lpips {
         Some(p) => Some(Lpips::load(p)?),
         None => None,

@@ -67,6 +67,7 @@ fn info(a: InfoArgs) -> Result<()> {
             "looping": m.looping,
             "betas": betas,
             "gender": m.gender,
+            "world_turn": m.world_turn,
         });
         println!("{}", serde_json::to_string_pretty(&v)?);
     } else {
@@ -82,6 +83,15 @@ fn info(a: InfoArgs) -> Result<()> {
         }
         if let Some(g) = &m.gender {
             println!("gender:   {g}");
+        }
+        if let Some(r) = m.world_turn {
+            let deg = r.iter().map(|x| x * x).sum::<f32>().sqrt().to_degrees();
+            println!(
+                "turn:     {deg:.0} degrees about ({:.0}, {:.0}, {:.0}) into y-up, rigid about the origin",
+                r[0] / deg.to_radians(),
+                r[1] / deg.to_radians(),
+                r[2] / deg.to_radians()
+            );
         }
     }
     Ok(())

@@ -4,8 +4,7 @@
 use std::path::PathBuf;
 
 use anyhow::{bail, Context, Result};
-use avatar::recolor::{parse_hex_colour, recolor_avatar, Recolor};
-use avatar::Avatar;
+use avatar::recolor::{parse_hex_colour, Recolor};
 
 /// Arguments of `recolor`.
 #[derive(clap::Args)]
@@ -38,12 +37,9 @@ pub fn run(a: RecolorArgs) -> Result<()> {
         }
         _ => bail!("give --color '#rrggbb' or --hue-shift DEGREES"),
     };
-    let model = body::builtin::builtin()?;
-    let mut av = Avatar::load(&a.avatar, model)?;
-    let reports = recolor_avatar(&mut av, a.layer.as_deref(), how)
-        .with_context(|| format!("{}", a.avatar.display()))?;
-    av.save(&a.output, model)
-        .with_context(|| format!("writing {}", a.output.display()))?;
+    let models = pipeline::Models::load()?;
+    let reports =
+        pipeline::edit::recolor_file(&models, &a.avatar, how, a.layer.as_deref(), &a.output)?;
     for r in &reports {
         let hex = |c: [f32; 3]| {
             let u = c.map(|v| (v * 255.0).round() as u8);

@@ -1,24 +1,17 @@
 //! `forwardrobe reconstruct photo.jpg -o alice.fwr`: photo -> person parse -> body fit ->
 //! garment segmentation and description -> projective static avatar -> garment labelling ->
 //! avatar file (body layer + garment asset + theta_0/camera), with progress, timings per stage
-//! and debug pictures. The avatar file is written atomically; on any error nothing is written.
+//! and debug pictures ([`pipeline::photo::reconstruct_photo`]). The avatar file is written
+//! atomically; on any error nothing is written.
 
-use anyhow::{bail, Context, Result};
-use avatar::backbone::import::ImportBackbone;
-use avatar::backbone::projective::{ProjectiveBackbone, ProjectiveOptions};
-use avatar::backbone::refine::RefineOptions;
-use avatar::label::logistic::LogisticClassifier;
-use avatar::label::rule::RuleClassifier;
-use avatar::label::GarmentClassifier;
-use avatar::pipeline::{reconstruct, reconstruct_imported, PhotoInput};
-use avatar::SampleOptions;
-use body::ShapeParams;
-use std::path::{Path, PathBuf};
+use anyhow::{Context, Result};
+use pipeline::photo::{
+    reconstruct_photo, ImportOptions, Labeller, PhotoOptions, ReconstructOptions,
+};
+use pipeline::Models;
+use std::path::PathBuf;
 use std::time::Instant;
-use vision::describe::{FixedDescriber, GarmentDescriber, HeuristicDescriber};
-use vision::fit::{fit_body, FitObservations, FitOptions};
-use vision::landmarks::{parse_file, ParseOptions};
-use vision::segment::{ColorModelSegmenter, GarmentSegmenter};
+use vision::analyse::AnalyseOptions;
 
 /// Arguments of `reconstruct`.
 #[derive(clap::Args)]
@@ -34,10 +27,10 @@ pub struct ReconstructArgs {
     /// Write debug pictures here.
     #[arg(long)]
     pub debug_dir: Option<PathBuf>,
-    /// Number of Gaussians.
+    /// Number of Gaussians (projective backbone; not with --import-ply).
     #[arg(long, default_value_t = 40_000)]
     pub gaussians: usize,
-    /// Random seed of the sampling.
+    /// Random seed of the sampling (projective backbone; not with --import-ply).
     #[arg(long, default_value_t = 0x5eed)]
     pub seed: u64,
     /// Trained labelling weights (JSON from the logistic classifier); default: the shipped ones.
@@ -64,182 +57,94 @@ pub struct ReconstructArgs {
     pub allow_multiple: bool,
 }
 
-fn describer(g: &Option<String>) -> Result<Box<dyn GarmentDescriber>> {
-    let Some(g) = g else {
-        return Ok(Box::new(HeuristicDescriber::default()));
-    };
-    let p = Path::new(g);
-    Ok(Box::new(if g.ends_with(".json") || p.is_file() {
-        FixedDescriber::from_json_file(p)?
-    } else {
-        FixedDescriber::from_category(g).with_context(|| format!("--garment {g}"))?
-    }))
-}
-
-fn step(t0: Instant, what: &str) {
-    eprintln!("[{:6.2} s] {what}", t0.elapsed().as_secs_f64());
+impl ReconstructArgs {
+    /// The library options these arguments ask for.
+    pub fn options(&self) -> ReconstructOptions {
+        ReconstructOptions {
+            photo: PhotoOptions {
+                analyse: AnalyseOptions {
+                    fov_deg: self.fov,
+                    allow_multiple: self.allow_multiple,
+                },
+                describer: crate::cmd_parse::describer_choice(self.garment.as_deref(), None, None),
+            },
+            gaussians: self.gaussians,
+            seed: self.seed,
+            refine: self.refine,
+            labeller: match (&self.label_weights, self.rule_labels) {
+                (Some(p), _) => Labeller::Weights(p.clone()),
+                (None, true) => Labeller::Rules,
+                (None, false) => Labeller::Shipped,
+            },
+            import: self.import_ply.as_ref().map(|p| ImportOptions {
+                ply: p.clone(),
+                pose: self.import_pose.clone(),
+            }),
+        }
+    }
 }
 
 /// Runs `reconstruct`.
 pub fn run(a: ReconstructArgs) -> Result<()> {
-    if !a.photo.is_file() {
-        bail!("{}: no such file", a.photo.display());
-    }
-    if a.gaussians == 0 {
-        bail!("--gaussians must be at least 1");
-    }
-    let describer = describer(&a.garment)?;
-    let classifier: Box<dyn GarmentClassifier> = match &a.label_weights {
-        Some(p) => Box::new(LogisticClassifier::load(p)?),
-        None if a.rule_labels => Box::new(RuleClassifier::default()),
-        None => Box::new(LogisticClassifier::shipped()?),
-    };
-    // The imported PLY (and its pose) are read before any work, so a bad file fails fast.
-    let import_pose = match &a.import_pose {
-        Some(p) => Some(
-            body::motion::lhm::load_lhm_file(p, 30.0)?
-                .poses
-                .into_iter()
-                .next()
-                .with_context(|| format!("{}: no pose", p.display()))?,
-        ),
-        None => None,
-    };
-    let mut import = match &a.import_ply {
-        Some(p) => Some(ImportBackbone::from_ply(
-            p,
-            import_pose.clone().unwrap_or_default(),
-        )?),
-        None => None,
-    };
+    let opts = a.options();
+    opts.validate()?;
     let t0 = Instant::now();
-    let mut stages: Vec<(String, f64)> = Vec::new();
-    let mut lap = Instant::now();
-    let mut mark = |name: &str, stages: &mut Vec<(String, f64)>| {
-        stages.push((name.to_string(), lap.elapsed().as_secs_f64()));
-        lap = Instant::now();
-    };
-    step(t0, "loading the body model and the pose network");
-    let model = body::builtin::builtin()?;
-    vision::landmarks::model::warm_up()?;
-    mark("load models", &mut stages);
-
-    step(t0, "person parsing");
-    let opts = ParseOptions {
-        refuse_multiple: !a.allow_multiple,
-        ..Default::default()
-    };
-    let (photo, parse) = parse_file(&a.photo, &opts)?;
-    mark("person parsing", &mut stages);
-    step(t0, "body fit");
-    let obs = FitObservations::from_parse(&parse);
-    let fit_opts = FitOptions {
-        priors: vision::fit::Priors {
-            fov_deg: a.fov,
-            ..Default::default()
-        },
-        ..Default::default()
-    };
-    let fit = fit_body(model, &obs, Some(&parse.mask), &fit_opts)
-        .with_context(|| format!("{}: body fit", a.photo.display()))?;
-    mark("body fit", &mut stages);
-    step(t0, "garment segmentation and description");
-    let posed = fit.posed_vertices(model)?;
-    let parts = vision::parts::part_map(model, &posed, &fit.camera)?;
-    let segmenter = ColorModelSegmenter::default();
-    let seg = segmenter.segment(&photo, &parse.mask, &parts)?;
-    let desc = describer.describe(&photo, &seg, &parts)?;
-    let gmask: Vec<f32> = seg
-        .labels
-        .iter()
-        .map(|l| l.is_garment() as u8 as f32)
-        .collect();
-    mark("segmentation + description", &mut stages);
-
-    if let (Some(imp), None) = (import.as_mut(), &import_pose) {
-        imp.pose = fit.pose.clone();
-    }
-    let backbone = ProjectiveBackbone {
-        opts: ProjectiveOptions {
-            sample: SampleOptions {
-                count: a.gaussians,
-                seed: a.seed,
-                ..Default::default()
-            },
-            refine: RefineOptions {
-                steps: a.refine,
-                ..Default::default()
-            },
-            ..Default::default()
-        },
-    };
-    let pin = PhotoInput {
-        photo: &photo,
-        person_mask: &parse.mask,
-        garment_mask: &gmask,
-        shape: ShapeParams::Macro(fit.sliders),
-        pose0: &fit.pose,
-        camera: &fit.camera,
-        description: &desc,
-    };
-    let rec = match &import {
-        Some(imp) => reconstruct_imported(
-            model,
-            &pin,
-            imp,
-            &backbone.opts.refine,
-            &segmenter,
-            classifier.as_ref(),
-            &|s| step(t0, s),
-        ),
-        None => reconstruct(
-            model,
-            &pin,
-            &backbone,
-            &segmenter,
-            classifier.as_ref(),
-            &|s| step(t0, s),
-        ),
-    }
-    .with_context(|| format!("{}: reconstruction", a.photo.display()))?;
-    mark("avatar + labelling", &mut stages);
-
-    step(t0, "writing the avatar");
+    let step = |what: &str| eprintln!("[{:6.2} s] {what}", t0.elapsed().as_secs_f64());
+    step("loading the body model and the pose network");
+    let models = Models::load()?;
+    models.warm_up_photo()?;
+    let load_s = t0.elapsed().as_secs_f64();
+    let made = reconstruct_photo(&models, &a.photo, &opts, &step)?;
+    step("writing the avatar");
     if let Some(parent) = a.output.parent().filter(|p| !p.as_os_str().is_empty()) {
         std::fs::create_dir_all(parent)
             .with_context(|| format!("cannot create {}", parent.display()))?;
     }
-    rec.avatar
-        .save(&a.output, model)
+    made.avatar()
+        .save(&a.output, models.body)
         .with_context(|| format!("writing {}", a.output.display()))?;
-    mark("write avatar", &mut stages);
     if let Some(d) = &a.debug_dir {
-        step(t0, "debug pictures");
-        let n = avatar::debug::write_debug(&rec, &photo, &parse.mask, d)?;
+        step("debug pictures");
+        let n = made.write_debug(d)?;
         eprintln!(
             "re-render from the input camera: PSNR {:.2} dB inside the person mask, silhouette IoU {:.3}",
             n.psnr_in_mask, n.silhouette_iou
         );
-        mark("debug pictures", &mut stages);
     }
-    for w in parse.warnings.iter().chain(&fit.warnings) {
+    for w in &made.analysis.warnings {
         eprintln!("warning: {w}");
     }
-    let ng = rec.avatar.garments[0].gaussians.len();
+    let av = made.avatar();
+    let garments: Vec<String> = av
+        .garments
+        .iter()
+        .map(|g| {
+            format!(
+                "{} {} ({})",
+                g.name,
+                g.gaussians.len(),
+                g.description.category
+            )
+        })
+        .collect();
     eprintln!(
-        "{} -> {}: {} Gaussians, body layer {}, garment layer {} ({}, skirt_like {}); {:.2} s in all",
+        "{} -> {}: {} Gaussians, body layer {}, garment layers [{}] (skirt_like {}); {:.2} s in all",
         a.photo.display(),
         a.output.display(),
-        rec.avatar.total(),
-        rec.avatar.body.len(),
-        ng,
-        desc.category,
-        desc.skirt_like,
+        av.total(),
+        av.body.len(),
+        garments.join(", "),
+        made.analysis.description.skirt_like,
         t0.elapsed().as_secs_f64()
     );
     eprintln!("timings:");
-    for (k, v) in stages.iter().chain(rec.timings.iter()) {
-        eprintln!("  {k:<32} {:8.3} s", v);
+    let load = [("load models".to_string(), load_s)];
+    let stages = load
+        .iter()
+        .chain(&made.analysis.timings)
+        .chain(&made.reconstruction.timings);
+    for (k, v) in stages {
+        eprintln!("  {k:<32} {v:8.3} s");
     }
     Ok(())
 }

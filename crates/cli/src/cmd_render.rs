@@ -1,6 +1,6 @@
 //! `forwardrobe render`: renders a 3DGS PLY from a camera JSON to a PNG.
 
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 
 use anyhow::{bail, Context, Result};
 
@@ -39,24 +39,6 @@ pub fn parse_rgb(s: &str) -> Result<[f32; 3]> {
     Ok(c)
 }
 
-/// Encodes an RGB float image as PNG and writes it atomically.
-pub fn save_png(path: &Path, img: &render::Image) -> Result<()> {
-    let bytes = img.to_u8();
-    let color = match img.channels {
-        1 => image::ExtendedColorType::L8,
-        3 => image::ExtendedColorType::Rgb8,
-        4 => image::ExtendedColorType::Rgba8,
-        c => bail!("save_png: unsupported channel count {c}"),
-    };
-    let mut buf = Vec::new();
-    image::codecs::png::PngEncoder::new(&mut buf)
-        .write_image(&bytes, img.width as u32, img.height as u32, color)
-        .with_context(|| format!("encoding {}", path.display()))?;
-    render::write_atomic(path, &buf)?;
-    Ok(())
-}
-
-use image::ImageEncoder;
 
 /// Runs `render`.
 pub fn run(a: RenderArgs) -> Result<()> {
@@ -68,7 +50,7 @@ pub fn run(a: RenderArgs) -> Result<()> {
         ..Default::default()
     };
     let out = render::render(&cloud, &cam, &opts)?;
-    save_png(&a.output, &out.rgb)?;
+    pipeline::images::save_png(&a.output, &out.rgb)?;
     println!(
         "rendered {} Gaussians at {}x{} to {}",
         cloud.len(),

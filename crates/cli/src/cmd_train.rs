@@ -20,30 +20,31 @@ pub struct TrainArgs {
     /// The checkpoint to write (sidecars `.train.json` and `.optim` are written beside it).
     #[arg(short, long)]
     pub output: PathBuf,
-    /// Iterations in all (the shipped checkpoint's 3000 by default).
-    #[arg(long, default_value_t = 3000)]
-    pub iterations: usize,
-    /// Adam learning rate.
-    #[arg(long, default_value_t = 1e-3)]
-    pub lr: f64,
+    /// Iterations in all (default: the training options', the shipped checkpoint's recipe).
+    #[arg(long)]
+    pub iterations: Option<usize>,
+    /// Adam learning rate (default: the training options').
+    #[arg(long)]
+    pub lr: Option<f64>,
     /// Samples per Adam step, their losses averaged (default 1; a resumed run keeps its own).
     #[arg(long)]
     pub batch: Option<usize>,
-    /// Seed of the sample order and the initial weights.
-    #[arg(long, default_value_t = 1)]
-    pub seed: u64,
-    /// Gaussians per reconstructed avatar.
-    #[arg(long, default_value_t = 20_000)]
-    pub gaussians: usize,
+    /// Seed of the sample order and the initial weights (default: the training options').
+    #[arg(long)]
+    pub seed: Option<u64>,
+    /// Gaussians per reconstructed avatar (default: the training options').
+    #[arg(long)]
+    pub gaussians: Option<usize>,
     /// Train on at most this many sequences of the training split.
     #[arg(long)]
     pub max_subjects: Option<usize>,
     /// Weight of the shading (darken-only) loss (default: the training options' default).
     #[arg(long)]
     pub shading_weight: Option<f32>,
-    /// Checkpoint every this many iterations (0: only at the end).
-    #[arg(long, default_value_t = 250)]
-    pub checkpoint_every: usize,
+    /// Checkpoint every this many iterations (0: only at the end; default: the training
+    /// options').
+    #[arg(long)]
+    pub checkpoint_every: Option<usize>,
     /// Continue the run saved at `--output` (its options and sample stream; `--iterations`
     /// may raise the total).
     #[arg(long)]
@@ -65,17 +66,32 @@ pub struct TrainArgs {
 
 /// Runs `train`.
 pub fn run(a: TrainArgs) -> Result<()> {
-    if a.iterations == 0 {
+    if a.iterations == Some(0) {
         bail!("--iterations must be at least 1");
     }
     if a.batch == Some(0) {
         bail!("--batch must be at least 1");
     }
-    if a.resume && (a.options.is_some() || a.no_shading || a.batch.is_some()) {
-        bail!(
-            "--resume continues with the options and module saved beside the checkpoint; drop \
-             --options, --no-shading and --batch"
-        );
+    if a.resume {
+        let saved = [
+            ("--options", a.options.is_some()),
+            ("--no-shading", a.no_shading),
+            ("--batch", a.batch.is_some()),
+            ("--lr", a.lr.is_some()),
+            ("--seed", a.seed.is_some()),
+            ("--gaussians", a.gaussians.is_some()),
+            ("--max-subjects", a.max_subjects.is_some()),
+            ("--shading-weight", a.shading_weight.is_some()),
+            ("--checkpoint-every", a.checkpoint_every.is_some()),
+        ];
+        let given: Vec<&str> = saved.iter().filter(|(_, g)| *g).map(|(n, _)| *n).collect();
+        if !given.is_empty() {
+            bail!(
+                "--resume continues with the options and module saved beside the checkpoint \
+                 (only --iterations may raise the total); drop {}",
+                given.join(", ")
+            );
+        }
     }
     if a.resume && (!a.output.is_file() || !sidecars(&a.output).0.is_file()) {
         bail!(
@@ -92,26 +108,24 @@ pub fn run(a: TrainArgs) -> Result<()> {
     let progress = |m: &str| eprintln!("{m}");
     let t0 = Instant::now();
     let mut tr = if a.resume {
-        Trainer::resume(model, &set, &a.output, Some(a.iterations), &progress)?
+        Trainer::resume(model, &set, &a.output, a.iterations, &progress)?
     } else {
         if let Some(dir) = a.output.parent().filter(|d| !d.as_os_str().is_empty()) {
             if !dir.is_dir() {
                 bail!("{}: the output folder does not exist", dir.display());
             }
         }
+        let d = TrainOptions::default();
         let opts = TrainOptions {
-            iterations: a.iterations,
-            lr: a.lr,
-            batch: a.batch.unwrap_or(1),
-            seed: a.seed,
-            gaussians: a.gaussians,
-            max_subjects: a.max_subjects,
-            checkpoint_every: a.checkpoint_every,
-            ..Default::default()
-        };
-        let opts = TrainOptions {
-            shading_weight: a.shading_weight.unwrap_or(opts.shading_weight),
-            ..opts
+            iterations: a.iterations.unwrap_or(d.iterations),
+            lr: a.lr.unwrap_or(d.lr),
+            batch: a.batch.unwrap_or(d.batch),
+            seed: a.seed.unwrap_or(d.seed),
+            gaussians: a.gaussians.unwrap_or(d.gaussians),
+            max_subjects: a.max_subjects.or(d.max_subjects),
+            checkpoint_every: a.checkpoint_every.unwrap_or(d.checkpoint_every),
+            shading_weight: a.shading_weight.unwrap_or(d.shading_weight),
+            ..d
         };
         let mut opts = match &a.options {
             Some(p) => opts.with_overrides_file(p)?,

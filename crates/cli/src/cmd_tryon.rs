@@ -3,13 +3,11 @@
 //! on the target's body shape; exposed body surface gets the target's skin colour, and body
 //! Gaussians that carried the removed garment's look (its residue) become body surface too.
 
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 
-use anyhow::{bail, Context, Result};
-use avatar::asset::GarmentAsset;
+use anyhow::{Context, Result};
 use avatar::recolor::parse_hex_colour;
-use avatar::tryon::{try_on, FillColour, ResidueOptions, TryOnOptions};
-use avatar::{Avatar, ShapeJson};
+use avatar::tryon::{FillColour, ResidueOptions, TryOnOptions};
 
 /// Arguments of `tryon`.
 #[derive(clap::Args)]
@@ -38,75 +36,31 @@ pub struct TryOnArgs {
     pub output: PathBuf,
 }
 
-/// Loads a garment from an avatar or a garment file; returns it and the shape it was made in.
-pub fn load_garment(
-    path: &Path,
-    layer: Option<&str>,
-    model: &body::BodyModel,
-) -> Result<(GarmentAsset, ShapeJson)> {
-    if !path.is_file() {
-        bail!("{}: no such file", path.display());
-    }
-    // A garment file first; when the header says it is an avatar, take its layer.
-    match GarmentAsset::load(path, model) {
-        Ok(g) => {
-            if layer.is_some_and(|l| l != g.0.name) {
-                bail!(
-                    "{}: the garment file holds layer {:?}, not {:?}",
-                    path.display(),
-                    g.0.name,
-                    layer.unwrap_or_default()
-                );
-            }
-            Ok(g)
-        }
-        Err(e) if e.to_string().contains("forwardrobe.avatar") => {
-            let av = Avatar::load(path, model)?;
-            let names: Vec<&str> = av.garments.iter().map(|g| g.name.as_str()).collect();
-            let g = match layer {
-                Some(l) => av.garments.iter().find(|g| g.name == l).with_context(|| {
-                    format!(
-                        "{}: no garment layer {l:?} (it has {names:?})",
-                        path.display()
-                    )
-                })?,
-                None => av.garments.first().with_context(|| {
-                    format!("{}: the avatar has no garment layer", path.display())
-                })?,
-            };
-            Ok((g.clone(), av.shape.clone()))
-        }
-        Err(e) => Err(e.into()),
-    }
-}
-
 /// Runs `tryon`.
 pub fn run(a: TryOnArgs) -> Result<()> {
     let fill = match &a.fill {
         Some(c) => FillColour::Fixed(parse_hex_colour(c).context("--fill")?),
         None => FillColour::Skin,
     };
-    let model = body::builtin::builtin()?;
-    let target = Avatar::load(&a.target, model)?;
-    let (garment, shape) = load_garment(&a.garment, a.layer.as_deref(), model)?;
-    let (out, rep) = try_on(
-        model,
-        &target,
-        &garment,
-        &shape,
-        &TryOnOptions {
-            fill,
-            residue: if a.keep_residue {
-                None
-            } else {
-                Some(ResidueOptions::default())
-            },
-            split_at_waist: !a.whole_layers,
-            ..Default::default()
+    let models = pipeline::Models::load()?;
+    let opts = TryOnOptions {
+        fill,
+        residue: if a.keep_residue {
+            None
+        } else {
+            Some(ResidueOptions::default())
         },
+        split_at_waist: !a.whole_layers,
+        ..Default::default()
+    };
+    let (rep, garment) = pipeline::edit::tryon_files(
+        &models,
+        &a.target,
+        &a.garment,
+        a.layer.as_deref(),
+        &opts,
+        &a.output,
     )?;
-    out.save(&a.output, model)
-        .with_context(|| format!("writing {}", a.output.display()))?;
     let c = rep.fill_colour.map(|v| (v * 255.0).round() as u8);
     eprintln!(
         "removed {:?} ({} Gaussians), filled {} exposed and {} of its residue in the body layer \

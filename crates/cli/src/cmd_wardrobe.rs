@@ -79,7 +79,8 @@ fn summary(p: &Path, g: &GarmentAsset) -> serde_json::Value {
 
 /// Runs a wardrobe subcommand.
 pub fn run(c: WardrobeCommand) -> Result<()> {
-    let model = body::builtin::builtin()?;
+    let models = pipeline::Models::load()?;
+    let model = models.body;
     match c {
         WardrobeCommand::Add {
             dir,
@@ -87,7 +88,7 @@ pub fn run(c: WardrobeCommand) -> Result<()> {
             layer,
             name,
         } => {
-            let (g, shape) = crate::cmd_tryon::load_garment(&source, layer.as_deref(), model)?;
+            let (g, shape) = pipeline::edit::load_garment(&models, &source, layer.as_deref())?;
             let stem = source
                 .file_stem()
                 .map(|s| s.to_string_lossy().to_string())

@@ -77,13 +77,6 @@ fn main() -> Result<()> {
     dispatch(Cli::parse().command)
 }
 
-/// Runs a command line given as words (without the program name), in this process; the demo
-/// chains commands this way.
-pub fn run_words(words: &[&str]) -> Result<()> {
-    let cli = Cli::try_parse_from(std::iter::once("forwardrobe").chain(words.iter().copied()))?;
-    dispatch(cli.command)
-}
-
 fn dispatch(command: Command) -> Result<()> {
     match command {
         Command::Demo(a) => demo::run(a),

@@ -213,3 +213,77 @@ fn demo_writes_its_outputs() {
         );
     }
 }
+
+fn body_fixture(rel: &str) -> std::path::PathBuf {
+    std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("../body/tests/fixtures")
+        .join(rel)
+}
+
+/// The user's path of issue 25: an SMPL-X `.npz` model driven by an LHM folder given by its
+/// parent (`NAME/` holding `smplx_params/`), one frame exported as OBJ, equals what the smplx
+/// package returns for that frame turned 180 degrees about x (to 1e-4 m, f32 arithmetic and
+/// the OBJ's 6 decimals; `crates/body/tests/motion_turn.rs` holds the same at 1.3e-6 m).
+#[test]
+fn export_obj_of_an_lhm_folder_matches_the_smplx_package_turned() {
+    let dir = tempfile::tempdir().unwrap();
+    let obj = dir.path().join("f1.obj");
+    let out = forwardrobe()
+        .args(["body", "export-obj", "--frame", "1", "--model"])
+        .arg(body_fixture("smplx/SMPLX_SYNTHETIC.npz"))
+        .arg("--motion")
+        .arg(body_fixture("turn/lhm_video"))
+        .arg("-o")
+        .arg(&obj)
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let text = std::fs::read_to_string(&obj).unwrap();
+    let verts: Vec<[f64; 3]> = text
+        .lines()
+        .filter_map(|l| l.strip_prefix("v "))
+        .map(|l| {
+            let v: Vec<f64> = l.split_whitespace().map(|x| x.parse().unwrap()).collect();
+            [v[0], v[1], v[2]]
+        })
+        .collect();
+    let mut npz = npyz::npz::NpzArchive::open(body_fixture("turn/turn_references.npz")).unwrap();
+    let reference: Vec<f64> = npz
+        .by_name("lhm_vertices")
+        .unwrap()
+        .unwrap()
+        .into_vec()
+        .unwrap();
+    assert_eq!(verts.len(), 1500);
+    let worst = verts
+        .iter()
+        .enumerate()
+        .map(|(i, v)| {
+            let r = &reference[(1500 + i) * 3..(1500 + i) * 3 + 3];
+            (0..3).map(|c| (v[c] - r[c]).powi(2)).sum::<f64>().sqrt()
+        })
+        .fold(0.0, f64::max);
+    assert!(worst < 1e-4, "worst vertex {worst:.3e} m");
+}
+
+#[test]
+fn motion_info_reads_both_lhm_layouts() {
+    for rel in ["turn/lhm_video", "turn/lhm_video/smplx_params"] {
+        let out = forwardrobe()
+            .args(["motion", "info", "--json"])
+            .arg(body_fixture(rel))
+            .output()
+            .unwrap();
+        assert!(
+            out.status.success(),
+            "{rel}: {}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+        let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+        assert_eq!(v["frames"], 3, "{rel}: {v}");
+    }
+}

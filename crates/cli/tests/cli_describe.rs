@@ -2,7 +2,7 @@
 //! description is what switches the continuity initialisation on) and, when `../shared/photos/`
 //! is there, the real photos (skipped, saying so, when it is not).
 
-use std::path::{Path, PathBuf};
+use std::path::Path;
 use std::process::Command;
 
 /// Runs `forwardrobe parse PHOTO -o DIR` and returns garment.json's (category, skirt_like).
@@ -55,11 +55,13 @@ fn the_demos_skirt_photo_is_described_as_a_skirt() {
 
 #[test]
 fn the_real_photos_get_their_garments_category() {
-    let photos = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../../shared/photos");
-    if !photos.is_dir() {
-        eprintln!("skipped: ../shared/photos/ not found");
+    let Some(photos) = testkit::shared(
+        "the_real_photos_get_their_garments_category",
+        "photos",
+        "pleated_skirt.png",
+    ) else {
         return;
-    }
+    };
     let dir = tempfile::tempdir().unwrap();
     // black_outfit's black boots were taken for its trousers' hems and it read as a skirt;
     // basketball_shorts' long shorts still read as trousers (not skirt-like, which is what the

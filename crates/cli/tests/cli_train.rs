@@ -89,11 +89,18 @@ fn train_and_eval_reject_missing_or_unknown_datasets() {
     );
     fails_naming(
         &["train", "--data", e, "-o", c, "--resume", "--no-shading"],
-        "drop --options, --no-shading and --batch",
+        "drop --no-shading",
     );
     fails_naming(
         &["train", "--data", e, "-o", c, "--resume", "--batch", "2"],
-        "drop --options, --no-shading and --batch",
+        "drop --batch",
+    );
+    // Every option a resumed run would ignore is refused, each by name.
+    fails_naming(
+        &[
+            "train", "--data", e, "-o", c, "--resume", "--lr", "0.01", "--seed", "3",
+        ],
+        "drop --lr, --seed",
     );
     fails_naming(
         &["train", "--data", e, "-o", c, "--batch", "0"],

@@ -7,12 +7,14 @@
 //! - [`infer`]: the same forward pass in plain Rust for per-frame animation, with the
 //!   time-independent per-Gaussian part cached per asset ([`Prepared`]).
 //! - [`checkpoint`]: safetensors checkpoints with a JSON header.
-//! - [`Dynamics`]: the inference wrapper the animator uses.
+//! - [`Dynamics`]: the inference wrapper the animator uses; [`GarmentDriver`]: it attached to
+//!   one animator, giving each frame's residual.
 
 #![warn(missing_docs)]
 
 pub mod checkpoint;
 pub mod config;
+pub mod driver;
 pub mod dynamics;
 pub mod error;
 pub mod features;
@@ -23,6 +25,7 @@ pub mod tensors;
 pub mod weights;
 
 pub use config::DynamicsConfig;
+pub use driver::GarmentDriver;
 pub use dynamics::Dynamics;
 pub use error::{DynamicsError, Result};
 pub use features::{AssetFeatures, MotionWindow, SemanticCode};

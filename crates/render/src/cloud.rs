@@ -36,6 +36,34 @@ impl GaussianCloud {
         }
     }
 
+    /// Appends every Gaussian of `other` (taking its SH degree; both must share it when this
+    /// cloud is not empty).
+    pub fn append(&mut self, other: &GaussianCloud) {
+        self.sh_degree = other.sh_degree;
+        self.means.extend_from_slice(&other.means);
+        self.quats.extend_from_slice(&other.quats);
+        self.log_scales.extend_from_slice(&other.log_scales);
+        self.logit_opacities
+            .extend_from_slice(&other.logit_opacities);
+        self.sh.extend_from_slice(&other.sh);
+    }
+
+    /// The Gaussians `idx` of this cloud, in that order.
+    pub fn subset(&self, idx: &[usize]) -> GaussianCloud {
+        let k3 = self.sh_k() * 3;
+        GaussianCloud {
+            means: idx.iter().map(|&i| self.means[i]).collect(),
+            quats: idx.iter().map(|&i| self.quats[i]).collect(),
+            log_scales: idx.iter().map(|&i| self.log_scales[i]).collect(),
+            logit_opacities: idx.iter().map(|&i| self.logit_opacities[i]).collect(),
+            sh: idx
+                .iter()
+                .flat_map(|&i| self.sh[i * k3..(i + 1) * k3].iter().copied())
+                .collect(),
+            sh_degree: self.sh_degree,
+        }
+    }
+
     /// Number of Gaussians.
     pub fn len(&self) -> usize {
         self.means.len()

@@ -141,8 +141,8 @@ pub fn generate_subject(
         )));
     }
     spec.validate()?;
-    let motion = load_spec_motion(spec, opts.sim.fps)?;
     let body = SubjectBody::new(spec.macro_sliders())?;
+    let motion = load_spec_motion(spec, opts.sim.fps)?.for_body(body.shaped.joints[0]);
     let garment = build_garment(&body, spec.garment, &spec.garment_params)?;
     let poses = recorded_poses(&motion, opts.frames, opts.ramp);
     let sim = simulate(

@@ -13,9 +13,10 @@ use avatar::eval::baseline::monolithic_avatar;
 use avatar::imaging::Projector;
 use avatar::{Animator, AnimatorOptions, Avatar, CanonicalBody, ContinuityOptions};
 use body::BodyModel;
-use dynamics::{AssetFeatures, Dynamics, MotionWindow, SemanticCode};
+use dynamics::{Dynamics, GarmentDriver};
 use render::RenderOptions;
 use serde::Serialize;
+use vision::describe::GarmentDescription;
 
 use crate::data::{Sequence, TrainSet};
 use crate::error::{Result, TrainError};
@@ -278,14 +279,15 @@ pub struct EvalModels<'a> {
 /// The animator and the dynamic module's inputs of one variant of one avatar.
 struct VariantRig<'m, 'd> {
     anim: Animator<'m>,
-    /// The module, its per-avatar inputs, and whether its gain is held at 1.
-    module: Option<(&'d Dynamics, dynamics::Prepared, bool)>,
+    /// The module attached to `anim` (its gain held at 1 for the "w/o shading" row).
+    module: Option<GarmentDriver<'d>>,
 }
 
 fn rig<'m, 'd>(
     model: &'m BodyModel,
     body: &CanonicalBody,
     avatar: &Avatar,
+    description: &GarmentDescription,
     v: EvalVariant,
     models: EvalModels<'d>,
 ) -> Result<VariantRig<'m, 'd>> {
@@ -304,9 +306,12 @@ fn rig<'m, 'd>(
     };
     let module = match (v.uses_dynamics(), chosen) {
         (true, Some((d, hold_gain))) => {
-            let f = AssetFeatures::from_animator(&anim)?;
-            anim.set_garment_skin(d.adapted_skin(&f)?)?;
-            Some((d, d.prepare(&f, None)?, hold_gain))
+            let driver = GarmentDriver::attach(d, &mut anim, description)?;
+            Some(if hold_gain {
+                driver.holding_gain()
+            } else {
+                driver
+            })
         }
         (true, None) => {
             return Err(TrainError::Invalid(format!(
@@ -379,10 +384,9 @@ pub fn evaluate(
         ));
         let avatar = reconstruct_sequence(model, seq, opts.gaussians)?;
         let body = CanonicalBody::new(model, &avatar.shape.to_params())?;
-        let sem = SemanticCode::from_description(&seq.description);
         let rigs: Vec<VariantRig> = variants
             .iter()
-            .map(|&v| rig(model, &body, &avatar, v, models))
+            .map(|&v| rig(model, &body, &avatar, &seq.description, v, models))
             .collect::<Result<_>>()?;
         let true_body = CanonicalBody::new(model, &seq.shape)?;
         let mut seq_rows = new_rows(variants);
@@ -403,14 +407,7 @@ pub fn evaluate(
                 .iter()
                 .map(|r| {
                     let res = match &r.module {
-                        Some((d, p, hold_gain)) => {
-                            let mw = MotionWindow::new(&seq.poses, k, seq.fps, d.config())?;
-                            let mut res = d.residual_prepared(p, &mw, &sem)?;
-                            if *hold_gain {
-                                res.shading_gain.iter_mut().for_each(|g| *g = 1.0);
-                            }
-                            Some(res)
-                        }
+                        Some(d) => Some(d.residual(&seq.poses, k, seq.fps)?),
                         None => None,
                     };
                     Ok(r.anim.frame(pose, res.as_ref())?)

@@ -51,6 +51,15 @@ pub enum VisionError {
         /// What is wrong.
         message: String,
     },
+    /// A stage of the front end failed on the photo `path`.
+    #[error("{path}: {source}")]
+    InPhoto {
+        /// The photo.
+        path: PathBuf,
+        /// What went wrong.
+        #[source]
+        source: Box<VisionError>,
+    },
     /// A vision-language endpoint failed (down, timed out, malformed replies).
     #[error("garment describer endpoint {endpoint}: {message}")]
     Endpoint {
@@ -59,4 +68,20 @@ pub enum VisionError {
         /// What went wrong.
         message: String,
     },
+}
+
+impl VisionError {
+    /// This error, said of the photo `path` (errors that already name a file are kept as they are).
+    pub fn in_file(self, path: &std::path::Path) -> VisionError {
+        match self {
+            e @ (VisionError::Image { .. }
+            | VisionError::Io { .. }
+            | VisionError::Format { .. }
+            | VisionError::InPhoto { .. }) => e,
+            e => VisionError::InPhoto {
+                path: path.to_path_buf(),
+                source: Box::new(e),
+            },
+        }
+    }
 }

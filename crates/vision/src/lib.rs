@@ -1,5 +1,6 @@
 //! Image-side priors: person parsing with the MediaPipe pose model, body fit, garment mask and garment description.
 
+pub mod analyse;
 pub mod describe;
 pub mod error;
 pub mod fit;

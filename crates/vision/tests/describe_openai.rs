@@ -64,7 +64,7 @@ fn serve(script: Vec<Reply>) -> (String, Arc<Mutex<Vec<String>>>) {
             let mut stream = reader.into_inner();
             match reply {
                 Reply::Hang => {
-                    std::thread::sleep(Duration::from_secs(3));
+                    std::thread::sleep(HANG);
                     continue;
                 }
                 Reply::Status500 => {
@@ -91,6 +91,9 @@ fn serve(script: Vec<Reply>) -> (String, Arc<Mutex<Vec<String>>>) {
     });
     (addr, seen)
 }
+
+/// How long a hanging reply waits before the server gives up on it.
+const HANG: Duration = Duration::from_secs(6);
 
 fn client(addr: &str) -> OpenAiDescriber {
     let mut c = OpenAiDescriber::new(addr, "test-vlm");
@@ -173,17 +176,27 @@ fn always_malformed_gives_a_clear_error() {
     assert!(msg.contains(&addr) && msg.contains("3 attempt"), "{msg}");
 }
 
+/// The timeout under test; the server hangs [`HANG`], far longer.
+const HANG_TIMEOUT: Duration = Duration::from_millis(200);
+
 #[test]
 fn a_server_that_never_replies_times_out() {
     let (addr, _) = serve(vec![Reply::Hang]);
+    let mut c = client(&addr);
+    c.timeout = HANG_TIMEOUT;
     let t = Instant::now();
-    let err = client(&addr).describe_image(&crop()).expect_err("timeout");
+    let err = c.describe_image(&crop()).expect_err("timeout");
     let msg = err.to_string();
+    // A timeout ends the call at once (no retry), after the timeout: the bound keeps a 10x
+    // margin over the 200 ms checked, and stays below the server's hang, so a client that
+    // waited the hang out fails.
+    let took = t.elapsed();
     assert!(
-        t.elapsed() < Duration::from_millis(2500),
-        "took {:?}",
-        t.elapsed()
+        took >= HANG_TIMEOUT,
+        "returned before the timeout: {took:?}"
     );
+    assert!(took < 10 * HANG_TIMEOUT, "took {took:?}");
+    assert!(HANG > 10 * HANG_TIMEOUT);
     assert!(msg.contains("timed out") && msg.contains(&addr), "{msg}");
 }
 

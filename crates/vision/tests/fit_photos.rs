@@ -8,11 +8,10 @@ use vision::landmarks::{parse_file, ParseOptions};
 
 #[test]
 fn photos_fit_overlays() {
-    let dir = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../../shared/photos");
-    let Ok(rd) = std::fs::read_dir(&dir) else {
-        eprintln!("skipped: ../shared/photos/ not found");
+    let Some(dir) = testkit::shared("photos_fit_overlays", "photos", "pleated_skirt.png") else {
         return;
     };
+    let rd = std::fs::read_dir(&dir).expect("list ../shared/photos");
     let mut list: Vec<PathBuf> = rd
         .filter_map(|e| e.ok().map(|e| e.path()))
         .filter(|p| p.extension().is_some_and(|x| x == "png" || x == "jpg"))

@@ -6,7 +6,11 @@ use std::path::PathBuf;
 use vision::landmarks::{overlay::parse_overlay, parse_file, ParseOptions};
 
 fn photos() -> Option<Vec<PathBuf>> {
-    let dir = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../../shared/photos");
+    let dir = testkit::shared(
+        "photos_parse_with_full_bodies",
+        "photos",
+        "pleated_skirt.png",
+    )?;
     let mut v: Vec<PathBuf> = std::fs::read_dir(&dir)
         .ok()?
         .filter_map(|e| e.ok().map(|e| e.path()))
@@ -19,7 +23,6 @@ fn photos() -> Option<Vec<PathBuf>> {
 #[test]
 fn photos_parse_with_full_bodies() {
     let Some(list) = photos() else {
-        eprintln!("skipped: ../shared/photos/ not found");
         return;
     };
     let out = std::env::temp_dir().join("vision_landmarks_photos");

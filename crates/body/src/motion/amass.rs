@@ -3,13 +3,15 @@
 //! `gender`) or a flat `poses` [N, 165]; SMPL+H with `poses` [N, 156] and
 //! `mocap_framerate`. The layout is detected from keys and shapes.
 //!
-//! AMASS is z-up; every motion is turned into the y-up canonical frame by the
-//! fixed rotation [`Z_UP_TO_Y_UP`] (-90 degrees about x, `(x, y, z) -> (x, z, -y)`),
-//! applied to the root orientation (`R * R_root`) and to the translation
-//! (`R * t`). The other joints are relative to their parents and unchanged.
-//! Rotating `t` alone ignores that the root rotates about the pelvis rest
-//! position `j0`, not the origin: the converted motion is offset by the
-//! constant `(R - I) j0` (a few centimetres), which does not affect animation.
+//! AMASS is z-up; every posed body is turned rigidly into the y-up canonical
+//! frame by the fixed rotation [`Z_UP_TO_Y_UP`] (-90 degrees about x,
+//! `(x, y, z) -> (x, z, -y)`) about the origin: `R_root' = R * R_root` and
+//! `t' = R (t + J0) - J0`, where `J0` is the pelvis rest position of the body
+//! (SMPL-X's global orientation turns the body about `J0`, not the origin).
+//! The loader applies `R * R_root` and `R * t` and records `R` as the motion's
+//! `world_turn`; [`Motion::for_body`] adds the pelvis term `(R - I) J0` of the
+//! body the motion drives. The other joints are relative to their parents and
+//! unchanged.
 
 use super::{check_finite, fill_joints, rest_frames, rotate_world, Motion, MotionFormat};
 use crate::error::BodyError;
@@ -64,6 +66,8 @@ pub fn load_amass_from(npz: &mut Npz) -> Result<Motion, BodyError> {
         gender: read_gender(&path),
         format,
         looping: false,
+
+        world_turn: Some(Z_UP_TO_Y_UP),
     };
     m.validate()
         .map_err(|e| BodyError::format(&path, e.to_string()))?;

@@ -4,14 +4,19 @@
 //! `jaw_pose`, `leye_pose`, `reye_pose` [3], `trans` [3], `betas` [n] and
 //! optionally `focal`, `princpt` (camera intrinsics, ignored here).
 //! `root_pose`, `body_pose` and `trans` are required; missing hand, jaw and
-//! eye rotations are zero.
+//! eye rotations are zero. LHM's own layout keeps the frames in
+//! `motion_video/NAME/smplx_params/`: the folder `NAME` is accepted too.
 //!
 //! LHM's parameters live in SMPL-X's camera-space convention (OpenCV: x right,
 //! y down, z forward from the camera), so a person standing upright has their
-//! head towards -y. We turn them into the y-up canonical frame with a fixed
-//! rotation of 180 degrees about x, `(x, y, z) -> (x, -y, -z)`, applied like
-//! the AMASS conversion: `R * R_root` for the root orientation and `R * t`
-//! for the translation. (The person then faces the camera's -z, i.e. towards
+//! head towards -y. We turn the posed body into the y-up canonical frame
+//! rigidly by `R`, 180 degrees about x, `(x, y, z) -> (x, -y, -z)`, about the
+//! origin. SMPL-X's root orientation turns the body about its pelvis rest
+//! position `J0(betas)`, so the rigid turn is `R_root' = R * R_root` and
+//! `t' = R (t + J0) - J0 = R t + (R - I) J0`. The loader applies `R * R_root`
+//! and `R * t` and records `R` as the motion's `world_turn`; the pelvis term
+//! depends on the body the motion drives and is added by
+//! [`Motion::for_body`]. (The person then faces the camera's -z, i.e. towards
 //! the camera, which is what a photo shows.) The files carry no frame rate:
 //! the caller gives it.
 
@@ -53,16 +58,36 @@ pub fn frame_files(dir: &Path) -> Result<Vec<PathBuf>, BodyError> {
     Ok(files)
 }
 
-/// Reads a folder of LHM per-frame JSON files as a motion at `fps`.
-/// `betas` come from the first frame that has them.
-pub fn load_lhm_folder(dir: &Path, fps: f32) -> Result<Motion, BodyError> {
+/// The sub-folder of an LHM motion folder that holds its per-frame JSON files.
+pub const LHM_PARAMS_DIR: &str = "smplx_params";
+
+/// The JSON frame files of an LHM motion: those of `dir` itself, or else those of
+/// `dir/smplx_params/` (LHM's `motion_video/NAME/` layout). Errors when neither has any.
+pub fn motion_frame_files(dir: &Path) -> Result<Vec<PathBuf>, BodyError> {
     let files = frame_files(dir)?;
-    if files.is_empty() {
-        return Err(BodyError::format(
-            dir,
-            "no .json frame files in the folder (expected LHM per-frame JSON, e.g. 00000.json)",
-        ));
+    if !files.is_empty() {
+        return Ok(files);
     }
+    let params = dir.join(LHM_PARAMS_DIR);
+    if params.is_dir() {
+        let files = frame_files(&params)?;
+        if !files.is_empty() {
+            return Ok(files);
+        }
+    }
+    Err(BodyError::format(
+        dir,
+        format!(
+            "no .json frame files in the folder or in its {LHM_PARAMS_DIR}/ (expected LHM \
+             per-frame JSON, e.g. 00000.json)"
+        ),
+    ))
+}
+
+/// Reads a folder of LHM per-frame JSON files (or a folder holding them in
+/// `smplx_params/`) as a motion at `fps`. `betas` come from the first frame that has them.
+pub fn load_lhm_folder(dir: &Path, fps: f32) -> Result<Motion, BodyError> {
+    let files = motion_frame_files(dir)?;
     load_lhm_files(dir, &files, fps)
 }
 
@@ -95,6 +120,8 @@ fn load_lhm_files(source: &Path, files: &[PathBuf], fps: f32) -> Result<Motion, 
         gender: None,
         format: MotionFormat::LhmJson,
         looping: false,
+
+        world_turn: Some(CAMERA_TO_Y_UP),
     };
     m.validate()
         .map_err(|e| BodyError::format(source, e.to_string()))?;

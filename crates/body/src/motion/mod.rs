@@ -75,6 +75,12 @@ pub struct Motion {
     pub format: MotionFormat,
     /// Whether the last frame flows back into the first (sampling wraps around).
     pub looping: bool,
+    /// The fixed world rotation (axis-angle) the loader turned the file's frame by, if any
+    /// (AMASS z-up and LHM camera space to y-up). The root orientations already hold
+    /// `R * R_root` and the translations `R * t`; a rigid turn of the posed body also needs
+    /// `(R - I) * J0`, which depends on the pelvis rest position `J0` of the body the motion
+    /// drives: [`Motion::for_body`] adds it.
+    pub world_turn: Option<[f32; 3]>,
 }
 
 impl Motion {
@@ -87,6 +93,7 @@ impl Motion {
             gender: None,
             format: MotionFormat::InMemory,
             looping: false,
+            world_turn: None,
         };
         m.validate()?;
         Ok(m)
@@ -198,8 +205,41 @@ impl Motion {
             gender: self.gender.clone(),
             format: self.format,
             looping: self.looping,
+            world_turn: self.world_turn,
         })
     }
+
+    /// The translation the world turn still owes a body whose pelvis rest position (joint 0
+    /// of the shaped body, before any pose) is `pelvis`: [`pivot_offset`].
+    pub fn pivot_offset(&self, pelvis: [f32; 3]) -> [f32; 3] {
+        pivot_offset(self.world_turn, pelvis)
+    }
+
+    /// This motion fitted to a body whose pelvis rest position is `pelvis`: every translation
+    /// gets [`Motion::pivot_offset`], so the posed body equals the file's posed body turned
+    /// rigidly by the world turn about the origin (`t' = R (t + J0) - J0`). The result has
+    /// no turn left to apply.
+    pub fn for_body(&self, pelvis: [f32; 3]) -> Motion {
+        let d = self.pivot_offset(pelvis);
+        let mut m = self.clone();
+        for p in &mut m.poses {
+            p.translation = std::array::from_fn(|c| p.translation[c] + d[c]);
+        }
+        m.world_turn = None;
+        m
+    }
+}
+
+/// The pelvis term `(R - I) * pelvis` of a rigid world turn `R` (axis-angle) about the
+/// origin, for a body whose pelvis rest position is `pelvis`; zero without a turn. A pose
+/// turned as `R * R_root`, `R * t` plus this term is the posed body turned rigidly.
+pub fn pivot_offset(world_turn: Option<[f32; 3]>, pelvis: [f32; 3]) -> [f32; 3] {
+    let Some(r) = world_turn else {
+        return [0.0; 3];
+    };
+    let j = glam::DVec3::new(pelvis[0] as f64, pelvis[1] as f64, pelvis[2] as f64);
+    let d = rot::quat_from_aa(r) * j - j;
+    [d.x as f32, d.y as f32, d.z as f32]
 }
 
 /// Interpolates two poses: slerp per joint, lerp of translation, at `a` in [0, 1].
@@ -282,7 +322,9 @@ pub(crate) fn fill_joints(poses: &mut [Pose], data: &[f32], first: usize, count:
 }
 
 /// Applies a fixed world rotation `r` (axis-angle) to every frame: the root
-/// orientation becomes `R * R_root` and the translation `R * t`.
+/// orientation becomes `R * R_root` and the translation `R * t`. The pelvis term of the
+/// rigid turn, `(R - I) * J0`, waits for the body ([`Motion::for_body`]): the loaders
+/// record `r` as the motion's `world_turn`.
 pub(crate) fn rotate_world(poses: &mut [Pose], r: [f32; 3]) {
     let q = rot::quat_from_aa(r);
     for p in poses {

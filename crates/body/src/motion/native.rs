@@ -1,6 +1,8 @@
 //! The project's own motion file: an `.npz` with `full_pose` [N, 165] f32
 //! (SMPL-X order, axis-angle), `transl` [N, 3] f32, `fps` [1] f32, optional
-//! `betas` [n] f32 and optional `looping` [1] f32 (non-zero = the motion loops).
+//! `betas` [n] f32, optional `looping` [1] f32 (non-zero = the motion loops) and
+//! optional `world_turn` [3] f32 (the axis-angle turn a converted AMASS or LHM motion
+//! was read with, whose pelvis term each body adds: [`Motion::for_body`]).
 //! It is already in the y-up canonical frame: nothing is converted on read.
 
 use super::amass::{read_betas, read_rows, scalar_fps};
@@ -61,6 +63,21 @@ pub fn load_native_from(npz: &mut Npz) -> Result<Motion, BodyError> {
         }
         None => false,
     };
+    let world_turn = match npz.get("world_turn")? {
+        Some(a) if a.data.len() == 3 && a.data.iter().all(|x| x.is_finite()) => {
+            Some([a.data[0] as f32, a.data[1] as f32, a.data[2] as f32])
+        }
+        Some(a) => {
+            return Err(BodyError::format(
+                &path,
+                format!(
+                "key 'world_turn' has shape {:?} or a non-finite value, expected 3 finite numbers",
+                a.shape
+            ),
+            ))
+        }
+        None => None,
+    };
     let m = Motion {
         fps,
         poses,
@@ -68,6 +85,7 @@ pub fn load_native_from(npz: &mut Npz) -> Result<Motion, BodyError> {
         gender: None,
         format: MotionFormat::Native,
         looping,
+        world_turn,
     };
     m.validate()
         .map_err(|e| BodyError::format(&path, e.to_string()))?;
@@ -97,6 +115,9 @@ fn encode_native(motion: &Motion) -> std::io::Result<Vec<u8>> {
     }
     let looping = if motion.looping { 1.0 } else { 0.0 };
     write_f32(&mut npz, "looping", &[1], [looping])?;
+    if let Some(r) = motion.world_turn {
+        write_f32(&mut npz, "world_turn", &[3], r)?;
+    }
     let cursor = npz
         .zip_writer()
         .finish()

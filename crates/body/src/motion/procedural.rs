@@ -146,6 +146,7 @@ pub fn procedural(
         gender: None,
         format: MotionFormat::Procedural(kind),
         looping: n.is_multiple_of(loop_frames),
+        world_turn: None,
     })
 }
 

@@ -6,18 +6,25 @@
 //! 2. Two built-in input photos: frame 0 of a synthetic subject in a skirt and of one in
 //!    trousers (cloth simulated, rendered from the front camera); with `--input` the user's
 //!    photo takes the skirt subject's place.
-//! 3. Each photo reconstructed into a garment-aware avatar (`forwardrobe reconstruct`), each
-//!    avatar animated, the garment recoloured, the garments swapped between the two people
-//!    (`forwardrobe tryon`) and the swapped avatars animated, as GIFs with contact sheets.
-//! 4. A small continuity evaluation (`forwardrobe eval continuity --json`, in a child process
-//!    running alongside steps 1-3) and an `index.html` report linking all of it.
+//! 3. Each photo reconstructed into a garment-aware avatar, each avatar animated, the garment
+//!    recoloured, the garments swapped between the two people and the swapped avatars
+//!    animated, as GIFs with contact sheets: all through the `pipeline` library.
+//! 4. A small continuity evaluation (`pipeline::continuity`, in a thread running alongside
+//!    steps 1-3) and an `index.html` report linking all of it.
 
 mod report;
 
 use anyhow::{bail, Context, Result};
+use avatar::tryon::TryOnOptions;
 use body::surface::{sample_surface, surface_position, surface_weights, SurfacePoint};
 use body::{BodyModel, Pose, ShapeParams, SkinWeights};
 use glam::{Mat3, Quat, Vec3};
+use pipeline::animate::{
+    animate, AnimationKind, CameraSpec, DriveOptions, DynamicsChoice, FilmOptions,
+};
+use pipeline::continuity::{run_continuity, table_json, ContinuitySettings};
+use pipeline::photo::{reconstruct_photo, ReconstructOptions};
+use pipeline::Models;
 use render::{Camera, GaussianCloud, RenderOptions};
 use report::{Animation, Person, Report, Step};
 use std::path::{Path, PathBuf};
@@ -77,7 +84,7 @@ fn builtin_photo(seed: u64, kind: synth::GarmentKind, size: u32, path: &Path) ->
         channels: 3,
         data: f.rgb.iter().map(|&v| v as f32 / 255.0).collect(),
     };
-    save_png(&img, path)
+    Ok(pipeline::images::save_png(path, &img)?)
 }
 
 /// A colour per skinning region, for looking at the joint mapping.
@@ -190,47 +197,29 @@ fn pose_splats(s: &BodySplats, skinning: &[body::kinematics::Rigid]) -> Result<G
     Ok(out)
 }
 
-fn save_png(img: &render::Image, path: &Path) -> Result<()> {
-    let bytes = img.to_u8();
-    let mut buf = Vec::new();
-    image::codecs::png::PngEncoder::new(&mut buf)
-        .write_image(
-            &bytes,
-            img.width as u32,
-            img.height as u32,
-            image::ExtendedColorType::Rgb8,
-        )
-        .with_context(|| format!("encoding {}", path.display()))?;
-    render::write_atomic(path, &buf).with_context(|| format!("writing {}", path.display()))?;
+/// Reconstructs `photo` into `out/NAME.fwr` with debug pictures in `out/reconstruct_NAME/`.
+fn reconstruct(models: &Models, a: &DemoArgs, photo: &Path, name: &str) -> Result<()> {
+    let opts = ReconstructOptions {
+        gaussians: a.gaussians,
+        ..Default::default()
+    };
+    let made = reconstruct_photo(models, photo, &opts, &|s| eprintln!("  {name}: {s}"))
+        .with_context(|| format!("reconstructing {}", photo.display()))?;
+    let fwr = a.out.join(format!("{name}.fwr"));
+    made.avatar()
+        .save(&fwr, models.body)
+        .with_context(|| format!("writing {}", fwr.display()))?;
+    let n = made.write_debug(&a.out.join(format!("reconstruct_{name}")))?;
+    eprintln!(
+        "  {name}: re-render from the input camera: PSNR {:.2} dB inside the person mask, silhouette IoU {:.3}",
+        n.psnr_in_mask, n.silhouette_iou
+    );
     Ok(())
 }
 
-use image::ImageEncoder as _;
-
-/// Reconstructs `photo` into `out/NAME.fwr` with debug pictures in `out/reconstruct_NAME/`.
-fn reconstruct(a: &DemoArgs, photo: &Path, name: &str) -> Result<()> {
-    crate::cmd_reconstruct::run(crate::cmd_reconstruct::ReconstructArgs {
-        photo: photo.to_path_buf(),
-        output: a.out.join(format!("{name}.fwr")),
-        garment: None,
-        debug_dir: Some(a.out.join(format!("reconstruct_{name}"))),
-        gaussians: a.gaussians,
-        seed: 0x5eed,
-        label_weights: None,
-        rule_labels: false,
-        fov: 50.0,
-        refine: 0,
-        import_ply: None,
-        import_pose: None,
-        allow_multiple: false,
-    })
-    .with_context(|| format!("reconstructing {}", photo.display()))
-}
-
 /// What one person's avatar holds, for the report.
-fn person(a: &DemoArgs, name: &str, photo: &str, caption: &str) -> Result<Person> {
-    let model = body::builtin::builtin()?;
-    let av = avatar::asset::Avatar::load(&a.out.join(format!("{name}.fwr")), model)?;
+fn person(models: &Models, a: &DemoArgs, name: &str, photo: &str, caption: &str) -> Result<Person> {
+    let av = avatar::asset::Avatar::load(&a.out.join(format!("{name}.fwr")), models.body)?;
     Ok(Person {
         name: name.into(),
         caption: caption.into(),
@@ -244,33 +233,48 @@ fn person(a: &DemoArgs, name: &str, photo: &str, caption: &str) -> Result<Person
     })
 }
 
-/// The continuity evaluation as a child process (this binary), its JSON to `continuity.json`
-/// and its progress to `continuity_log.txt`.
-fn spawn_eval(a: &DemoArgs) -> Result<Option<std::process::Child>> {
-    if a.eval_subjects == 0 {
-        return Ok(None);
+/// The continuity evaluation's settings of the demo (kick only).
+fn eval_settings(a: &DemoArgs) -> ContinuitySettings {
+    ContinuitySettings {
+        subjects: a.eval_subjects,
+        frames: a.eval_frames,
+        size: a.eval_size,
+        gaussians: a.eval_gaussians,
+        seed: 1,
+        motions: vec!["kick".into()],
     }
-    let exe = std::env::current_exe().context("locating the forwardrobe binary")?;
-    let file = |n: &str| {
-        std::fs::File::create(a.out.join(n))
-            .with_context(|| format!("creating {}", a.out.join(n).display()))
-    };
-    let child = std::process::Command::new(exe)
-        .args(["eval", "continuity", "--json", "--motions", "kick"])
-        .args(["--subjects", &a.eval_subjects.to_string()])
-        .args(["--frames", &a.eval_frames.to_string()])
-        .args(["--size", &a.eval_size.to_string()])
-        .args(["--gaussians", &a.eval_gaussians.to_string()])
-        .stdout(file("continuity.json")?)
-        .stderr(file("continuity_log.txt")?)
-        .spawn()
-        .context("starting `forwardrobe eval continuity`")?;
-    Ok(Some(child))
+}
+
+/// Runs the continuity evaluation, its progress to `continuity_log.txt`; the table as JSON.
+fn run_eval(a: &DemoArgs) -> Result<serde_json::Value> {
+    let models = Models::load()?;
+    let log_path = a.out.join("continuity_log.txt");
+    let log = std::sync::Mutex::new(
+        std::fs::File::create(&log_path)
+            .with_context(|| format!("creating {}", log_path.display()))?,
+    );
+    let t0 = Instant::now();
+    let (_, table) = run_continuity(
+        &models,
+        &eval_settings(a),
+        &|s| {
+            if let Ok(mut f) = log.lock() {
+                use std::io::Write as _;
+                let _ = writeln!(f, "[{:6.1} s] {s}", t0.elapsed().as_secs_f64());
+            }
+        },
+        &mut |_, _, _, _, _, _| {},
+    )?;
+    let json = table_json(&table);
+    let path = a.out.join("continuity.json");
+    render::write_atomic(&path, serde_json::to_string_pretty(&json)?.as_bytes())
+        .with_context(|| format!("writing {}", path.display()))?;
+    Ok(json)
 }
 
 /// Renders the body layer coloured by skinning region under a few motion frames.
-fn body_renders(a: &DemoArgs) -> Result<String> {
-    let model = body::builtin::builtin().context("loading the built-in body")?;
+fn body_renders(models: &Models, a: &DemoArgs) -> Result<String> {
+    let model = models.body;
     print!("{}", crate::cmd_body::summary(model)?);
     let shaped = model.shape(&ShapeParams::Neutral)?;
     let splats = body_splats(model, &shaped.vertices, a.gaussians)?;
@@ -291,7 +295,7 @@ fn body_renders(a: &DemoArgs) -> Result<String> {
         ..Default::default()
     };
     let rest = render::render(&splats.cloud, &camera, &opts)?;
-    save_png(&rest.rgb, &a.out.join("body_rest_regions.png"))?;
+    pipeline::images::save_png(&a.out.join("body_rest_regions.png"), &rest.rgb)?;
     let mut timings = Vec::new();
     for (name, frames) in [
         ("walk", vec![0usize, 8, 16, 24]),
@@ -307,7 +311,7 @@ fn body_renders(a: &DemoArgs) -> Result<String> {
             let posed = pose_splats(&splats, &kin.skinning)?;
             let img = render::render(&posed, &camera, &opts)?;
             timings.push(t.elapsed().as_secs_f64() * 1e3);
-            save_png(&img.rgb, &a.out.join(format!("{name}_{k:03}.png")))?;
+            pipeline::images::save_png(&a.out.join(format!("{name}_{k:03}.png")), &img.rgb)?;
             if k == 16 || name == "kick" {
                 let mesh = model.pose_shaped(&shaped, &pose)?;
                 let obj = crate::cmd_body::to_obj(&mesh.vertices, &model.faces, &model.id);
@@ -339,6 +343,98 @@ fn timed<T>(steps: &mut Vec<Step>, name: &str, f: impl FnOnce() -> Result<T>) ->
     Ok(r)
 }
 
+/// One animation of the demo: `avatar` (a `.fwr` in the output folder) under `motion`.
+struct Shot<'a> {
+    avatar: &'a str,
+    motion: &'a str,
+    variant: Option<&'a str>,
+    caption: String,
+}
+
+/// Animates a shot to `NAME.gif` and `NAME_sheet.png` and records it for the report.
+fn animate_shot(
+    models: &Models,
+    a: &DemoArgs,
+    steps: &mut Vec<Step>,
+    animations: &mut Vec<Animation>,
+    shot: Shot,
+) -> Result<()> {
+    let name = match shot.variant {
+        Some(v) => format!("{}_{}_{v}", shot.avatar, shot.motion),
+        None => format!("{}_{}", shot.avatar, shot.motion),
+    };
+    let label = match shot.variant {
+        Some(v) => format!("animate {} ({}, {v})", shot.avatar, shot.motion),
+        None => format!("animate {} ({})", shot.avatar, shot.motion),
+    };
+    let mut drive = DriveOptions::new(shot.motion);
+    match shot.variant {
+        Some("baseline") => drive.baseline = true,
+        Some("no_dynamics") => drive.dynamics = DynamicsChoice::Off,
+        Some(other) => bail!("unknown demo variant {other}"),
+        None => {}
+    }
+    // A user's photo can be any size: its avatars are filmed by the front camera at --size.
+    let film = FilmOptions {
+        camera: Some(if shot.avatar.starts_with("user") {
+            CameraSpec::Front
+        } else {
+            CameraSpec::Input
+        }),
+        size: a.size,
+        frames: Some(a.frames),
+        ..Default::default()
+    };
+    timed(steps, &label, || {
+        let path = a.out.join(format!("{}.fwr", shot.avatar));
+        let av = avatar::Avatar::load(&path, models.body)?;
+        let anim = animate(models, &av, &drive, &film, &|_, _| {})
+            .with_context(|| format!("animating {}", path.display()))?;
+        anim.write(&a.out.join(format!("{name}.gif")), AnimationKind::Gif)?;
+        pipeline::images::save_png(
+            &a.out.join(format!("{name}_sheet.png")),
+            &anim.contact_sheet(6),
+        )?;
+        Ok(())
+    })?;
+    animations.push(Animation {
+        gif: format!("{name}.gif"),
+        sheet: format!("{name}_sheet.png"),
+        caption: shot.caption,
+    });
+    Ok(())
+}
+
+/// Tries the garment of `source` on `target` into `NAME.fwr`.
+fn tryon_step(
+    models: &Models,
+    a: &DemoArgs,
+    steps: &mut Vec<Step>,
+    target: &str,
+    source: &str,
+    name: &str,
+) -> Result<()> {
+    timed(
+        steps,
+        &format!("try-on: the {source} person's garment onto the {target} person"),
+        || {
+            let (rep, _) = pipeline::edit::tryon_files(
+                models,
+                &a.out.join(format!("{target}.fwr")),
+                &a.out.join(format!("{source}.fwr")),
+                None,
+                &TryOnOptions::default(),
+                &a.out.join(format!("{name}.fwr")),
+            )?;
+            eprintln!(
+                "  removed {:?} ({} Gaussians), inserted {}",
+                rep.removed_layers, rep.removed_gaussians, rep.inserted
+            );
+            Ok(())
+        },
+    )
+}
+
 /// Runs the demo.
 pub fn run(args: DemoArgs) -> Result<()> {
     let t0 = Instant::now();
@@ -350,302 +446,248 @@ pub fn run(args: DemoArgs) -> Result<()> {
             bail!("--input {}: no such file", p.display());
         }
     }
+    if args.eval_subjects > 0 {
+        eval_settings(&args).validate()?;
+    }
     std::fs::create_dir_all(&args.out)
         .with_context(|| format!("creating {}", args.out.display()))?;
     let a = &args;
+    let models = Models::load()?;
     let mut steps = Vec::new();
-    // The evaluation is mostly single-threaded and independent: it runs beside everything else.
-    let eval_start = Instant::now();
-    // A thread waits for it, so its own duration is known however long the other steps take.
-    let eval = spawn_eval(a)?.map(|mut child| {
-        std::thread::spawn(move || (child.wait(), eval_start.elapsed().as_secs_f64()))
-    });
-    let body_note = timed(
-        &mut steps,
-        "body layer renders (regions under walk, kick, wave)",
-        || body_renders(a),
-    )?;
-
-    // The input photos: the user's (copied next to the report) or the built-in skirt subject,
-    // and always the built-in trousers subject (the garment source for the try-on).
-    let first = if a.input.is_some() { "user" } else { "skirt" };
-    let first_photo = match &a.input {
-        Some(p) => {
-            let ext = p
-                .extension()
-                .and_then(|e| e.to_str())
-                .unwrap_or("png")
-                .to_lowercase();
-            format!("input_user.{ext}")
-        }
-        None => "input_skirt.png".into(),
-    };
-    let photo_step = if a.input.is_some() {
-        "built-in photo: synthetic subject in trousers (cloth simulated)"
-    } else {
-        "built-in photos: synthetic subjects in a skirt and in trousers (cloth simulated)"
-    };
-    timed(&mut steps, photo_step, || {
-        std::thread::scope(|s| {
-            let skirt = s.spawn(|| -> Result<()> {
-                match &a.input {
-                    Some(p) => {
-                        std::fs::copy(p, a.out.join(&first_photo))
-                            .with_context(|| format!("copying {}", p.display()))?;
-                        Ok(())
-                    }
-                    None => builtin_photo(
-                        a.seed,
-                        synth::GarmentKind::Skirt,
-                        a.size,
-                        &a.out.join(&first_photo),
-                    ),
-                }
-            });
-            let trousers = builtin_photo(
-                a.seed + 1,
-                synth::GarmentKind::Trousers,
-                a.size,
-                &a.out.join("input_trousers.png"),
-            );
-            skirt
-                .join()
-                .map_err(|_| anyhow::anyhow!("the photo thread panicked"))??;
-            trousers
-        })
-    })?;
-    let first_src = a.input.clone().unwrap_or(a.out.join(&first_photo));
-    timed(&mut steps, &format!("reconstruct {first}"), || {
-        reconstruct(a, &first_src, first)
-    })?;
-    timed(&mut steps, "reconstruct trousers", || {
-        reconstruct(a, &a.out.join("input_trousers.png"), "trousers")
-    })?;
-
-    let out = |name: &str| a.out.join(name).to_string_lossy().to_string();
-    let frames = a.frames.to_string();
-    let size = a.size.to_string();
-    let mut animations = Vec::new();
-    let mut animate = |steps: &mut Vec<Step>,
-                       avatar: &str,
-                       motion: &str,
-                       variant: Option<&str>,
-                       caption: &str| {
-        let name = match variant {
-            Some(v) => format!("{avatar}_{motion}_{v}"),
-            None => format!("{avatar}_{motion}"),
-        };
-        // A user's photo can be any size: its avatars are filmed by the front camera at --size.
-        let camera = if avatar.starts_with("user") {
-            "front"
-        } else {
-            "input"
-        };
-        let label = match variant {
-            Some(v) => format!("animate {avatar} ({motion}, {v})"),
-            None => format!("animate {avatar} ({motion})"),
-        };
-        timed(steps, &label, || {
-            let avatar_path = out(&format!("{avatar}.fwr"));
-            let gif = out(&format!("{name}.gif"));
-            let sheet = out(&format!("{name}_sheet.png"));
-            let mut words = vec![
-                "animate",
-                "--camera",
-                camera,
-                &avatar_path,
-                "--motion",
-                motion,
-                "--frames",
-                &frames,
-                "--size",
-                &size,
-                "-o",
-                &gif,
-                "--sheet",
-                &sheet,
-            ];
-            if let Some(v) = variant {
-                words.push(match v {
-                    "baseline" => "--baseline",
-                    "no_dynamics" => "--no-dynamics",
-                    other => other,
-                });
-            }
-            crate::run_words(&words)
-        })?;
-        animations.push(Animation {
-            gif: format!("{name}.gif"),
-            sheet: format!("{name}_sheet.png"),
-            caption: caption.into(),
-        });
-        anyhow::Ok(())
-    };
-    let first_caption = if a.input.is_some() {
-        "The user's photo as an avatar, kicking (front camera at --size; the photo's own camera for the built-in people)."
-    } else {
-        "The skirt person, kicking: the skirt follows both legs without splitting."
-    };
-    animate(&mut steps, first, "kick", None, first_caption)?;
-    animate(
-        &mut steps,
-        first,
-        "kick",
-        Some("baseline"),
-        "The same avatar as the monolithic baseline (LHM's behaviour: one layer, nearest-vertex skinning, no seam closing), kicking: the skirt parts into two trouser legs.",
-    )?;
-    animate(
-        &mut steps,
-        "trousers",
-        "walk",
-        None,
-        "The trousers person, walking: each trouser leg follows its leg.",
-    )?;
-    let red = format!("{first}_red");
-    timed(&mut steps, &format!("recolour the {first} garment"), || {
-        crate::run_words(&[
-            "recolor",
-            &out(&format!("{first}.fwr")),
-            "--color",
-            "#8a1c3d",
-            "-o",
-            &out(&format!("{red}.fwr")),
-        ])
-    })?;
-    animate(
-        &mut steps,
-        &red,
-        "twirl",
-        None,
-        "The garment recoloured to #8a1c3d (shading and pattern kept), twirling, driven by the Garment Dynamic Module (the shipped checkpoint).",
-    )?;
-    animate(
-        &mut steps,
-        &red,
-        "twirl",
-        Some("no_dynamics"),
-        "The same twirl with the dynamic module switched off (--no-dynamics): the garment follows the body by LBS alone.",
-    )?;
-    let tryon = |steps: &mut Vec<Step>, target: &str, source: &str, name: &str| {
-        timed(
-            steps,
-            &format!("try-on: the {source} person's garment onto the {target} person"),
-            || {
-                crate::run_words(&[
-                    "tryon",
-                    &out(&format!("{target}.fwr")),
-                    "--garment",
-                    &out(&format!("{source}.fwr")),
-                    "-o",
-                    &out(&format!("{name}.fwr")),
-                ])
-            },
-        )
-    };
-    let mut swapped = Vec::new();
-    if a.input.is_none() {
-        tryon(&mut steps, "trousers", "skirt", "trousers_person_in_skirt")?;
-        animate(
-            &mut steps,
-            "trousers_person_in_skirt",
-            "kick",
-            None,
-            "The trousers person wearing the skirt person's skirt (garment swap), kicking.",
-        )?;
-        swapped.push("trousers_person_in_skirt".to_string());
-    }
-    tryon(
-        &mut steps,
-        first,
-        "trousers",
-        &format!("{first}_person_in_trousers"),
-    )?;
-    animate(
-        &mut steps,
-        &format!("{first}_person_in_trousers"),
-        "walk",
-        None,
-        &format!(
-            "The {} wearing the trousers person's trousers (garment swap), walking.",
-            if a.input.is_some() {
-                "user"
-            } else {
-                "skirt person"
-            }
-        ),
-    )?;
-    swapped.push(format!("{first}_person_in_trousers"));
-
-    // The evaluation's result (waiting for it, if it is still running).
-    let eval_result = match eval {
-        None => None,
-        Some(waiter) => {
-            let t = Instant::now();
-            let (status, secs) = waiter
-                .join()
-                .map_err(|_| anyhow::anyhow!("the evaluation's waiting thread panicked"))?;
-            let status = status.context("waiting for the continuity evaluation")?;
-            let waited = t.elapsed().as_secs_f64();
-            eprintln!("demo: continuity evaluation: {secs:.1} s (waited {waited:.1} s for it)");
-            steps.push(Step {
-                name: format!(
-                    "continuity evaluation (child process beside the steps above; \
-                     waited {waited:.1} s for it at the end)"
-                ),
-                secs,
-            });
-            Some(if status.success() {
-                let text = std::fs::read_to_string(a.out.join("continuity.json"))?;
-                serde_json::from_str::<serde_json::Value>(&text)
-                    .context("parsing continuity.json")
-                    .map_err(|e| format!("{e:#}"))
-            } else {
-                Err(format!(
-                    "the evaluation exited with {status}; see continuity_log.txt"
-                ))
+    std::thread::scope(|scope| -> Result<()> {
+        // The evaluation is mostly single-threaded and independent: it runs beside everything
+        // else, and a thread waits for it so its own duration is known.
+        let eval = (a.eval_subjects > 0).then(|| {
+            scope.spawn(|| {
+                let t = Instant::now();
+                (run_eval(a), t.elapsed().as_secs_f64())
             })
-        }
-    };
+        });
+        let body_note = timed(
+            &mut steps,
+            "body layer renders (regions under walk, kick, wave)",
+            || body_renders(&models, a),
+        )?;
 
-    let mut people = vec![person(
-        a,
-        first,
-        &first_photo,
-        if a.input.is_some() {
-            "The user's photo."
+        // The input photos: the user's (copied next to the report) or the built-in skirt
+        // subject, and always the built-in trousers subject (the garment source for the try-on).
+        let first = if a.input.is_some() { "user" } else { "skirt" };
+        let first_photo = match &a.input {
+            Some(p) => {
+                let ext = p
+                    .extension()
+                    .and_then(|e| e.to_str())
+                    .unwrap_or("png")
+                    .to_lowercase();
+                format!("input_user.{ext}")
+            }
+            None => "input_skirt.png".into(),
+        };
+        let photo_step = if a.input.is_some() {
+            "built-in photo: synthetic subject in trousers (cloth simulated)"
         } else {
-            "Built-in photo: synthetic subject in a skirt."
-        },
-    )?];
-    people.push(person(
-        a,
-        "trousers",
-        "input_trousers.png",
-        "Built-in photo: synthetic subject in trousers.",
-    )?);
-    for s in &swapped {
-        people.push(person(a, s, "", "Garment swap (try-on) result.")?);
-    }
-    let total = t0.elapsed().as_secs_f64();
-    let rep = Report {
-        input: a.input.as_ref().map(|p| p.display().to_string()),
-        people,
-        animations,
-        body_note,
-        eval: eval_result.clone(),
-        eval_settings: format!(
-            "{} subject(s), kick, {} frames, {} px, {} Gaussians",
-            a.eval_subjects, a.eval_frames, a.eval_size, a.eval_gaussians
-        ),
-        steps,
-        total,
-    };
-    let index = a.out.join("index.html");
-    render::write_atomic(&index, report::html(&rep).as_bytes())
-        .with_context(|| format!("writing {}", index.display()))?;
-    println!("demo finished in {total:.1} s; report: {}", index.display());
-    if let Some(Err(e)) = eval_result {
-        bail!("continuity evaluation failed: {e}");
-    }
-    Ok(())
+            "built-in photos: synthetic subjects in a skirt and in trousers (cloth simulated)"
+        };
+        timed(&mut steps, photo_step, || {
+            std::thread::scope(|s| {
+                let skirt = s.spawn(|| -> Result<()> {
+                    match &a.input {
+                        Some(p) => {
+                            std::fs::copy(p, a.out.join(&first_photo))
+                                .with_context(|| format!("copying {}", p.display()))?;
+                            Ok(())
+                        }
+                        None => builtin_photo(
+                            a.seed,
+                            synth::GarmentKind::Skirt,
+                            a.size,
+                            &a.out.join(&first_photo),
+                        ),
+                    }
+                });
+                let trousers = builtin_photo(
+                    a.seed + 1,
+                    synth::GarmentKind::Trousers,
+                    a.size,
+                    &a.out.join("input_trousers.png"),
+                );
+                skirt
+                    .join()
+                    .map_err(|_| anyhow::anyhow!("the photo thread panicked"))??;
+                trousers
+            })
+        })?;
+        let first_src = a.input.clone().unwrap_or(a.out.join(&first_photo));
+        timed(&mut steps, &format!("reconstruct {first}"), || {
+            reconstruct(&models, a, &first_src, first)
+        })?;
+        timed(&mut steps, "reconstruct trousers", || {
+            reconstruct(&models, a, &a.out.join("input_trousers.png"), "trousers")
+        })?;
+
+        let mut animations = Vec::new();
+        let mut shoot =
+            |steps: &mut Vec<Step>, avatar: &str, motion: &str, variant, caption: &str| {
+                animate_shot(
+                    &models,
+                    a,
+                    steps,
+                    &mut animations,
+                    Shot {
+                        avatar,
+                        motion,
+                        variant,
+                        caption: caption.into(),
+                    },
+                )
+            };
+        let first_caption = if a.input.is_some() {
+            "The user's photo as an avatar, kicking (front camera at --size; the photo's own camera for the built-in people)."
+        } else {
+            "The skirt person, kicking: the skirt follows both legs without splitting."
+        };
+        shoot(&mut steps, first, "kick", None, first_caption)?;
+        shoot(
+            &mut steps,
+            first,
+            "kick",
+            Some("baseline"),
+            "The same avatar as the monolithic baseline (LHM's behaviour: one layer, nearest-vertex skinning, no seam closing), kicking: the skirt parts into two trouser legs.",
+        )?;
+        shoot(
+            &mut steps,
+            "trousers",
+            "walk",
+            None,
+            "The trousers person, walking: each trouser leg follows its leg.",
+        )?;
+        let red = format!("{first}_red");
+        timed(&mut steps, &format!("recolour the {first} garment"), || {
+            let how =
+                avatar::recolor::Recolor::Target(avatar::recolor::parse_hex_colour("#8a1c3d")?);
+            pipeline::edit::recolor_file(
+                &models,
+                &a.out.join(format!("{first}.fwr")),
+                how,
+                None,
+                &a.out.join(format!("{red}.fwr")),
+            )?;
+            Ok(())
+        })?;
+        shoot(
+            &mut steps,
+            &red,
+            "twirl",
+            None,
+            "The garment recoloured to #8a1c3d (shading and pattern kept), twirling, driven by the Garment Dynamic Module (the shipped checkpoint).",
+        )?;
+        shoot(
+            &mut steps,
+            &red,
+            "twirl",
+            Some("no_dynamics"),
+            "The same twirl with the dynamic module switched off (--no-dynamics): the garment follows the body by LBS alone.",
+        )?;
+        let mut swapped = Vec::new();
+        if a.input.is_none() {
+            tryon_step(
+                &models,
+                a,
+                &mut steps,
+                "trousers",
+                "skirt",
+                "trousers_person_in_skirt",
+            )?;
+            shoot(
+                &mut steps,
+                "trousers_person_in_skirt",
+                "kick",
+                None,
+                "The trousers person wearing the skirt person's skirt (garment swap), kicking.",
+            )?;
+            swapped.push("trousers_person_in_skirt".to_string());
+        }
+        let swapped_first = format!("{first}_person_in_trousers");
+        tryon_step(&models, a, &mut steps, first, "trousers", &swapped_first)?;
+        shoot(
+            &mut steps,
+            &swapped_first,
+            "walk",
+            None,
+            &format!(
+                "The {} wearing the trousers person's trousers (garment swap), walking.",
+                if a.input.is_some() {
+                    "user"
+                } else {
+                    "skirt person"
+                }
+            ),
+        )?;
+        swapped.push(swapped_first);
+
+        // The evaluation's result (waiting for it, if it is still running).
+        let eval_result = match eval {
+            None => None,
+            Some(handle) => {
+                let t = Instant::now();
+                let (res, secs) = handle
+                    .join()
+                    .map_err(|_| anyhow::anyhow!("the continuity evaluation panicked"))?;
+                let waited = t.elapsed().as_secs_f64();
+                eprintln!("demo: continuity evaluation: {secs:.1} s (waited {waited:.1} s for it)");
+                steps.push(Step {
+                    name: format!(
+                        "continuity evaluation (a thread beside the steps above; \
+                         waited {waited:.1} s for it at the end)"
+                    ),
+                    secs,
+                });
+                Some(res.map_err(|e| format!("{e:#}")))
+            }
+        };
+
+        let mut people = vec![person(
+            &models,
+            a,
+            first,
+            &first_photo,
+            if a.input.is_some() {
+                "The user's photo."
+            } else {
+                "Built-in photo: synthetic subject in a skirt."
+            },
+        )?];
+        people.push(person(
+            &models,
+            a,
+            "trousers",
+            "input_trousers.png",
+            "Built-in photo: synthetic subject in trousers.",
+        )?);
+        for s in &swapped {
+            people.push(person(&models, a, s, "", "Garment swap (try-on) result.")?);
+        }
+        let total = t0.elapsed().as_secs_f64();
+        let rep = Report {
+            input: a.input.as_ref().map(|p| p.display().to_string()),
+            people,
+            animations,
+            body_note,
+            eval: eval_result.clone(),
+            eval_settings: format!(
+                "{} subject(s), kick, {} frames, {} px, {} Gaussians",
+                a.eval_subjects, a.eval_frames, a.eval_size, a.eval_gaussians
+            ),
+            steps,
+            total,
+        };
+        let index = a.out.join("index.html");
+        render::write_atomic(&index, report::html(&rep).as_bytes())
+            .with_context(|| format!("writing {}", index.display()))?;
+        println!("demo finished in {total:.1} s; report: {}", index.display());
+        if let Some(Err(e)) = eval_result {
+            bail!("continuity evaluation failed: {e}");
+        }
+        Ok(())
+    })
 }

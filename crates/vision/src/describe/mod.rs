@@ -2,6 +2,7 @@
 //! material and length, from image heuristics, a fixed category or JSON file, or any
 //! OpenAI-compatible vision-language endpoint.
 
+mod choice;
 pub mod colour;
 mod description;
 pub mod fixed;
@@ -10,6 +11,7 @@ pub mod http;
 pub mod openai;
 pub mod texture;
 
+pub use choice::DescriberChoice;
 pub use description::{GarmentDescription, CATEGORIES, LENGTHS, TEXTURES};
 pub use fixed::FixedDescriber;
 pub use heuristic::HeuristicDescriber;

@@ -92,13 +92,14 @@ pub fn open_sequence(dir: &Path, id: &str) -> crate::Result<Sequence> {
         },
         (None, None, None) => ShapeParams::Neutral,
     };
+    let poses = rigid_turn(loaded.poses, loaded.world_turn, &shape, dir)?;
     let seq = Sequence {
         id: id.to_string(),
         root: dir.to_path_buf(),
         frames: meta.frames,
         fps: meta.fps,
         views: vec![view],
-        poses: loaded.poses,
+        poses,
         shape,
         description: meta.description.clone().unwrap_or_else(default_description),
         input: (meta.input_frame, 0),
@@ -111,6 +112,37 @@ pub fn open_sequence(dir: &Path, id: &str) -> crate::Result<Sequence> {
     };
     seq.verify()?;
     Ok(seq)
+}
+
+/// The poses with the world turn's pelvis term added for the built-in body (the body training
+/// drives) in `shape`, so the posed body is the file's camera-space body turned rigidly, as the
+/// cameras are. SMPL-X betas do not shape the built-in body: its neutral pelvis is used then.
+fn rigid_turn(
+    poses: Vec<body::Pose>,
+    world_turn: Option<[f32; 3]>,
+    shape: &ShapeParams,
+    dir: &Path,
+) -> crate::Result<Vec<body::Pose>> {
+    if world_turn.is_none() {
+        return Ok(poses);
+    }
+    let model = body::builtin::builtin().map_err(|e| data_err(dir, e.to_string()))?;
+    let shape = match shape {
+        ShapeParams::Betas { .. } => &ShapeParams::Neutral,
+        s => s,
+    };
+    let pelvis = model
+        .shape(shape)
+        .map_err(|e| data_err(dir, format!("shaping the built-in body: {e}")))?
+        .joints[0];
+    let d = body::motion::pivot_offset(world_turn, pelvis);
+    Ok(poses
+        .into_iter()
+        .map(|mut p| {
+            p.translation = std::array::from_fn(|c| p.translation[c] + d[c]);
+            p
+        })
+        .collect())
 }
 
 /// The extension of the first RGB frame found (`png` when there is none, so the missing-file

@@ -32,8 +32,11 @@ impl PoseFiles {
 /// Poses read from `smplx/`.
 #[derive(Debug, Clone)]
 pub(crate) struct LoadedPoses {
-    /// One pose per frame, y-up canonical frame.
+    /// One pose per frame, y-up canonical frame, as [`body::motion::Motion::poses`]: the
+    /// pelvis term of the world turn is still to be added for the body that is driven.
     pub poses: Vec<Pose>,
+    /// The world turn the loader applied ([`body::motion::Motion::world_turn`]).
+    pub world_turn: Option<[f32; 3]>,
     /// Shape coefficients the files carry.
     pub betas: Option<Vec<f32>>,
     /// Where they came from.
@@ -104,6 +107,7 @@ fn load_json(sdir: &Path, files: Vec<PathBuf>, meta: &VideoMeta) -> crate::Resul
     let m = load_lhm_folder(sdir, meta.fps).map_err(|e| frame_error(from_body(e, sdir), &files))?;
     Ok(LoadedPoses {
         poses: m.poses,
+        world_turn: m.world_turn,
         betas: m.betas,
         files: PoseFiles::Lhm(files),
     })
@@ -147,6 +151,7 @@ fn load_npz(path: &Path, meta: &VideoMeta) -> crate::Result<LoadedPoses> {
     }
     Ok(LoadedPoses {
         poses: m.poses,
+        world_turn: m.world_turn,
         betas: m.betas,
         files: PoseFiles::Npz(path.to_path_buf()),
     })

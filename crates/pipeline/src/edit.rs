@@ -1,0 +1,90 @@
+//! Garment edits on avatar files: recolouring a garment layer ([`avatar::recolor`]) and trying
+//! a garment from another avatar or a garment file on ([`avatar::tryon`]).
+
+use crate::{Models, PipelineError, Result};
+use avatar::asset::GarmentAsset;
+use avatar::recolor::{recolor_avatar, Recolor, RecolorReport};
+use avatar::tryon::{try_on, TryOnOptions, TryOnReport};
+use avatar::{Avatar, ShapeJson};
+use std::path::Path;
+
+/// Recolours the garment layer `layer` (every garment layer when `None`) of the avatar at
+/// `input` and writes the result to `output`.
+pub fn recolor_file(
+    models: &Models,
+    input: &Path,
+    how: Recolor,
+    layer: Option<&str>,
+    output: &Path,
+) -> Result<Vec<RecolorReport>> {
+    let mut av = Avatar::load(input, models.body)?;
+    let reports =
+        recolor_avatar(&mut av, layer, how).map_err(|e| PipelineError::from(e).in_file(input))?;
+    av.save(output, models.body)
+        .map_err(|e| PipelineError::from(e).in_file(output))?;
+    Ok(reports)
+}
+
+/// A garment from an avatar (`.fwr`: its first garment layer, or `layer`) or a garment file
+/// (`.fwg`), and the body shape it was made on.
+pub fn load_garment(
+    models: &Models,
+    path: &Path,
+    layer: Option<&str>,
+) -> Result<(GarmentAsset, ShapeJson)> {
+    if !path.is_file() {
+        return Err(PipelineError::Invalid(format!(
+            "{}: no such file",
+            path.display()
+        )));
+    }
+    // A garment file first; when the header says it is an avatar, take its layer.
+    match GarmentAsset::load(path, models.body) {
+        Ok(g) => match layer {
+            Some(l) if l != g.0.name => Err(PipelineError::Invalid(format!(
+                "{}: the garment file holds layer {:?}, not {l:?}",
+                path.display(),
+                g.0.name
+            ))),
+            _ => Ok(g),
+        },
+        Err(e) if e.to_string().contains("forwardrobe.avatar") => {
+            let av = Avatar::load(path, models.body)?;
+            let names: Vec<&str> = av.garments.iter().map(|g| g.name.as_str()).collect();
+            let g = match layer {
+                Some(l) => av.garments.iter().find(|g| g.name == l).ok_or_else(|| {
+                    PipelineError::Invalid(format!(
+                        "{}: no garment layer {l:?} (it has {names:?})",
+                        path.display()
+                    ))
+                })?,
+                None => av.garments.first().ok_or_else(|| {
+                    PipelineError::Invalid(format!(
+                        "{}: the avatar has no garment layer",
+                        path.display()
+                    ))
+                })?,
+            };
+            Ok((g.clone(), av.shape.clone()))
+        }
+        Err(e) => Err(e.into()),
+    }
+}
+
+/// Dresses the avatar at `target` in the garment at `garment` (see [`load_garment`]) and
+/// writes the result to `output`; returns the report and the garment inserted.
+pub fn tryon_files(
+    models: &Models,
+    target: &Path,
+    garment: &Path,
+    layer: Option<&str>,
+    opts: &TryOnOptions,
+    output: &Path,
+) -> Result<(TryOnReport, GarmentAsset)> {
+    let t = Avatar::load(target, models.body)?;
+    let (g, shape) = load_garment(models, garment, layer)?;
+    let (out, rep) = try_on(models.body, &t, &g, &shape, opts)?;
+    out.save(output, models.body)
+        .map_err(|e| PipelineError::from(e).in_file(output))?;
+    Ok((rep, g))
+}

@@ -1,0 +1,360 @@
+//! Photo to avatar: the front end ([`vision::analyse`]) then the static backbone, the Garment
+//! Labeling Module and the split into a body layer and garment layers
+//! ([`avatar::pipeline`]). `forwardrobe parse` stops after [`analyse`]; `reconstruct`
+//! runs [`reconstruct_photo`].
+
+use crate::{Models, PipelineError, Result};
+use avatar::backbone::import::ImportBackbone;
+use avatar::backbone::projective::{ProjectiveBackbone, ProjectiveOptions};
+use avatar::backbone::refine::RefineOptions;
+use avatar::label::logistic::LogisticClassifier;
+use avatar::label::rule::RuleClassifier;
+use avatar::label::GarmentClassifier;
+use avatar::pipeline::{reconstruct, reconstruct_imported, PhotoInput, Reconstruction};
+use avatar::SampleOptions;
+use body::ShapeParams;
+use std::path::{Path, PathBuf};
+use vision::analyse::{analyse_photo, AnalyseOptions, PhotoAnalysis};
+use vision::describe::DescriberChoice;
+use vision::segment::ColorModelSegmenter;
+
+/// How the photo front end runs.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct PhotoOptions {
+    /// Field of view prior and whether several people are accepted.
+    pub analyse: AnalyseOptions,
+    /// How the garment is described.
+    pub describer: DescriberChoice,
+}
+
+/// Which garment labeller splits the static avatar.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub enum Labeller {
+    /// The shipped trained logistic weights (the default).
+    #[default]
+    Shipped,
+    /// Trained weights from a JSON file.
+    Weights(PathBuf),
+    /// The rule-based labeller.
+    Rules,
+}
+
+/// A static backbone made elsewhere: a 3DGS PLY and the pose it was made in.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ImportOptions {
+    /// The PLY.
+    pub ply: PathBuf,
+    /// The LHM-style SMPL-X JSON of its pose; `None`: the photo's fitted pose.
+    pub pose: Option<PathBuf>,
+}
+
+/// How a photo becomes an avatar.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ReconstructOptions {
+    /// The front end.
+    pub photo: PhotoOptions,
+    /// Number of Gaussians of the projective backbone (unused with `import`).
+    pub gaussians: usize,
+    /// Seed of the projective backbone's sampling (unused with `import`).
+    pub seed: u64,
+    /// Steps of photometric refinement against the photo (0: none).
+    pub refine: usize,
+    /// The garment labeller.
+    pub labeller: Labeller,
+    /// An imported static backbone instead of the projective one.
+    pub import: Option<ImportOptions>,
+}
+
+impl Default for ReconstructOptions {
+    fn default() -> Self {
+        ReconstructOptions {
+            photo: PhotoOptions::default(),
+            gaussians: 40_000,
+            seed: 0x5eed,
+            refine: 0,
+            labeller: Labeller::Shipped,
+            import: None,
+        }
+    }
+}
+
+/// A photo's analysis and the avatar made from it.
+pub struct PhotoAvatar<'m> {
+    /// The front end's result.
+    pub analysis: PhotoAnalysis,
+    /// The reconstruction (the avatar, its static form and labelling, timings).
+    pub reconstruction: Reconstruction<'m>,
+}
+
+impl PhotoAvatar<'_> {
+    /// The avatar.
+    pub fn avatar(&self) -> &avatar::Avatar {
+        &self.reconstruction.avatar
+    }
+
+    /// Writes the debug pictures of the reconstruction into `dir`; returns the re-render
+    /// numbers against the photo.
+    pub fn write_debug(&self, dir: &Path) -> Result<avatar::debug::DebugNumbers> {
+        Ok(avatar::debug::write_debug(
+            &self.reconstruction,
+            &self.analysis.photo,
+            &self.analysis.parse.mask,
+            dir,
+        )?)
+    }
+}
+
+/// Runs the photo front end on the photo at `path`.
+pub fn analyse(
+    models: &Models,
+    path: &Path,
+    opts: &PhotoOptions,
+    progress: &dyn Fn(&str),
+) -> Result<PhotoAnalysis> {
+    if !path.is_file() {
+        return Err(PipelineError::Invalid(format!(
+            "{}: no such file",
+            path.display()
+        )));
+    }
+    let describer = opts.describer.describer()?;
+    Ok(analyse_photo(
+        models.body,
+        path,
+        &opts.analyse,
+        describer.as_ref(),
+        progress,
+    )?)
+}
+
+impl ReconstructOptions {
+    /// Refuses option sets that cannot work: no Gaussians, or sampling options given with an
+    /// imported backbone (which has its own Gaussians).
+    pub fn validate(&self) -> Result<()> {
+        if self.import.is_some() {
+            let d = ReconstructOptions::default();
+            if self.gaussians != d.gaussians || self.seed != d.seed {
+                return Err(PipelineError::Invalid(
+                    "--gaussians and --seed set the projective backbone's sampling; an imported \
+                     PLY brings its own Gaussians, so they would be ignored"
+                        .into(),
+                ));
+            }
+        } else if self.gaussians == 0 {
+            return Err(PipelineError::Invalid(
+                "--gaussians must be at least 1".into(),
+            ));
+        }
+        Ok(())
+    }
+}
+
+/// Photo at `path` to avatar, with `progress` told each stage.
+pub fn reconstruct_photo<'m>(
+    models: &'m Models,
+    path: &Path,
+    opts: &ReconstructOptions,
+    progress: &dyn Fn(&str),
+) -> Result<PhotoAvatar<'m>> {
+    opts.validate()?;
+    // Everything read from a file is read before any work, so a bad file fails fast.
+    let describer = opts.photo.describer.describer()?;
+    let owned;
+    let classifier: &dyn GarmentClassifier = match &opts.labeller {
+        Labeller::Shipped => models.classifier()?,
+        Labeller::Weights(p) => {
+            owned = Box::new(LogisticClassifier::load(p)?) as Box<dyn GarmentClassifier>;
+            owned.as_ref()
+        }
+        Labeller::Rules => {
+            owned = Box::new(RuleClassifier::default()) as Box<dyn GarmentClassifier>;
+            owned.as_ref()
+        }
+    };
+    let mut import = match &opts.import {
+        Some(imp) => {
+            let pose = match &imp.pose {
+                Some(p) => Some(
+                    body::motion::lhm::load_lhm_file(p, 30.0)?
+                        .poses
+                        .into_iter()
+                        .next()
+                        .ok_or_else(|| {
+                            PipelineError::Invalid(format!("{}: no pose", p.display()))
+                        })?,
+                ),
+                None => None,
+            };
+            let has_pose = pose.is_some();
+            Some((
+                ImportBackbone::from_ply(&imp.ply, pose.unwrap_or_default())?,
+                has_pose,
+            ))
+        }
+        None => None,
+    };
+    if !path.is_file() {
+        return Err(PipelineError::Invalid(format!(
+            "{}: no such file",
+            path.display()
+        )));
+    }
+    let analysis = analyse_photo(
+        models.body,
+        path,
+        &opts.photo.analyse,
+        describer.as_ref(),
+        progress,
+    )?;
+    if let Some((imp, false)) = import.as_mut() {
+        imp.pose = analysis.fit.pose.clone();
+    }
+    let reconstruction = reconstruct_analysed(
+        models,
+        &analysis,
+        opts,
+        import.as_ref().map(|(i, _)| i),
+        classifier,
+        progress,
+    )
+    .map_err(|e| e.in_file(path))?;
+    Ok(PhotoAvatar {
+        analysis,
+        reconstruction,
+    })
+}
+
+fn reconstruct_analysed<'m>(
+    models: &'m Models,
+    a: &PhotoAnalysis,
+    opts: &ReconstructOptions,
+    import: Option<&ImportBackbone>,
+    classifier: &dyn GarmentClassifier,
+    progress: &dyn Fn(&str),
+) -> Result<Reconstruction<'m>> {
+    let backbone = ProjectiveBackbone {
+        opts: ProjectiveOptions {
+            sample: SampleOptions {
+                count: opts.gaussians,
+                seed: opts.seed,
+                ..Default::default()
+            },
+            refine: RefineOptions {
+                steps: opts.refine,
+                ..Default::default()
+            },
+            ..Default::default()
+        },
+    };
+    let gmask = a.garment_mask();
+    let pin = PhotoInput {
+        photo: &a.photo,
+        person_mask: &a.parse.mask,
+        garment_mask: &gmask,
+        shape: ShapeParams::Macro(a.fit.sliders),
+        pose0: &a.fit.pose,
+        camera: &a.fit.camera,
+        description: &a.description,
+    };
+    let segmenter = ColorModelSegmenter::default();
+    Ok(match import {
+        Some(imp) => reconstruct_imported(
+            models.body,
+            &pin,
+            imp,
+            &backbone.opts.refine,
+            &segmenter,
+            classifier,
+            progress,
+        )?,
+        None => reconstruct(
+            models.body,
+            &pin,
+            &backbone,
+            &segmenter,
+            classifier,
+            progress,
+        )?,
+    })
+}
+
+/// Writes the files of `forwardrobe parse` for `a` into `dir` (an existing folder): the
+/// person mask, landmarks, fitted pose (native motion `.npz`), fit and camera JSON, garment
+/// mask and description, and overlays of the fit, landmarks and garment. With `debug`, the
+/// part map and segmentation pictures go there too.
+pub fn write_analysis(
+    models: &Models,
+    a: &PhotoAnalysis,
+    dir: &Path,
+    debug: Option<&Path>,
+) -> Result<()> {
+    let save = |img: &dyn Fn(&Path) -> image::ImageResult<()>, name: &Path| {
+        img(name)
+            .map_err(|e| PipelineError::Invalid(format!("cannot write {}: {e}", name.display())))
+    };
+    let write = |name: &str, text: String| {
+        let p = dir.join(name);
+        std::fs::write(&p, text)
+            .map_err(|e| PipelineError::Invalid(format!("cannot write {}: {e}", p.display())))
+    };
+    let (w, h) = (a.photo.width(), a.photo.height());
+    save(&|p| a.parse.mask_image().save(p), &dir.join("mask.png"))?;
+    write("landmarks.json", a.parse.to_json())?;
+    let motion = body::motion::Motion::new(30.0, vec![a.fit.pose.clone()])?;
+    body::motion::write_native(&motion, &dir.join("pose.npz"))?;
+    let mut fit_json: serde_json::Value = serde_json::from_str(&a.fit.to_json(models.body))
+        .map_err(|e| PipelineError::Invalid(format!("fit.json: {e}")))?;
+    fit_json["warnings"] = serde_json::json!(a.warnings);
+    let fit_json = serde_json::to_string_pretty(&fit_json)
+        .map_err(|e| PipelineError::Invalid(format!("fit.json: {e}")))?;
+    write("fit.json", fit_json)?;
+    a.fit.camera.save(&dir.join("camera.json"))?;
+    let gmask = image::GrayImage::from_raw(
+        w,
+        h,
+        a.segmentation
+            .garment_mask()
+            .iter()
+            .map(|&m| if m { 255 } else { 0 })
+            .collect(),
+    )
+    .ok_or_else(|| PipelineError::Invalid("garment mask size".into()))?;
+    save(&|p| gmask.save(p), &dir.join("garment_mask.png"))?;
+    write(
+        "garment.json",
+        serde_json::to_string_pretty(&a.description)
+            .map_err(|e| PipelineError::Invalid(format!("garment.json: {e}")))?,
+    )?;
+    let fit_overlay = a.fit.overlay(models.body, &a.photo)?;
+    save(&|p| fit_overlay.save(p), &dir.join("overlay_fit.png"))?;
+    let lm = vision::landmarks::overlay::parse_overlay(&a.photo, &a.parse);
+    save(&|p| lm.save(p), &dir.join("overlay_landmarks.png"))?;
+    let g = garment_overlay(&a.photo, &a.segmentation);
+    save(&|p| g.save(p), &dir.join("overlay_garment.png"))?;
+    if let Some(d) = debug {
+        std::fs::create_dir_all(d)
+            .map_err(|e| PipelineError::Invalid(format!("cannot create {}: {e}", d.display())))?;
+        let parts = a.parts.to_rgb_image();
+        save(&|p| parts.save(p), &d.join("parts.png"))?;
+        let seg = a.segmentation.to_rgb_image();
+        save(&|p| seg.save(p), &d.join("segmentation.png"))?;
+    }
+    Ok(())
+}
+
+/// The photo with its garment pixels tinted by their label's colour.
+pub fn garment_overlay(
+    photo: &image::RgbImage,
+    seg: &vision::segment::Segmentation,
+) -> image::RgbImage {
+    let mut img = photo.clone();
+    for (p, l) in img.pixels_mut().zip(&seg.labels) {
+        if l.is_garment() {
+            let c = l.colour();
+            for (dst, &ck) in p.0.iter_mut().zip(&c) {
+                *dst = (*dst as f32 * 0.45 + ck as f32 * 0.55) as u8;
+            }
+        }
+    }
+    img
+}

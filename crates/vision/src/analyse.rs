@@ -1,0 +1,188 @@
+//! The photo front end in one call: person parsing (MediaPipe), body fit, body-part map,
+//! garment segmentation and garment description, with the warnings and timings of each stage.
+//! `forwardrobe parse` and `forwardrobe reconstruct` both run exactly this.
+
+use crate::describe::{GarmentDescriber, GarmentDescription};
+use crate::fit::{fit_body, BodyFit, FitObservations, FitOptions, Priors};
+use crate::landmarks::{parse_file, parse_person, ParseOptions, PersonParse};
+use crate::parts::PartMap;
+use crate::segment::{ColorModelSegmenter, GarmentSegmenter, Segmentation, WorkingFrame};
+use crate::VisionError;
+use body::BodyModel;
+use image::RgbImage;
+use std::path::Path;
+use std::time::Instant;
+
+/// What the front end is asked to do.
+#[derive(Debug, Clone, PartialEq)]
+pub struct AnalyseOptions {
+    /// Prior vertical field of view of the photo's camera in degrees.
+    pub fov_deg: f64,
+    /// Go on (with a warning) when the photo seems to hold more than one person.
+    pub allow_multiple: bool,
+}
+
+impl Default for AnalyseOptions {
+    fn default() -> Self {
+        AnalyseOptions {
+            fov_deg: Priors::default().fov_deg,
+            allow_multiple: false,
+        }
+    }
+}
+
+/// Everything the front end found in one photo.
+#[derive(Debug, Clone)]
+pub struct PhotoAnalysis {
+    /// The photo (RGB, full resolution).
+    pub photo: RgbImage,
+    /// The person parse: landmarks and the soft person mask.
+    pub parse: PersonParse,
+    /// The fitted body: pose, shape sliders and camera.
+    pub fit: BodyFit,
+    /// The body-part map at the working resolution of `frame` (full resolution without one).
+    pub parts: PartMap,
+    /// The reduced working frame around the person segmentation ran in, if any.
+    pub frame: Option<WorkingFrame>,
+    /// The garment segmentation (full resolution).
+    pub segmentation: Segmentation,
+    /// The garment description.
+    pub description: GarmentDescription,
+    /// Warnings of the parse and the fit, in that order.
+    pub warnings: Vec<String>,
+    /// Seconds per stage, in order.
+    pub timings: Vec<(String, f64)>,
+}
+
+impl PhotoAnalysis {
+    /// The garment mask (1 on garment pixels, 0 elsewhere), full resolution, row-major.
+    pub fn garment_mask(&self) -> Vec<f32> {
+        self.segmentation
+            .labels
+            .iter()
+            .map(|l| l.is_garment() as u8 as f32)
+            .collect()
+    }
+
+    /// The body-part map at full resolution.
+    pub fn full_parts(&self) -> PartMap {
+        match &self.frame {
+            Some(f) => f.expand_parts(&self.parts),
+            None => self.parts.clone(),
+        }
+    }
+}
+
+/// Reads the photo at `path` and runs [`analyse_image`]; errors name the file.
+pub fn analyse_photo(
+    model: &BodyModel,
+    path: &Path,
+    opts: &AnalyseOptions,
+    describer: &dyn GarmentDescriber,
+    progress: &dyn Fn(&str),
+) -> Result<PhotoAnalysis, VisionError> {
+    let t = Instant::now();
+    progress("person parsing");
+    let (photo, parse) = parse_file(path, &parse_options(opts))?;
+    let parsed = t.elapsed().as_secs_f64();
+    let mut a = analyse_parsed(model, photo, parse, opts, describer, progress)
+        .map_err(|e| e.in_file(path))?;
+    a.timings.insert(0, ("person parsing".into(), parsed));
+    Ok(a)
+}
+
+/// Runs the front end on a photo already in memory.
+pub fn analyse_image(
+    model: &BodyModel,
+    photo: RgbImage,
+    opts: &AnalyseOptions,
+    describer: &dyn GarmentDescriber,
+    progress: &dyn Fn(&str),
+) -> Result<PhotoAnalysis, VisionError> {
+    let t = Instant::now();
+    progress("person parsing");
+    let parse = parse_person(&photo, &parse_options(opts))?;
+    let parsed = t.elapsed().as_secs_f64();
+    let mut a = analyse_parsed(model, photo, parse, opts, describer, progress)?;
+    a.timings.insert(0, ("person parsing".into(), parsed));
+    Ok(a)
+}
+
+fn parse_options(opts: &AnalyseOptions) -> ParseOptions {
+    ParseOptions {
+        refuse_multiple: !opts.allow_multiple,
+        ..Default::default()
+    }
+}
+
+/// Fit, part map, segmentation and description of a parsed photo.
+fn analyse_parsed(
+    model: &BodyModel,
+    photo: RgbImage,
+    parse: PersonParse,
+    opts: &AnalyseOptions,
+    describer: &dyn GarmentDescriber,
+    progress: &dyn Fn(&str),
+) -> Result<PhotoAnalysis, VisionError> {
+    let mut timings = Vec::new();
+    let mut lap = Instant::now();
+    let mut mark = |name: &str, timings: &mut Vec<(String, f64)>| {
+        timings.push((name.to_string(), lap.elapsed().as_secs_f64()));
+        lap = Instant::now();
+    };
+    progress("body fit");
+    let obs = FitObservations::from_parse(&parse);
+    let fit_opts = FitOptions {
+        priors: Priors {
+            fov_deg: opts.fov_deg,
+            ..Default::default()
+        },
+        ..Default::default()
+    };
+    let fit = fit_body(model, &obs, Some(&parse.mask), &fit_opts)?;
+    mark("body fit", &mut timings);
+
+    progress("garment segmentation and description");
+    let posed = fit.posed_vertices(model)?;
+    let segmenter = ColorModelSegmenter::default();
+    // Segmentation and description run on the person's box at a reduced working resolution;
+    // the part map is rendered straight at that resolution with a scaled camera.
+    let frame = WorkingFrame::from_soft_mask(
+        &parse.mask,
+        photo.width() as usize,
+        photo.height() as usize,
+        segmenter.working_long_side,
+    );
+    let parts = match &frame {
+        Some(f) => crate::parts::part_map(model, &posed, &f.camera(&fit.camera))?,
+        None => crate::parts::part_map(model, &posed, &fit.camera)?,
+    };
+    mark("part map", &mut timings);
+    let segmentation = match &frame {
+        Some(f) => segmenter.segment_in_frame(&photo, &parse.mask, &parts, f)?,
+        None => segmenter.segment(&photo, &parse.mask, &parts)?,
+    };
+    mark("segmentation", &mut timings);
+    let description = match &frame {
+        Some(f) => describer.describe_in_frame(&photo, &segmentation, &parts, f)?,
+        None => describer.describe(&photo, &segmentation, &parts)?,
+    };
+    mark("description", &mut timings);
+    let warnings = parse
+        .warnings
+        .iter()
+        .chain(&fit.warnings)
+        .cloned()
+        .collect();
+    Ok(PhotoAnalysis {
+        photo,
+        parse,
+        fit,
+        parts,
+        frame,
+        segmentation,
+        description,
+        warnings,
+        timings,
+    })
+}
