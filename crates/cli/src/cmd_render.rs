@@ -39,7 +39,6 @@ pub fn parse_rgb(s: &str) -> Result<[f32; 3]> {
     Ok(c)
 }
 
-
 /// Runs `render`.
 pub fn run(a: RenderArgs) -> Result<()> {
     let background = parse_rgb(&a.background)?;
