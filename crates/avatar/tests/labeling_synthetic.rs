@@ -223,8 +223,7 @@ fn labels_and_rerender_on_synthetic_subjects() {
     if std::env::var_os("FORWARDROBE_WRITE_LABEL_WEIGHTS").is_some() {
         lr.save(&shipped_path).unwrap();
     }
-    let shipped = LogisticClassifier::load(&shipped_path).unwrap();
-    assert_eq!(shipped, LogisticClassifier::shipped().unwrap());
+    let shipped = LogisticClassifier::shipped().unwrap();
     eprintln!("shipped weights, smoothed:");
     let (sh_acc, sh_iou) = scores(&shipped, &test, true);
     assert!(

@@ -41,14 +41,7 @@ fn export_obj_writes_a_posed_mesh() {
         String::from_utf8_lossy(&out.stderr)
     );
     let text = std::fs::read_to_string(&obj).unwrap();
-    let verts: Vec<[f32; 3]> = text
-        .lines()
-        .filter_map(|l| l.strip_prefix("v "))
-        .map(|l| {
-            let v: Vec<f32> = l.split_whitespace().map(|x| x.parse().unwrap()).collect();
-            [v[0], v[1], v[2]]
-        })
-        .collect();
+    let verts = obj_vertices(&text);
     assert_eq!(verts.len(), 17278);
     assert!(text.lines().filter(|l| l.starts_with("f ")).count() > 20000);
     // At the top of the kick a foot is well in front of the body (z > 0.4 m).
@@ -214,6 +207,17 @@ fn demo_writes_its_outputs() {
     }
 }
 
+/// The `v x y z` lines of an OBJ file.
+fn obj_vertices(text: &str) -> Vec<[f32; 3]> {
+    text.lines()
+        .filter_map(|l| l.strip_prefix("v "))
+        .map(|l| {
+            let v: Vec<f32> = l.split_whitespace().map(|x| x.parse().unwrap()).collect();
+            [v[0], v[1], v[2]]
+        })
+        .collect()
+}
+
 fn body_fixture(rel: &str) -> std::path::PathBuf {
     std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
         .join("../body/tests/fixtures")
@@ -242,15 +246,7 @@ fn export_obj_of_an_lhm_folder_matches_the_smplx_package_turned() {
         "{}",
         String::from_utf8_lossy(&out.stderr)
     );
-    let text = std::fs::read_to_string(&obj).unwrap();
-    let verts: Vec<[f64; 3]> = text
-        .lines()
-        .filter_map(|l| l.strip_prefix("v "))
-        .map(|l| {
-            let v: Vec<f64> = l.split_whitespace().map(|x| x.parse().unwrap()).collect();
-            [v[0], v[1], v[2]]
-        })
-        .collect();
+    let verts = obj_vertices(&std::fs::read_to_string(&obj).unwrap());
     let mut npz = npyz::npz::NpzArchive::open(body_fixture("turn/turn_references.npz")).unwrap();
     let reference: Vec<f64> = npz
         .by_name("lhm_vertices")
@@ -264,7 +260,10 @@ fn export_obj_of_an_lhm_folder_matches_the_smplx_package_turned() {
         .enumerate()
         .map(|(i, v)| {
             let r = &reference[(1500 + i) * 3..(1500 + i) * 3 + 3];
-            (0..3).map(|c| (v[c] - r[c]).powi(2)).sum::<f64>().sqrt()
+            (0..3)
+                .map(|c| (v[c] as f64 - r[c]).powi(2))
+                .sum::<f64>()
+                .sqrt()
         })
         .fold(0.0, f64::max);
     assert!(worst < 1e-4, "worst vertex {worst:.3e} m");

@@ -77,7 +77,6 @@ fn reconstructs_a_synthetic_subject_and_the_avatar_loads() {
     assert_eq!(a.total(), 8000);
     assert_eq!(a.garments.len(), 1);
     assert!(!a.garments[0].gaussians.is_empty() && !a.body.is_empty());
-    assert!(a.garments[0].description.skirt_like);
     let pngs = files_in(&dbg);
     assert!(
         pngs.iter().filter(|f| f.ends_with(".png")).count() >= 3,

@@ -385,20 +385,35 @@ pub fn animate(
     if film.frames == Some(0) {
         return Err(PipelineError::Invalid("--frames must be at least 1".into()));
     }
+    with_rig(models, avatar, drive, |rig| {
+        film_rig(rig, drive, film, tick)
+    })
+}
+
+/// Runs `f` on the rig of `avatar` driven as `drive` says (its motion read and its dynamic
+/// module loaded for the call).
+pub fn with_rig<T>(
+    models: &Models,
+    avatar: &Avatar,
+    drive: &DriveOptions,
+    f: impl FnOnce(&Rig) -> Result<T>,
+) -> Result<T> {
     let motion = drive.load_motion()?;
     let dynamics = load_dynamics(models, drive)?;
-    let rig = Rig::new(
-        models,
-        avatar,
-        &motion,
-        drive,
-        dynamics.as_ref().map(|d| d.get()),
-    )?;
-    let n = film
-        .frames
-        .unwrap_or(usize::MAX)
-        .min(rig.num_frames())
-        .max(1);
+    let module = dynamics.as_ref().map(|d| d.get());
+    let rig = Rig::new(models, avatar, &motion, drive, module)?;
+    f(&rig)
+}
+
+/// Renders the frames of `rig` as `film` says.
+fn film_rig(
+    rig: &Rig,
+    drive: &DriveOptions,
+    film: &FilmOptions,
+    tick: &dyn Fn(usize, usize),
+) -> Result<Animation> {
+    let n = film.frames.unwrap_or(usize::MAX).min(rig.num_frames());
+    let n = n.max(1);
     let mut cloud = rig.anim.frame(&rig.poses[0], None)?;
     let path = camera_path(film.camera.as_ref(), film.size, &rig.anim, &cloud)?;
     let [w, h] = path.size();
@@ -429,24 +444,17 @@ pub fn posed_frame(
     drive: &DriveOptions,
     frame: usize,
 ) -> Result<GaussianCloud> {
-    let motion = drive.load_motion()?;
-    if frame >= motion.num_frames() {
-        return Err(PipelineError::Invalid(format!(
-            "--frame {frame}: motion {:?} has {} frames (0..={})",
-            drive.motion,
-            motion.num_frames(),
-            motion.num_frames() - 1
-        )));
-    }
-    let dynamics = load_dynamics(models, drive)?;
-    let rig = Rig::new(
-        models,
-        avatar,
-        &motion,
-        drive,
-        dynamics.as_ref().map(|d| d.get()),
-    )?;
-    rig.frame(frame)
+    with_rig(models, avatar, drive, |rig| {
+        let n = rig.num_frames();
+        if frame >= n {
+            return Err(PipelineError::Invalid(format!(
+                "--frame {frame}: motion {:?} has {n} frames (0..={})",
+                drive.motion,
+                n - 1
+            )));
+        }
+        rig.frame(frame)
+    })
 }
 
 /// Canonical views of the garment (front and from below) before and after the continuity

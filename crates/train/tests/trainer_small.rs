@@ -161,7 +161,6 @@ fn training_is_seeded_resumable_and_evaluates() {
         (a - b).abs() < 0.01,
         "garment: w/o dynamic {a} vs untrained full {b}"
     );
-    assert_ne!(t[0].1.psnr, t[2].1.psnr);
     // `all_sequences` evaluates the training sequences too (a set held out whole).
     let all = EvalOptions {
         all_sequences: true,

@@ -81,14 +81,8 @@ pub fn analyse_photo(
     describer: &dyn GarmentDescriber,
     progress: &dyn Fn(&str),
 ) -> Result<PhotoAnalysis, VisionError> {
-    let t = Instant::now();
-    progress("person parsing");
-    let (photo, parse) = parse_file(path, &parse_options(opts))?;
-    let parsed = t.elapsed().as_secs_f64();
-    let mut a = analyse_parsed(model, photo, parse, opts, describer, progress)
-        .map_err(|e| e.in_file(path))?;
-    a.timings.insert(0, ("person parsing".into(), parsed));
-    Ok(a)
+    let parsed = timed_parse(progress, || parse_file(path, &parse_options(opts)))?;
+    analyse_parsed(model, parsed, opts, describer, progress).map_err(|e| e.in_file(path))
 }
 
 /// Runs the front end on a photo already in memory.
@@ -99,13 +93,25 @@ pub fn analyse_image(
     describer: &dyn GarmentDescriber,
     progress: &dyn Fn(&str),
 ) -> Result<PhotoAnalysis, VisionError> {
+    let parsed = timed_parse(progress, || {
+        let parse = parse_person(&photo, &parse_options(opts))?;
+        Ok((photo, parse))
+    })?;
+    analyse_parsed(model, parsed, opts, describer, progress)
+}
+
+/// A parsed photo and the seconds the parse took.
+type Parsed = (RgbImage, PersonParse, f64);
+
+/// Runs the person parse `parse`, telling `progress`; returns its result and its seconds.
+fn timed_parse(
+    progress: &dyn Fn(&str),
+    parse: impl FnOnce() -> Result<(RgbImage, PersonParse), VisionError>,
+) -> Result<Parsed, VisionError> {
     let t = Instant::now();
     progress("person parsing");
-    let parse = parse_person(&photo, &parse_options(opts))?;
-    let parsed = t.elapsed().as_secs_f64();
-    let mut a = analyse_parsed(model, photo, parse, opts, describer, progress)?;
-    a.timings.insert(0, ("person parsing".into(), parsed));
-    Ok(a)
+    let (photo, p) = parse()?;
+    Ok((photo, p, t.elapsed().as_secs_f64()))
 }
 
 fn parse_options(opts: &AnalyseOptions) -> ParseOptions {
@@ -118,13 +124,12 @@ fn parse_options(opts: &AnalyseOptions) -> ParseOptions {
 /// Fit, part map, segmentation and description of a parsed photo.
 fn analyse_parsed(
     model: &BodyModel,
-    photo: RgbImage,
-    parse: PersonParse,
+    (photo, parse, parse_s): Parsed,
     opts: &AnalyseOptions,
     describer: &dyn GarmentDescriber,
     progress: &dyn Fn(&str),
 ) -> Result<PhotoAnalysis, VisionError> {
-    let mut timings = Vec::new();
+    let mut timings = vec![("person parsing".to_string(), parse_s)];
     let mut lap = Instant::now();
     let mut mark = |name: &str, timings: &mut Vec<(String, f64)>| {
         timings.push((name.to_string(), lap.elapsed().as_secs_f64()));

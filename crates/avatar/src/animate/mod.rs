@@ -2,6 +2,7 @@
 //! with the dynamic residual as an optional hook), composition at the garment-body junctions,
 //! and camera paths for rendering frames.
 
+pub mod backward;
 pub mod cameras;
 pub mod fixture;
 pub mod output;

@@ -14,6 +14,11 @@ use std::path::{Path, PathBuf};
 /// Version of the on-disk layout; part of the cache key.
 const FORMAT_VERSION: &str = "1";
 
+/// Version of the field builder (the solver, its sweeps and the weight pruning); part of the
+/// cache key, so a changed builder never reads a field an older one cached. Raise it with
+/// every change to what `build` computes.
+pub const BUILDER_VERSION: &str = "builder-2026-12-21";
+
 /// 64-bit FNV-1a, a stable hash for cache keys.
 fn fnv1a(bytes: &[u8], mut h: u64) -> u64 {
     for &b in bytes {
@@ -147,10 +152,21 @@ impl SkinningField {
     }
 }
 
-/// Cache key of a body in a shape with given options.
+/// Cache key of a body in a shape with given options, for this builder.
 fn cache_key(model: &BodyModel, coeffs: &[f32], opts: &FieldOptions) -> u64 {
+    cache_key_of_builder(BUILDER_VERSION, model, coeffs, opts)
+}
+
+/// Cache key of a body in a shape with given options, for builder version `builder`.
+fn cache_key_of_builder(
+    builder: &str,
+    model: &BodyModel,
+    coeffs: &[f32],
+    opts: &FieldOptions,
+) -> u64 {
     let mut h = 0xcbf29ce484222325;
     h = fnv1a(FORMAT_VERSION.as_bytes(), h);
+    h = fnv1a(builder.as_bytes(), h);
     h = fnv1a(model.id.as_bytes(), h);
     for v in &model.template {
         for x in v {
@@ -198,4 +214,29 @@ pub fn field_for_body(
         field.save(f)?;
     }
     Ok((field, false))
+}
+
+#[cfg(test)]
+mod key_tests {
+    use super::*;
+
+    #[test]
+    fn another_builder_version_gives_another_cache_file() {
+        let model = crate::builtin::builtin().expect("built-in body");
+        let opts = FieldOptions::default();
+        let now = cache_key(model, &[], &opts);
+        assert_eq!(
+            now,
+            cache_key_of_builder(BUILDER_VERSION, model, &[], &opts)
+        );
+        assert_ne!(
+            now,
+            cache_key_of_builder("builder-older", model, &[], &opts)
+        );
+        assert_ne!(
+            now,
+            cache_key(model, &[0.1], &opts),
+            "the shape is in the key"
+        );
+    }
 }

@@ -1,11 +1,10 @@
 //! Training the Garment Dynamic Module: images rendered by the project's rasterizer, image
-//! losses and their gradients, the chain back to the residuals ([`chain`]), and a surrogate
+//! losses and their gradients, the chain back to the residuals (`avatar::animate::backward`), and a surrogate
 //! loss that feeds those gradients into burn ([`step`]). Single reference frame as input (the
 //! avatar is reconstructed from each sequence's input photo), every other frame and view a
 //! target, as in the paper. Seeded: the sample order comes from a SplitMix64 stream and the
 //! weights from the module's own seeded initialisation.
 
-pub mod chain;
 pub mod overrides;
 pub mod step;
 pub mod subject;
@@ -75,11 +74,6 @@ pub struct TrainOptions {
     /// Train the skinning adapter F_skin (Eq. 14) through the centres' gradient.
     #[serde(default = "default_true")]
     pub train_skin: bool,
-    /// Also pass F_skin the gradient through the blended frame that rotates each Gaussian
-    /// ([`chain::skin_slot_rotation_grads`]; off: the centres only, what runs saved before it
-    /// existed used).
-    #[serde(default)]
-    pub skin_rotation: bool,
 }
 
 fn default_true() -> bool {
@@ -176,7 +170,6 @@ impl Default for TrainOptions {
             chamfer: ChamferParams::default(),
             checkpoint_every: 250,
             train_skin: true,
-            skin_rotation: false,
         }
     }
 }

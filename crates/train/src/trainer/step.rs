@@ -17,11 +17,11 @@ use crate::loss::chamfer::{silhouette_chamfer, ChamferLoss};
 use crate::loss::image::{image_loss, ImageTarget};
 use crate::loss::regular::{regularisers, RegularInputs};
 use crate::loss::shading::{shading_loss, ShadingMasks};
-use crate::trainer::chain::{
-    lbs_frames, residual_grads, skin_slot_grads, skin_slot_rotation_grads, ResidualGrads, SlotTable,
-};
 use crate::trainer::subject::PreparedSubject;
 use crate::trainer::TrainOptions;
+use avatar::animate::backward::{
+    lbs_frames, residual_grads, skin_slot_grads, ResidualGrads, SlotTable,
+};
 
 /// The residual of a forward pass, read back into the animator's layout (d_sh in the DC slot
 /// of each Gaussian's `k3` coefficients).
@@ -312,11 +312,7 @@ pub fn sample_loss(
             count: subject.features.top_count(),
             slots,
         };
-        let mut gw = skin_slot_grads(anim, pose, &table, &residual, &g)?;
-        if opts.skin_rotation {
-            let gr = skin_slot_rotation_grads(anim, pose, &frames, &table, &residual, &g)?;
-            gw.iter_mut().zip(&gr).for_each(|(a, b)| *a += b);
-        }
+        let gw = skin_slot_grads(anim, pose, &table, &residual, &g)?;
         sur = sur + (w.clone() * grads_tensor(gw, slots, device)).sum();
     }
     // Regularisers on the residuals (the previous frames' positions for the temporal term).

@@ -1,10 +1,12 @@
-//! The chain from the rasterizer's gradients to the garment residuals, against central finite
-//! differences of the whole frame (Animator + render) along random directions.
+//! The backward of `Animator::frame_into` (`avatar::animate::backward`) against central finite
+//! differences of the forward (and of the whole frame, animator + rasterizer) along random
+//! directions. Each check also shows it would catch a broken gradient: the same comparison
+//! against a zeroed and a sign-flipped gradient must fail.
 
+use avatar::animate::backward::{lbs_frames, residual_grads, ResidualGrads, SlotTable};
 use avatar::animate::cameras::CameraPath;
 use avatar::{Animator, AnimatorOptions, GarmentResidual};
 use render::{Camera, RenderOptions};
-use train::trainer::chain::{lbs_frames, residual_grads, ResidualGrads, SlotTable};
 
 struct Rng(u64);
 impl Rng {
@@ -193,21 +195,73 @@ fn residual_gradients_match_finite_differences_of_the_posed_cloud() {
     {
         let d = direction(kind, ng, k3, 200 + ki as u64);
         let eps = 1e-3f32;
-        let lp = lin.eval(&anim.frame(&pose, Some(&add(&r, &d, eps))).unwrap());
-        let lm = lin.eval(&anim.frame(&pose, Some(&add(&r, &d, -eps))).unwrap());
-        let fd = (lp - lm) / (2.0 * eps as f64);
+        let cp = anim.frame(&pose, Some(&add(&r, &d, eps))).unwrap();
+        let cm = anim.frame(&pose, Some(&add(&r, &d, -eps))).unwrap();
+        let fd = (lin.eval(&cp) - lin.eval(&cm)) / (2.0 * eps as f64);
         let an = dot(&rg, &d, k3);
-        // The posed cloud is float32 (relative rounding 6e-8 per parameter); over ~1e5
-        // randomly signed terms that is ~2e-5 absolute in L, ~1e-2 in the quotient at
-        // eps = 1e-3, against directional derivatives of O(0.1-10): 1 % relative plus 0.01
-        // absolute bounds it and still catches a missing factor, sign or transposition.
-        let err = (fd - an).abs();
-        eprintln!("{kind}: finite difference {fd:.4}, chain {an:.4}, error {err:.4}");
-        assert!(
-            err < 0.01 * fd.abs().max(an.abs()) + 0.5,
-            "{kind}: {fd} vs {an}"
+        let tol = rounding_tolerance(&lin, &cp, &cm, eps);
+        eprintln!("{kind}: finite difference {fd:.5}, chain {an:.5}, tolerance {tol:.5}");
+        check_catches(kind, fd, an, tol);
+    }
+}
+
+/// The finite-difference tolerance of a linear functional L = sum_k g_k c_k of the float32
+/// posed clouds `cp` and `cm` at +eps and -eps. Parameters equal in both (every one the
+/// direction does not move) are computed identically and cancel exactly in the difference;
+/// each one that moved carries the rounding of a few float32 operations, taken as 4 units of
+/// 2^-24 relative, independent between parameters. So L+ - L- has standard deviation
+/// 4 * 2^-24 * sqrt(sum over moved k of (g_k c+_k)^2 + (g_k c-_k)^2), and the quotient 1 / (2 eps)
+/// times that. Six standard deviations bound an exact chain ([`check_catches`] adds 1e-4
+/// relative for the O(eps^2) truncation of the non-linear rotation path; the functional is
+/// linear in dx, opacity, scale and SH).
+fn rounding_tolerance(
+    lin: &Linear,
+    cp: &render::GaussianCloud,
+    cm: &render::GaussianCloud,
+    eps: f32,
+) -> f64 {
+    let g = &lin.g;
+    let mut s2 = 0.0f64;
+    let mut add = |g: f32, a: f32, b: f32| {
+        if a != b {
+            s2 += ((g as f64) * (a as f64)).powi(2) + ((g as f64) * (b as f64)).powi(2);
+        }
+    };
+    for i in 0..cp.means.len() {
+        for k in 0..3 {
+            add(g.means[i][k], cp.means[i][k], cm.means[i][k]);
+            add(g.log_scales[i][k], cp.log_scales[i][k], cm.log_scales[i][k]);
+        }
+        for k in 0..4 {
+            add(g.quats[i][k], cp.quats[i][k], cm.quats[i][k]);
+        }
+        add(
+            g.logit_opacities[i],
+            cp.logit_opacities[i],
+            cm.logit_opacities[i],
         );
     }
+    for ((g, a), b) in g.sh.iter().zip(&cp.sh).zip(&cm.sh) {
+        add(*g, *a, *b);
+    }
+    let sigma = 4.0 * (2.0f64).powi(-24) * s2.sqrt();
+    6.0 * sigma / (2.0 * eps as f64)
+}
+
+/// Asserts the chain `an` agrees with the finite difference `fd` within `tol` (plus 1e-4
+/// relative), and that a zeroed or sign-flipped chain would not: the test can fail.
+fn check_catches(kind: &str, fd: f64, an: f64, tol: f64) {
+    let bound = tol + 1e-4 * fd.abs();
+    let agrees = |x: f64| (fd - x).abs() < bound;
+    assert!(
+        agrees(an),
+        "{kind}: finite difference {fd} vs chain {an} (tolerance {bound})"
+    );
+    assert!(
+        !agrees(0.0) && !agrees(-an),
+        "{kind}: the derivative {fd} is within {bound} of zero: this direction cannot tell a \
+         broken gradient from the right one"
+    );
 }
 
 fn direction(kind: &str, ng: usize, k3: usize, seed: u64) -> GarmentResidual {
@@ -271,157 +325,115 @@ fn residual_gradients_match_finite_differences_of_the_rendered_frame() {
         // with room while catching any missing factor or sign.
         let rel = (fd - an).abs() / fd.abs().max(an.abs()).max(1e-3);
         eprintln!("{kind}: finite difference {fd:.5}, chain {an:.5}, relative error {rel:.4}");
-        assert!(rel < 0.05, "{kind}: finite difference {fd} vs chain {an}");
+        check_catches(kind, fd, an, 0.05 * fd.abs());
     }
 }
 
-/// A skinning-weight gradient check: the skirt at the kick, a random residual, a linear
-/// functional of the posed cloud, and a random direction over the used top-K slots.
-struct SkinCase {
-    anim: Animator<'static>,
-    pose: body::Pose,
-    feats: dynamics::AssetFeatures,
-    r: GarmentResidual,
-    lin: Linear,
-    w0: Vec<f32>,
-    d: Vec<f32>,
+/// The garment rows of an animator's skinning as a slot table: each garment Gaussian's
+/// influences in slots (padded to the largest count), their weights, and weights back to rows.
+struct Slots {
+    joints: Vec<u16>,
+    count: Vec<u8>,
+    slots: usize,
+    weights: Vec<f32>,
 }
 
-const SLOTS: usize = dynamics::features::asset::TOP_K;
-
-impl SkinCase {
-    /// The functional weighs the posed centres, and the rotations when `rotations`.
-    fn new(seed: u64, rotations: bool) -> SkinCase {
-        let (mut anim, pose) = skirt_at_kick();
-        let ng = anim.num_garment();
-        let k3 = anim.canonical_cloud().sh_k() * 3;
-        let mut rng = Rng(seed);
-        let r = residual(ng, k3, &mut rng, 1.0);
-        let feats = dynamics::AssetFeatures::from_animator(&anim).unwrap();
-        let w0 = feats.top_weights().to_vec();
-        let mut lin = Linear::new(anim.len(), k3, &mut rng);
-        if !rotations {
-            lin.g.quats.iter_mut().for_each(|q| *q = [0.0; 4]);
+impl Slots {
+    fn of(anim: &Animator) -> Slots {
+        let (nb, ng) = (anim.len() - anim.num_garment(), anim.num_garment());
+        let skin = anim.skin();
+        let slots = (nb..nb + ng)
+            .map(|i| skin.influences(i).count())
+            .max()
+            .unwrap_or(0);
+        let mut s = Slots {
+            joints: vec![0; ng * slots],
+            count: vec![0; ng],
+            slots,
+            weights: vec![0.0; ng * slots],
+        };
+        for i in 0..ng {
+            for (k, (j, w)) in skin.influences(nb + i).enumerate() {
+                s.joints[i * slots + k] = j as u16;
+                s.weights[i * slots + k] = w;
+                s.count[i] += 1;
+            }
         }
-        lin.g.log_scales.iter_mut().for_each(|s| *s = [0.0; 3]);
-        lin.g.logit_opacities.iter_mut().for_each(|o| *o = 0.0);
-        lin.g.sh.iter_mut().for_each(|s| *s = 0.0);
-        anim.set_garment_skin(feats.skin_from_slots(&w0)).unwrap();
-        let d: Vec<f32> = (0..ng * SLOTS)
-            .map(|k| {
-                if (k % SLOTS) < feats.top_count()[k / SLOTS] as usize {
-                    rng.next()
-                } else {
-                    0.0
-                }
-            })
-            .collect();
-        SkinCase {
-            anim,
-            pose,
-            feats,
-            r,
-            lin,
-            w0,
-            d,
-        }
+        s
     }
 
     fn table(&self) -> SlotTable<'_> {
         SlotTable {
-            joints: self.feats.top_joints(),
-            count: self.feats.top_count(),
-            slots: SLOTS,
+            joints: &self.joints,
+            count: &self.count,
+            slots: self.slots,
         }
     }
 
-    fn centre_grads(&self) -> Vec<f32> {
-        let (t, g) = (self.table(), &self.lin.g);
-        train::trainer::chain::skin_slot_grads(&self.anim, &self.pose, &t, &self.r, g).unwrap()
-    }
-
-    fn rotation_grads(&self) -> Vec<f32> {
-        let frames = lbs_frames(&self.anim, &self.pose).unwrap();
-        let (t, g) = (self.table(), &self.lin.g);
-        train::trainer::chain::skin_slot_rotation_grads(
-            &self.anim, &self.pose, &frames, &t, &self.r, g,
-        )
-        .unwrap()
-    }
-
-    /// The gradient's component along the test direction.
-    fn along(&self, g: &[f32]) -> f64 {
-        g.iter().zip(&self.d).map(|(a, b)| (a * b) as f64).sum()
-    }
-
-    /// Central difference of the functional along the test direction, at `eps`.
-    fn finite_difference(&mut self, eps: f32) -> f64 {
-        let mut at = |e: f32| {
-            let w: Vec<f32> = self
-                .w0
-                .iter()
-                .zip(&self.d)
-                .map(|(a, b)| a + e * b)
-                .collect();
-            self.anim
-                .set_garment_skin(self.feats.skin_from_slots(&w))
-                .unwrap();
-            self.lin
-                .eval(&self.anim.frame(&self.pose, Some(&self.r)).unwrap())
+    /// The garment rows with weights `w` in the slots.
+    fn skin(&self, w: &[f32]) -> body::SkinWeights {
+        let mut out = body::SkinWeights {
+            offsets: vec![0],
+            joints: Vec::new(),
+            weights: Vec::new(),
         };
-        (at(eps) - at(-eps)) / (2.0 * eps as f64)
+        for i in 0..self.count.len() {
+            for s in 0..self.count[i] as usize {
+                out.joints.push(self.joints[i * self.slots + s]);
+                out.weights.push(w[i * self.slots + s]);
+            }
+            out.offsets.push(out.joints.len() as u32);
+        }
+        out
     }
 }
 
-/// The skinning-weight gradient of F_skin's slots against central differences of a linear
-/// functional of the posed centres (the path `skin_slot_grads` covers; the frame's rotation
-/// path, `skin_slot_rotation_grads`, is checked by the next test, so this functional has no
-/// rotation part). The centres are linear in the weights, so the difference quotient is exact
-/// up to float32 rounding.
+/// The skinning-weight gradient of the garment's slots (what F_skin of Eq. 14 receives)
+/// against central differences of a linear functional of the posed centres. The centres are
+/// linear in the weights, so the quotient is exact up to float32 rounding (bounded as in
+/// [`rounding_tolerance`]).
 #[test]
 fn skin_slot_gradients_match_finite_differences_of_the_posed_centres() {
-    let mut case = SkinCase::new(5, false);
-    let gw = case.centre_grads();
-    assert_eq!(gw.len(), case.anim.num_garment() * SLOTS);
-    let fd = case.finite_difference(1e-3);
-    let an = case.along(&gw);
-    // Same float32 budget as the residual test above: ~1e4 randomly signed O(1) centre terms
-    // rounded at 6e-8 relative give ~1e-2 in the quotient at eps = 1e-3.
-    let err = (fd - an).abs();
-    eprintln!("skin slots: finite difference {fd:.4}, chain {an:.4}, error {err:.4}");
-    assert!(err < 0.01 * fd.abs().max(an.abs()) + 0.5, "{fd} vs {an}");
-    assert!(
-        an.abs() > 1.0,
-        "the test direction must move the centres: {an}"
-    );
-}
-
-/// Both paths of the skinning-weight gradient (centres and the blended frame's rotation)
-/// against central differences of a linear functional of the posed centres and rotations.
-/// The rotations are smooth but not linear in the weights: the quotient's truncation error is
-/// O(eps^2) per Gaussian, ~1e-6 at eps = 1e-3, far below the float32 budget of the test above.
-#[test]
-fn skin_slot_gradients_with_the_rotation_path_match_finite_differences() {
-    let mut case = SkinCase::new(9, true);
-    let (an_c, an_r) = (
-        case.along(&case.centre_grads()),
-        case.along(&case.rotation_grads()),
-    );
-    let fd = case.finite_difference(1e-3);
-    let an = an_c + an_r;
-    let err = (fd - an).abs();
-    eprintln!(
-        "skin slots with rotation: finite difference {fd:.4}, chain {an:.4} (centres {an_c:.4}, \
-         rotation {an_r:.4}), error {err:.4}"
-    );
-    // Rounding budget: ~1e4 randomly signed O(1) float32 terms (6e-8 relative each) summed in
-    // both evaluations, divided by 2 eps: ~100 * 6e-8 / 2e-3 = 3e-3; 0.02 leaves a margin.
-    let tol = 0.02;
-    assert!(err < tol, "{fd} vs {an}");
-    // The rotation path is not negligible in this test: without it the error would be its
-    // whole size, far above the tolerance.
-    assert!(
-        an_r.abs() > 10.0 * tol,
-        "the rotation path {an_r} is too small to be checked"
-    );
+    let (mut anim, pose) = skirt_at_kick();
+    let ng = anim.num_garment();
+    let k3 = anim.canonical_cloud().sh_k() * 3;
+    let mut rng = Rng(5);
+    let r = residual(ng, k3, &mut rng, 1.0);
+    let slots = Slots::of(&anim);
+    let mut lin = Linear::new(anim.len(), k3, &mut rng);
+    lin.g.quats.iter_mut().for_each(|q| *q = [0.0; 4]);
+    lin.g.log_scales.iter_mut().for_each(|s| *s = [0.0; 3]);
+    lin.g.logit_opacities.iter_mut().for_each(|o| *o = 0.0);
+    lin.g.sh.iter_mut().for_each(|s| *s = 0.0);
+    let d: Vec<f32> = (0..ng * slots.slots)
+        .map(|k| {
+            if (k % slots.slots) < slots.count[k / slots.slots] as usize {
+                rng.next()
+            } else {
+                0.0
+            }
+        })
+        .collect();
+    let table = slots.table();
+    let gw = avatar::animate::backward::skin_slot_grads(&anim, &pose, &table, &r, &lin.g).unwrap();
+    assert_eq!(gw.len(), ng * slots.slots);
+    let an: f64 = gw.iter().zip(&d).map(|(a, b)| (a * b) as f64).sum();
+    let eps = 1e-3f32;
+    let mut at = |e: f32| {
+        let w: Vec<f32> = slots
+            .weights
+            .iter()
+            .zip(&d)
+            .map(|(a, b)| a + e * b)
+            .collect();
+        anim.set_garment_skin(slots.skin(&w)).unwrap();
+        let c = anim.frame(&pose, Some(&r)).unwrap();
+        (lin.eval(&c), c)
+    };
+    let (lp, cp) = at(eps);
+    let (lm, cm) = at(-eps);
+    let fd = (lp - lm) / (2.0 * eps as f64);
+    let tol = rounding_tolerance(&lin, &cp, &cm, eps);
+    eprintln!("skin slots: finite difference {fd:.5}, chain {an:.5}, tolerance {tol:.5}");
+    check_catches("skin slots", fd, an, tol);
 }

@@ -1,6 +1,8 @@
-//! The chain rule from the rasterizer's parameter gradients (of the posed cloud) back to the
-//! garment residuals the dynamic module predicts in canonical space, following exactly what
-//! [`avatar::Animator::frame_into`] does with a [`GarmentResidual`]:
+//! The backward of [`Animator::frame_into`]: the chain rule from the rasterizer's parameter
+//! gradients (of the posed cloud) back to the garment residuals the dynamic module predicts in
+//! canonical space, and to the garment's skinning weights, following exactly what
+//! `frame_into` does with a [`GarmentResidual`] (the forward is in `mod.rs` beside this file;
+//! `tests/animate_backward.rs` checks both against finite differences):
 //!
 //! - centres: x = A_i (x_c + dx_i) + b_i with A_i = sum_j w_ij R_j (LBS), so dL/d dx_i = A_i^T dL/dx
 //!   (the composition's spreading of dx onto nearby body Gaussians is not differentiated: it
@@ -12,13 +14,13 @@
 //!   g (SH(dir) + 0.5)), so dL/d d_sh = g dL/dsh and dL/dg = sum (sh + d_sh) dL/dsh +
 //!   0.5 / C0 sum_c dL/dsh_dc.
 
-use avatar::gaussians::{orthonormal, SH_C0};
-use avatar::{Animator, GarmentResidual};
+use crate::gaussians::{orthonormal, SH_C0};
+use crate::{Animator, GarmentResidual};
 use body::kinematics::Rigid;
 use glam::{Quat, Vec4};
 use rayon::prelude::*;
 
-use crate::error::{Result, TrainError};
+use crate::error::{AvatarError, Result};
 
 /// dL/d(each residual of every garment Gaussian), in [`GarmentResidual`]'s layout (`d_sh` only
 /// for the DC coefficient, which is what the dynamic module predicts).
@@ -64,7 +66,7 @@ pub fn residual_grads(
     let tpl = anim.canonical_cloud();
     let k3 = tpl.sh_k() * 3;
     if frames.len() != n || g.means.len() != n || g.quats.len() != n || g.sh.len() != n * k3 {
-        return Err(TrainError::Invalid(format!(
+        return Err(AvatarError::Invalid(format!(
             "gradient chain: {n} Gaussians but {} frames, {} mean and {} SH gradients \
              (render with SH colours)",
             frames.len(),
@@ -78,7 +80,7 @@ pub fn residual_grads(
         && pick(residual.d_sh.len(), ng * k3)
         && pick(residual.shading_gain.len(), ng))
     {
-        return Err(TrainError::Invalid(
+        return Err(AvatarError::Invalid(
             "gradient chain: residual lengths do not match the avatar's garments".into(),
         ));
     }
@@ -153,16 +155,16 @@ pub struct SlotTable<'a> {
 
 impl SlotTable<'_> {
     /// Checks the table against `ng` garment Gaussians (`what` names the caller).
-    fn check(&self, what: &str, ng: usize) -> Result<()> {
+    pub fn check(&self, what: &str, ng: usize) -> Result<()> {
         if self.joints.len() != ng * self.slots || self.count.len() != ng {
-            return Err(TrainError::Invalid(format!(
+            return Err(AvatarError::Invalid(format!(
                 "{what}: {ng} garment Gaussians but {} slot joints and {} slot counts",
                 self.joints.len(),
                 self.count.len()
             )));
         }
         if let Some(c) = self.count.iter().find(|&&c| c as usize > self.slots) {
-            return Err(TrainError::Invalid(format!(
+            return Err(AvatarError::Invalid(format!(
                 "{what}: a slot count of {c} in a table of {} slots",
                 self.slots
             )));
@@ -171,7 +173,7 @@ impl SlotTable<'_> {
     }
 
     /// The used slots' joints of garment Gaussian `i` (after [`SlotTable::check`]).
-    fn used(&self, i: usize) -> &[u16] {
+    pub fn used(&self, i: usize) -> &[u16] {
         let start = i * self.slots;
         &self.joints[start..start + self.count[i] as usize]
     }
@@ -181,14 +183,15 @@ impl SlotTable<'_> {
 fn slot_transform<'t>(transforms: &'t [Rigid], j: u16, what: &str) -> Result<&'t Rigid> {
     transforms
         .get(j as usize)
-        .ok_or_else(|| TrainError::Invalid(format!("{what}: joint {j} is not in the body")))
+        .ok_or_else(|| AvatarError::Invalid(format!("{what}: joint {j} is not in the body")))
 }
 
 /// dL/d(skinning weight) of every garment Gaussian's top-K slots (`[N_garment * slots]`, 0 in
 /// padded slots), for the skinning adapter F_skin (Eq. 14), through the centres. The centre is
 /// x = sum_s w_s (R_j(s) x' + t_j(s)) with x' the canonical centre plus dx, so
 /// dL/dw_s = dL/dx . (R_j(s) x' + t_j(s)). The weights also blend the frame that rotates each
-/// Gaussian: that path is [`skin_slot_rotation_grads`].
+/// Gaussian: that path is not differentiated (passing it to the adapter was measured and
+/// dropped, BENCHMARKS "Dynamic module").
 pub fn skin_slot_grads(
     anim: &Animator,
     pose: &body::Pose,
@@ -201,7 +204,7 @@ pub fn skin_slot_grads(
     let nb = n - ng;
     table.check("skin gradient", ng)?;
     if g.means.len() != n || !(residual.dx.is_empty() || residual.dx.len() == ng) {
-        return Err(TrainError::Invalid(format!(
+        return Err(AvatarError::Invalid(format!(
             "skin gradient: {n} Gaussians but {} mean gradients, or a residual that does not \
              match the avatar's {ng} garment Gaussians",
             g.means.len()
@@ -224,79 +227,7 @@ pub fn skin_slot_grads(
                 let p = t.apply(x);
                 *o = gm[0] * p[0] + gm[1] * p[1] + gm[2] * p[2];
             }
-            Ok::<(), TrainError>(())
-        })?;
-    Ok(out)
-}
-
-/// The rotation path of the skinning-weight gradient: the weights blend the frame
-/// A = sum_s w_s R_j(s), whose Gram-Schmidt orthonormalisation M (columns x, y, z = x cross y of
-/// A's first two columns) rotates each Gaussian, p = quat(M) * u. A change dA = R_j(s) turns M
-/// by the angular velocity w = (x cross dx + y cross dy + z cross dz) / 2, so dp = (0, w) p / 2
-/// and dL/dw_s = vec(dL/dp * conj(p)) . w / 2. Same layout as [`skin_slot_grads`], to which
-/// it adds. `frames` are [`lbs_frames`] at the same pose.
-pub fn skin_slot_rotation_grads(
-    anim: &Animator,
-    pose: &body::Pose,
-    frames: &[[f32; 9]],
-    table: &SlotTable,
-    residual: &GarmentResidual,
-    g: &render::Gradients,
-) -> Result<Vec<f32>> {
-    use glam::Vec3;
-    let n = anim.len();
-    let ng = anim.num_garment();
-    let nb = n - ng;
-    table.check("skin rotation gradient", ng)?;
-    let rotations_match = residual.d_rotation.is_empty() || residual.d_rotation.len() == ng;
-    if g.quats.len() != n || frames.len() != n || !rotations_match {
-        return Err(TrainError::Invalid(format!(
-            "skin rotation gradient: {n} Gaussians but {} rotation gradients and {} frames, or \
-             a residual that does not match the avatar's {ng} garment Gaussians",
-            g.quats.len(),
-            frames.len()
-        )));
-    }
-    let transforms = anim.body.transforms_to(pose)?;
-    let tpl = anim.canonical_cloud();
-    let col = |m: &[f32; 9], c: usize| Vec3::new(m[c], m[3 + c], m[6 + c]);
-    let mut out = vec![0.0f32; ng * table.slots];
-    out.par_chunks_mut(table.slots)
-        .enumerate()
-        .with_min_len(512)
-        .try_for_each(|(i, row)| {
-            let a_idx = nb + i;
-            let f = &frames[a_idx];
-            let (a, b) = (col(f, 0), col(f, 1));
-            let (la, x) = (a.length(), a.normalize_or_zero());
-            let yp = b - x * x.dot(b);
-            let (ly, y) = (yp.length(), yp.normalize_or_zero());
-            if !(la > 1e-8 && ly > 1e-8) {
-                // The frame degenerates (orthonormal() falls back to the identity): no gradient.
-                return Ok(());
-            }
-            let z = x.cross(y);
-            // The posed rotation exactly as the animator builds it.
-            let mut q0 = tpl.quats[a_idx];
-            if let Some(d) = residual.d_rotation.get(i) {
-                q0 = [q0[0] + d[0], q0[1] + d[1], q0[2] + d[2], q0[3] + d[3]];
-            }
-            let u = Quat::from_xyzw(q0[1], q0[2], q0[3], q0[0]).normalize();
-            let p = (Quat::from_mat3(&orthonormal(f)) * u).normalize();
-            let gq = g.quats[a_idx];
-            let h = Quat::from_xyzw(gq[1], gq[2], gq[3], gq[0]) * p.conjugate();
-            let hv = Vec3::new(h.x, h.y, h.z);
-            for (o, &j) in row.iter_mut().zip(table.used(i)) {
-                let t = slot_transform(&transforms, j, "skin rotation gradient")?;
-                let (da, db) = (col(&t.rot, 0), col(&t.rot, 1));
-                let dx = (da - x * x.dot(da)) / la;
-                let dyp = db - dx * x.dot(b) - x * (dx.dot(b) + x.dot(db));
-                let dy = (dyp - y * y.dot(dyp)) / ly;
-                let dz = dx.cross(y) + x.cross(dy);
-                let w = 0.5 * (x.cross(dx) + y.cross(dy) + z.cross(dz));
-                *o = 0.5 * hv.dot(w);
-            }
-            Ok::<(), TrainError>(())
+            Ok::<(), AvatarError>(())
         })?;
     Ok(out)
 }
