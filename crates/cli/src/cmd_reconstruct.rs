@@ -28,10 +28,10 @@ pub struct ReconstructArgs {
     #[arg(long)]
     pub debug_dir: Option<PathBuf>,
     /// Number of Gaussians (projective backbone; not with --import-ply).
-    #[arg(long, default_value_t = 40_000)]
+    #[arg(long, default_value_t = 40_000, conflicts_with = "import_ply")]
     pub gaussians: usize,
     /// Random seed of the sampling (projective backbone; not with --import-ply).
-    #[arg(long, default_value_t = 0x5eed)]
+    #[arg(long, default_value_t = 0x5eed, conflicts_with = "import_ply")]
     pub seed: u64,
     /// Trained labelling weights (JSON from the logistic classifier); default: the shipped ones.
     #[arg(long)]

@@ -286,3 +286,93 @@ fn motion_info_reads_both_lhm_layouts() {
         assert_eq!(v["frames"], 3, "{rel}: {v}");
     }
 }
+
+/// Flags a command would ignore are refused by name before any work (issue 23): each of
+/// these fails at argument parsing, naming both flags, and writes nothing.
+#[test]
+fn flags_that_would_be_ignored_are_refused() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("x");
+    let o = out.to_str().unwrap();
+    let cases: [(&[&str], [&str; 2]); 5] = [
+        (
+            &[
+                "reconstruct",
+                "p.png",
+                "-o",
+                o,
+                "--import-ply",
+                "a.ply",
+                "--gaussians",
+                "5",
+            ],
+            ["--gaussians", "--import-ply"],
+        ),
+        (
+            &[
+                "reconstruct",
+                "p.png",
+                "-o",
+                o,
+                "--import-ply",
+                "a.ply",
+                "--seed",
+                "5",
+            ],
+            ["--seed", "--import-ply"],
+        ),
+        (
+            &[
+                "animate",
+                "a.fwr",
+                "--motion",
+                "kick",
+                "-o",
+                o,
+                "--model",
+                "m.ckpt",
+                "--no-dynamics",
+            ],
+            ["--model", "--no-dynamics"],
+        ),
+        (
+            &[
+                "animate",
+                "a.fwr",
+                "--motion",
+                "kick",
+                "-o",
+                o,
+                "--model",
+                "m.ckpt",
+                "--baseline",
+            ],
+            ["--model", "--baseline"],
+        ),
+        (
+            &[
+                "parse",
+                "p.png",
+                "-o",
+                o,
+                "--garment",
+                "skirt",
+                "--vlm-endpoint",
+                "http://x",
+                "--vlm-model",
+                "m",
+            ],
+            ["--garment", "--vlm-endpoint"],
+        ),
+    ];
+    for (args, names) in cases {
+        let r = forwardrobe().args(args).output().unwrap();
+        let err = String::from_utf8_lossy(&r.stderr);
+        assert!(!r.status.success(), "{args:?} was accepted");
+        assert!(
+            names.iter().all(|n| err.contains(n)),
+            "{args:?}: the error does not name {names:?}: {err}"
+        );
+        assert!(!out.exists(), "{args:?} wrote output");
+    }
+}
