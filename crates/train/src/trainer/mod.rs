@@ -39,15 +39,6 @@ pub struct TrainOptions {
     pub iterations: usize,
     /// Adam learning rate (at the start of the run).
     pub lr: f64,
-    /// The learning rate at the last iteration, as a fraction of `lr`, reached by a cosine
-    /// decay over `iterations` (1: constant, what runs saved before it existed used).
-    #[serde(default = "constant_lr")]
-    pub lr_final: f64,
-    /// Fraction of the run, at its end, whose iterates are averaged into the checkpoint
-    /// (uniform tail averaging of the weights; 0: the last iterate, what runs saved before
-    /// it existed used).
-    #[serde(default)]
-    pub average_tail: f64,
     /// Samples per Adam step: their losses are averaged before one backward (1: one sample
     /// per step, what runs saved before it existed used).
     #[serde(default = "one_sample")]
@@ -80,51 +71,8 @@ fn default_true() -> bool {
     true
 }
 
-fn constant_lr() -> f64 {
-    1.0
-}
-
 fn one_sample() -> usize {
     1
-}
-
-/// The iteration after which iterates are averaged: `iterations` less the averaged tail
-/// (rounded), so iterates `start + 1 ..= iterations` make the checkpoint.
-pub fn average_start(o: &TrainOptions) -> usize {
-    let tail = (o.average_tail.clamp(0.0, 1.0) * o.iterations as f64).round() as usize;
-    if tail == 0 {
-        usize::MAX
-    } else {
-        o.iterations - tail.min(o.iterations)
-    }
-}
-
-/// `mean += (x - mean) / k`: the running mean of `k` iterates after the `k`-th.
-fn accumulate_mean(
-    mean: &mut dynamics::weights::NamedTensors,
-    x: &dynamics::weights::NamedTensors,
-    k: f32,
-) -> Result<()> {
-    for (name, m) in mean.iter_mut() {
-        let v = x
-            .get(name)
-            .filter(|v| v.values.len() == m.values.len())
-            .ok_or_else(|| {
-                TrainError::Invalid(format!("averaging: the module's {name} changed shape"))
-            })?;
-        for (a, &b) in m.values.iter_mut().zip(&v.values) {
-            *a += (b - *a) / k;
-        }
-    }
-    Ok(())
-}
-
-/// The learning rate at `iteration` (0-based) of `iterations`: `lr` at the first, `lr *
-/// lr_final` at the last (and after it), a half cosine in between.
-pub fn cosine_lr(lr: f64, lr_final: f64, iteration: usize, iterations: usize) -> f64 {
-    let span = iterations.saturating_sub(1).max(1) as f64;
-    let t = (iteration as f64 / span).min(1.0);
-    lr * (lr_final + (1.0 - lr_final) * 0.5 * (1.0 + (std::f64::consts::PI * t).cos()))
 }
 
 /// What a run saved before the chamfer existed trained with.
@@ -151,8 +99,6 @@ impl Default for TrainOptions {
         TrainOptions {
             iterations: 3000,
             lr: 1e-3,
-            lr_final: 1.0,
-            average_tail: 0.0,
             batch: 1,
             seed: 1,
             gaussians: 20_000,
@@ -209,8 +155,6 @@ pub struct Trainer<'m> {
     device: Device,
     model: Option<GarmentDynamics>,
     optim: ModuleOptimizer,
-    /// Running mean of the iterates since [`Trainer::average_start`] (tail averaging).
-    average: Option<dynamics::weights::NamedTensors>,
     sequences: Vec<Sequence>,
     subjects: Vec<PreparedSubject<'m>>,
     rng: SplitMix,
@@ -222,11 +166,10 @@ pub struct Trainer<'m> {
 }
 
 impl<'m> Trainer<'m> {
-    /// The learning rate of the next step: `lr` decayed by a half cosine to `lr * lr_final`
-    /// at the last iteration.
+    /// The learning rate of every step (constant; a cosine decay and tail averaging of the
+    /// weights were measured and dropped, BENCHMARKS "Dynamic module").
     pub fn learning_rate(&self) -> f64 {
-        let o = &self.options;
-        cosine_lr(o.lr, o.lr_final, self.iteration, o.iterations)
+        self.options.lr
     }
 
     /// A new run on the training split of `set`; `progress` hears what is being prepared.
@@ -238,18 +181,10 @@ impl<'m> Trainer<'m> {
         progress: &dyn Fn(&str),
     ) -> Result<Trainer<'m>> {
         config.validate()?;
-        let (lr, lr_final) = (options.lr, options.lr_final);
-        if !(lr.is_finite() && lr > 0.0 && lr_final.is_finite() && (0.0..=1.0).contains(&lr_final))
-        {
+        let lr = options.lr;
+        if !(lr.is_finite() && lr > 0.0) {
             return Err(TrainError::Invalid(format!(
-                "training options: need lr > 0 and lr_final in [0, 1], got lr {lr}, lr_final \
-                 {lr_final}"
-            )));
-        }
-        let tail = options.average_tail;
-        if !(tail.is_finite() && (0.0..1.0).contains(&tail)) {
-            return Err(TrainError::Invalid(format!(
-                "training options: need average_tail in [0, 1), got {tail}"
+                "training options: need lr > 0, got lr {lr}"
             )));
         }
         if options.batch == 0 {
@@ -303,7 +238,6 @@ impl<'m> Trainer<'m> {
             rng: SplitMix::new(options.seed ^ 0x005e_ed0f_7a1e),
             samples_drawn: 0,
             iteration: 0,
-            average: None,
             history: Vec::new(),
             data: set.root.clone(),
             config,
@@ -341,15 +275,6 @@ impl<'m> Trainer<'m> {
             })?;
         let mut options = state.options.clone();
         if let Some(n) = iterations {
-            if n != options.iterations && state.iteration > average_start(&options) {
-                return Err(TrainError::Invalid(format!(
-                    "{}: the run has begun averaging its last {} of {} iterations; its total \
-                     can no longer change",
-                    ckpt.display(),
-                    options.iterations - average_start(&options),
-                    options.iterations
-                )));
-            }
             options.iterations = n;
         }
         let mut t = Self::with_module(model, set, config, options, net, progress)?;
@@ -364,10 +289,6 @@ impl<'m> Trainer<'m> {
         t.samples_drawn = state.samples_drawn;
         t.iteration = state.iteration;
         t.history = state.history;
-        if t.iteration > average_start(&t.options) {
-            // Inside the averaged tail the checkpoint holds the running mean.
-            t.average = Some(dynamics::checkpoint::read(ckpt)?.1);
-        }
         Ok(t)
     }
 
@@ -423,17 +344,7 @@ impl<'m> Trainer<'m> {
         let gp = GradientsParams::from_grads(grads, &net);
         let net = self.optim.step(self.learning_rate(), net, gp);
         self.iteration += 1;
-        let start = average_start(&self.options);
-        // Back in place before anything else can fail.
-        let net = &*self.model.insert(net);
-        if self.iteration > start {
-            let x = dynamics::weights::export(net).map_err(TrainError::Invalid)?;
-            let k = (self.iteration - start) as f32;
-            match &mut self.average {
-                Some(mean) => accumulate_mean(mean, &x, k)?,
-                None => self.average = Some(x),
-            }
-        }
+        self.model = Some(net);
         Ok(StepReport::mean(reports))
     }
 
@@ -476,10 +387,7 @@ impl<'m> Trainer<'m> {
     /// Saves the module to `path` (the checkpoint `animate` and `eval` read) and, beside it,
     /// the optimizer state and the training state for [`Trainer::resume`].
     pub fn save(&self, path: &Path) -> Result<()> {
-        match &self.average {
-            Some(mean) => dynamics::checkpoint::save_tensors(&self.config, mean, path)?,
-            None => dynamics::checkpoint::save_module(self.module(), &self.config, path)?,
-        }
+        dynamics::checkpoint::save_module(self.module(), &self.config, path)?;
         let (state_path, optim_path, module_path) = sidecars(path);
         self.module()
             .clone()
@@ -511,26 +419,5 @@ impl<'m> Trainer<'m> {
             source,
         })?;
         Ok(())
-    }
-}
-
-#[cfg(test)]
-mod lr_tests {
-    use super::cosine_lr;
-
-    #[test]
-    fn cosine_schedule_runs_from_lr_to_its_final_fraction() {
-        let (lr, f, n) = (1e-3, 0.05, 1500);
-        assert_eq!(cosine_lr(lr, f, 0, n), lr);
-        assert!((cosine_lr(lr, f, n - 1, n) - lr * f).abs() < 1e-15);
-        assert!((cosine_lr(lr, f, n + 10, n) - lr * f).abs() < 1e-15);
-        // Half-way: the mean of the two ends (cos(pi/2) = 0).
-        let mid = cosine_lr(lr, f, 1, 3);
-        assert!((mid - 0.5 * (lr + lr * f)).abs() < 1e-15, "{mid}");
-        // Monotone, and constant when the fraction is 1 (the older runs' behaviour).
-        let v: Vec<f64> = (0..n).map(|i| cosine_lr(lr, f, i, n)).collect();
-        assert!(v.windows(2).all(|w| w[1] <= w[0]));
-        assert!((0..n).all(|i| cosine_lr(lr, 1.0, i, n) == lr));
-        assert_eq!(cosine_lr(lr, f, 0, 1), lr);
     }
 }
