@@ -12,8 +12,8 @@ use render::GaussianCloud;
 use crate::canonical::CanonicalBody;
 use crate::error::{AvatarError, Result};
 
-/// SH DC basis constant: colour = C0 * dc + 0.5.
-pub const SH_C0: f32 = 0.282_094_8;
+/// SH DC basis constant: colour = C0 * dc + 0.5 (the rasterizer's).
+pub use render::SH_C0;
 
 /// A set of anchored canonical Gaussians.
 #[derive(Clone, Debug, Default, PartialEq)]

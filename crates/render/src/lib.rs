@@ -37,3 +37,4 @@ pub use image::Image;
 pub use io_util::write_atomic;
 pub use mesh::{rasterize_mesh, MeshRaster};
 pub use ply::{read_ply, write_ply};
+pub use sh::SH_C0;

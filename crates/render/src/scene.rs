@@ -217,7 +217,7 @@ pub fn sample_surface_cloud(
         };
         for (j, v) in sh.iter_mut().enumerate() {
             *v = if j < 3 {
-                (base[j] + 0.04 * rng.normal() - 0.5) / 0.282_094_8
+                (base[j] + 0.04 * rng.normal() - 0.5) / crate::SH_C0
             } else {
                 0.02 * rng.normal()
             };

@@ -3,7 +3,8 @@
 //! The basis is evaluated on the normalised direction exactly as the gsplat polynomial forms
 //! (which fold `x^2+y^2+z^2 = 1` into some terms), so the derivatives match autograd of that code.
 
-const C0: f32 = 0.282_094_8;
+/// SH DC basis constant: colour = SH_C0 * dc + 0.5 (the one home of this number).
+pub const SH_C0: f32 = 0.282_094_8;
 const C1: f32 = 0.488_602_52;
 const K4: f32 = 0.546_274_2;
 const K5: f32 = 1.092_548_5;
@@ -20,7 +21,7 @@ const K12B: f32 = 1.119_529;
 #[inline]
 pub fn basis(d: [f32; 3], k: usize, b: &mut [f32; 16]) {
     let [x, y, z] = d;
-    b[0] = C0;
+    b[0] = SH_C0;
     if k <= 1 {
         return;
     }

@@ -157,7 +157,7 @@ fn body_splats(model: &BodyModel, rest: &[[f32; 3]], n: usize) -> Result<BodySpl
             .max_by(|x, y| x.1.total_cmp(&y.1))
             .map_or(0, |(j, _)| j);
         let col = region_colour(dominant);
-        let sh: Vec<f32> = col.iter().map(|&c| (c - 0.5) / 0.282_094_8).collect();
+        let sh: Vec<f32> = col.iter().map(|&c| (c - 0.5) / render::SH_C0).collect();
         let q = Quat::from_mat3(&rot).normalize();
         let s = (0.7 * spacing).ln();
         cloud
