@@ -29,4 +29,4 @@ pub use compose::{ComposeOptions, Composition};
 pub use continuity::{ContinuityOptions, ContinuityRecord};
 pub use error::{AvatarError, Result};
 pub use gaussians::AvatarGaussians;
-pub use sample::{sample_canonical, SampleOptions};
+pub use sample::{check_gaussian_count, sample_canonical, SampleOptions, MAX_GAUSSIANS};

@@ -79,15 +79,27 @@ fn face_weights(body: &CanonicalBody, head: &[bool], head_fraction: f32) -> Vec<
     head.iter().map(|&h| if h { wh } else { 1.0 }).collect()
 }
 
+/// The most Gaussians an avatar may have: about 1 KB each across the avatar, its posed frame
+/// and the rasterizer's per-Gaussian state, so 4 GB at the limit (this machine class has 24 GB).
+pub const MAX_GAUSSIANS: usize = 4_000_000;
+
+/// Refuses a Gaussian count of 0 or above [`MAX_GAUSSIANS`] before anything is allocated;
+/// `what` names the option or field in the error.
+pub fn check_gaussian_count(count: usize, what: &str) -> Result<()> {
+    if count == 0 || count > MAX_GAUSSIANS {
+        return Err(AvatarError::Invalid(format!(
+            "{what} is {count}; expected 1..={MAX_GAUSSIANS} (about 1 KB of memory each, \
+             {:.1} GB at the limit)",
+            MAX_GAUSSIANS as f64 * 1e3 / 1e9
+        )));
+    }
+    Ok(())
+}
 /// Samples the canonical avatar on `body`: anchors, zero offsets, rotations flat on the
 /// surface (normal = third axis), scales from the local sample spacing, opacity 0.95, mid-grey
 /// colour and surface (barycentric) skinning weights.
 pub fn sample_canonical(body: &CanonicalBody, opts: &SampleOptions) -> Result<AvatarGaussians> {
-    if opts.count == 0 {
-        return Err(AvatarError::Invalid(
-            "sample_canonical: count must be > 0".into(),
-        ));
-    }
+    check_gaussian_count(opts.count, "sample_canonical: count")?;
     if opts.sh_degree > 3 {
         return Err(AvatarError::Invalid(format!(
             "sample_canonical: SH degree {} (expected 0..=3)",

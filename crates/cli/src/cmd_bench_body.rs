@@ -47,6 +47,10 @@ pub struct BenchBodyArgs {
 /// Runs the body benchmarks and prints one JSON object.
 pub fn run(args: BenchBodyArgs) -> Result<()> {
     let (points, field_resolution) = (args.points, args.field_resolution);
+    avatar::check_gaussian_count(points, "--points")?;
+    if !(8..=512).contains(&field_resolution) {
+        anyhow::bail!("--field-resolution {field_resolution} is out of range 8..=512");
+    }
     let t0 = Instant::now();
     let model = body::builtin::builtin().context("loading the built-in body")?;
     let load_ms = t0.elapsed().as_secs_f64() * 1e3;

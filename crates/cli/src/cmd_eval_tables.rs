@@ -110,6 +110,7 @@ pub fn run(a: TablesArgs) -> Result<()> {
     if a.frames == 0 || a.canvas < 32 || a.gaussians == 0 {
         bail!("need --frames >= 1, --canvas >= 32 and --gaussians >= 1");
     }
+    avatar::check_gaussian_count(a.gaussians, "--gaussians")?;
     let t0 = Instant::now();
     let model = body::builtin::builtin().context("loading the built-in body")?;
     // The models are checked before the dataset (whose validation is slower).

@@ -72,6 +72,9 @@ pub fn run(a: TrainArgs) -> Result<()> {
     if a.batch == Some(0) {
         bail!("--batch must be at least 1");
     }
+    if let Some(n) = a.gaussians {
+        avatar::check_gaussian_count(n, "--gaussians")?;
+    }
     if a.resume {
         let saved = [
             ("--options", a.options.is_some()),

@@ -376,3 +376,30 @@ fn flags_that_would_be_ignored_are_refused() {
         assert!(!out.exists(), "{args:?} wrote output");
     }
 }
+
+/// A Gaussian count past the limit is refused by name, at once, in every command that takes
+/// one (it used to overflow a capacity and panic).
+#[test]
+fn huge_gaussian_counts_are_refused_before_any_work() {
+    let dir = tempfile::tempdir().unwrap();
+    let o = dir.path().join("x");
+    let o = o.to_str().unwrap();
+    let huge = "18446744073709551615";
+    let cases: [&[&str]; 4] = [
+        &["reconstruct", "p.png", "-o", o, "--gaussians", huge],
+        &["eval", "continuity", "--gaussians", huge],
+        &["demo", "--out", o, "--gaussians", huge],
+        &["bench", "body", "--points", huge],
+    ];
+    for args in cases {
+        let t = std::time::Instant::now();
+        let r = forwardrobe().args(args).output().unwrap();
+        let err = String::from_utf8_lossy(&r.stderr);
+        assert!(!r.status.success(), "{args:?} was accepted");
+        assert!(
+            err.contains(huge) && err.contains("4000000") && !err.contains("panicked"),
+            "{args:?}: {err}"
+        );
+        eprintln!("{args:?}: refused in {:.2} s", t.elapsed().as_secs_f64());
+    }
+}

@@ -37,6 +37,7 @@ impl ContinuitySettings {
                 "need --subjects >= 1, --frames >= 2, --size >= 32 and --gaussians >= 1".into(),
             ));
         }
+        avatar::check_gaussian_count(self.gaussians, "--gaussians")?;
         if self.motions.is_empty() {
             return Err(PipelineError::Invalid("--motions: no motion named".into()));
         }

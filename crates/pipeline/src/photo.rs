@@ -140,10 +140,8 @@ impl ReconstructOptions {
                         .into(),
                 ));
             }
-        } else if self.gaussians == 0 {
-            return Err(PipelineError::Invalid(
-                "--gaussians must be at least 1".into(),
-            ));
+        } else {
+            avatar::check_gaussian_count(self.gaussians, "--gaussians")?;
         }
         Ok(())
     }

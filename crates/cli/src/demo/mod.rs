@@ -441,6 +441,10 @@ pub fn run(args: DemoArgs) -> Result<()> {
     if args.gaussians == 0 || args.frames == 0 || args.size < 32 {
         bail!("need --gaussians >= 1, --frames >= 1 and --size >= 32");
     }
+    avatar::check_gaussian_count(args.gaussians, "--gaussians")?;
+    if args.eval_subjects > 0 {
+        avatar::check_gaussian_count(args.eval_gaussians, "--eval-gaussians")?;
+    }
     if let Some(p) = &args.input {
         if !p.is_file() {
             bail!("--input {}: no such file", p.display());
