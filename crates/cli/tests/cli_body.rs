@@ -287,93 +287,54 @@ fn motion_info_reads_both_lhm_layouts() {
     }
 }
 
+/// Runs `line` (words split at spaces, `OUT` replaced by a path in a fresh folder) and asserts
+/// it fails without a panic, with an error naming each of `names`, and writes nothing.
+fn assert_refused(line: &str, names: &[&str]) {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("x");
+    let o = out.to_str().unwrap();
+    let args: Vec<&str> = line
+        .split(' ')
+        .map(|w| if w == "OUT" { o } else { w })
+        .collect();
+    let r = forwardrobe().args(&args).output().unwrap();
+    let err = String::from_utf8_lossy(&r.stderr);
+    assert!(!r.status.success(), "{line}: accepted");
+    assert!(!err.contains("panicked"), "{line}: {err}");
+    assert!(
+        names.iter().all(|n| err.contains(n)),
+        "{line}: the error does not name {names:?}: {err}"
+    );
+    assert!(!out.exists(), "{line}: wrote output");
+}
+
 /// Flags a command would ignore are refused by name before any work (issue 23): each of
 /// these fails at argument parsing, naming both flags, and writes nothing.
 #[test]
 fn flags_that_would_be_ignored_are_refused() {
-    let dir = tempfile::tempdir().unwrap();
-    let out = dir.path().join("x");
-    let o = out.to_str().unwrap();
-    let cases: [(&[&str], [&str; 2]); 5] = [
+    for (line, names) in [
         (
-            &[
-                "reconstruct",
-                "p.png",
-                "-o",
-                o,
-                "--import-ply",
-                "a.ply",
-                "--gaussians",
-                "5",
-            ],
+            "reconstruct p.png -o OUT --import-ply a.ply --gaussians 5",
             ["--gaussians", "--import-ply"],
         ),
         (
-            &[
-                "reconstruct",
-                "p.png",
-                "-o",
-                o,
-                "--import-ply",
-                "a.ply",
-                "--seed",
-                "5",
-            ],
+            "reconstruct p.png -o OUT --import-ply a.ply --seed 5",
             ["--seed", "--import-ply"],
         ),
         (
-            &[
-                "animate",
-                "a.fwr",
-                "--motion",
-                "kick",
-                "-o",
-                o,
-                "--model",
-                "m.ckpt",
-                "--no-dynamics",
-            ],
+            "animate a.fwr --motion kick -o OUT --model m.ckpt --no-dynamics",
             ["--model", "--no-dynamics"],
         ),
         (
-            &[
-                "animate",
-                "a.fwr",
-                "--motion",
-                "kick",
-                "-o",
-                o,
-                "--model",
-                "m.ckpt",
-                "--baseline",
-            ],
+            "animate a.fwr --motion kick -o OUT --model m.ckpt --baseline",
             ["--model", "--baseline"],
         ),
         (
-            &[
-                "parse",
-                "p.png",
-                "-o",
-                o,
-                "--garment",
-                "skirt",
-                "--vlm-endpoint",
-                "http://x",
-                "--vlm-model",
-                "m",
-            ],
+            "parse p.png -o OUT --garment skirt --vlm-endpoint http://x --vlm-model m",
             ["--garment", "--vlm-endpoint"],
         ),
-    ];
-    for (args, names) in cases {
-        let r = forwardrobe().args(args).output().unwrap();
-        let err = String::from_utf8_lossy(&r.stderr);
-        assert!(!r.status.success(), "{args:?} was accepted");
-        assert!(
-            names.iter().all(|n| err.contains(n)),
-            "{args:?}: the error does not name {names:?}: {err}"
-        );
-        assert!(!out.exists(), "{args:?} wrote output");
+    ] {
+        assert_refused(line, &names);
     }
 }
 
@@ -381,25 +342,13 @@ fn flags_that_would_be_ignored_are_refused() {
 /// one (it used to overflow a capacity and panic).
 #[test]
 fn huge_gaussian_counts_are_refused_before_any_work() {
-    let dir = tempfile::tempdir().unwrap();
-    let o = dir.path().join("x");
-    let o = o.to_str().unwrap();
     let huge = "18446744073709551615";
-    let cases: [&[&str]; 4] = [
-        &["reconstruct", "p.png", "-o", o, "--gaussians", huge],
-        &["eval", "continuity", "--gaussians", huge],
-        &["demo", "--out", o, "--gaussians", huge],
-        &["bench", "body", "--points", huge],
-    ];
-    for args in cases {
-        let t = std::time::Instant::now();
-        let r = forwardrobe().args(args).output().unwrap();
-        let err = String::from_utf8_lossy(&r.stderr);
-        assert!(!r.status.success(), "{args:?} was accepted");
-        assert!(
-            err.contains(huge) && err.contains("4000000") && !err.contains("panicked"),
-            "{args:?}: {err}"
-        );
-        eprintln!("{args:?}: refused in {:.2} s", t.elapsed().as_secs_f64());
+    for line in [
+        format!("reconstruct p.png -o OUT --gaussians {huge}"),
+        format!("eval continuity --gaussians {huge}"),
+        format!("demo --out OUT --gaussians {huge}"),
+        format!("bench body --points {huge}"),
+    ] {
+        assert_refused(&line, &[huge, "4000000"]);
     }
 }
