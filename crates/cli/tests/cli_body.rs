@@ -352,3 +352,19 @@ fn huge_gaussian_counts_are_refused_before_any_work() {
         assert_refused(&line, &[huge, "4000000"]);
     }
 }
+
+/// Options out of their stated range are refused by name before any work.
+#[test]
+fn out_of_range_options_are_refused() {
+    for fov in ["0", "180", "inf", "NaN"] {
+        let line = format!("reconstruct p.png -o OUT --fov {fov}");
+        assert_refused(&line, &["--fov", "5..=150"]);
+        let line = format!("parse p.png -o OUT --fov {fov}");
+        assert_refused(&line, &["--fov", "5..=150"]);
+    }
+    assert_refused(
+        "demo --out OUT --eval-size 0",
+        &["--eval-size", "--eval-subjects 0"],
+    );
+    assert_refused("animate a.fwr --motion kick -o OUT --frames 0", &["a.fwr"]);
+}

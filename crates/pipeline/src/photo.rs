@@ -111,6 +111,7 @@ pub fn analyse(
     opts: &PhotoOptions,
     progress: &dyn Fn(&str),
 ) -> Result<PhotoAnalysis> {
+    opts.analyse.validate()?;
     if !path.is_file() {
         return Err(PipelineError::Invalid(format!(
             "{}: no such file",
@@ -131,6 +132,7 @@ impl ReconstructOptions {
     /// Refuses option sets that cannot work: no Gaussians, or sampling options given with an
     /// imported backbone (which has its own Gaussians).
     pub fn validate(&self) -> Result<()> {
+        self.photo.analyse.validate()?;
         if self.import.is_some() {
             let d = ReconstructOptions::default();
             if self.gaussians != d.gaussians || self.seed != d.seed {

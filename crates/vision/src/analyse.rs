@@ -22,6 +22,24 @@ pub struct AnalyseOptions {
     pub allow_multiple: bool,
 }
 
+/// The field-of-view priors accepted, degrees: telephoto to ultra-wide.
+pub const FOV_RANGE_DEG: std::ops::RangeInclusive<f64> = 5.0..=150.0;
+
+impl AnalyseOptions {
+    /// Refuses a field of view outside [`FOV_RANGE_DEG`] (or not a number).
+    pub fn validate(&self) -> Result<(), VisionError> {
+        if !FOV_RANGE_DEG.contains(&self.fov_deg) {
+            return Err(VisionError::Invalid(format!(
+                "--fov {} degrees: expected a vertical field of view in {}..={}",
+                self.fov_deg,
+                FOV_RANGE_DEG.start(),
+                FOV_RANGE_DEG.end()
+            )));
+        }
+        Ok(())
+    }
+}
+
 impl Default for AnalyseOptions {
     fn default() -> Self {
         AnalyseOptions {
@@ -81,6 +99,7 @@ pub fn analyse_photo(
     describer: &dyn GarmentDescriber,
     progress: &dyn Fn(&str),
 ) -> Result<PhotoAnalysis, VisionError> {
+    opts.validate()?;
     let parsed = timed_parse(progress, || parse_file(path, &parse_options(opts)))?;
     analyse_parsed(model, parsed, opts, describer, progress).map_err(|e| e.in_file(path))
 }
@@ -93,6 +112,7 @@ pub fn analyse_image(
     describer: &dyn GarmentDescriber,
     progress: &dyn Fn(&str),
 ) -> Result<PhotoAnalysis, VisionError> {
+    opts.validate()?;
     let parsed = timed_parse(progress, || {
         let parse = parse_person(&photo, &parse_options(opts))?;
         Ok((photo, parse))

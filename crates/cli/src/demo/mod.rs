@@ -443,6 +443,9 @@ pub fn run(args: DemoArgs) -> Result<()> {
     }
     avatar::check_gaussian_count(args.gaussians, "--gaussians")?;
     if args.eval_subjects > 0 {
+        if args.eval_frames < 2 || args.eval_size < 32 {
+            bail!("need --eval-frames >= 2 and --eval-size >= 32 (or --eval-subjects 0)");
+        }
         avatar::check_gaussian_count(args.eval_gaussians, "--eval-gaussians")?;
     }
     if let Some(p) = &args.input {
