@@ -6,6 +6,11 @@ use npyz::npz::NpzArchive;
 use std::io::BufReader;
 use std::path::{Path, PathBuf};
 
+/// The most values one array may hold: 64 Mi (512 MB as f64). The largest SMPL-X tensors
+/// (pose correctives, 10475 x 3 x 486) hold 15.3 M; a motion of the most frames
+/// ([`crate::motion::MAX_FRAMES`]) x 165 values, 16.5 M.
+pub const MAX_ARRAY_ELEMENTS: u64 = 64 * 1024 * 1024;
+
 /// An open `.npz` archive remembering its path for error messages.
 pub struct Npz {
     path: PathBuf,
@@ -66,6 +71,16 @@ impl Npz {
             return Ok(None);
         };
         let shape = npy.shape().to_vec();
+        let elements = shape
+            .iter()
+            .try_fold(1u64, |a, &d| a.checked_mul(d))
+            .unwrap_or(u64::MAX);
+        if elements > MAX_ARRAY_ELEMENTS {
+            return Err(err(format!(
+                "shape {shape:?} holds {elements} values, more than the {MAX_ARRAY_ELEMENTS} an \
+                 array may hold here (refused before reading it)"
+            )));
+        }
         let descr = match npy.dtype() {
             npyz::DType::Plain(ts) => ts.to_string(),
             other => return Err(err(format!("unsupported dtype {:?}", other))),

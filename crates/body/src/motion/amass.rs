@@ -94,6 +94,7 @@ pub(crate) fn read_rows(
         return Ok(None);
     };
     let n = a.shape.first().copied().unwrap_or(0) as usize;
+    super::check_frames(n, &format!("{}: key '{key}'", path.display()))?;
     let rest: u64 = a.shape.iter().skip(1).product();
     let ok = a.shape.len() >= 2 && rest as usize == cols && frames.is_none_or(|f| f == n);
     if !ok {

@@ -97,12 +97,8 @@ pub fn load_lhm_file(path: &Path, fps: f32) -> Result<Motion, BodyError> {
 }
 
 fn load_lhm_files(source: &Path, files: &[PathBuf], fps: f32) -> Result<Motion, BodyError> {
-    if !(fps.is_finite() && fps > 0.0) {
-        return Err(BodyError::Invalid(format!(
-            "fps for {} is {fps}, expected a finite number > 0",
-            source.display()
-        )));
-    }
+    super::check_fps(fps, &format!("fps for {}", source.display()))?;
+    super::check_frames(files.len(), &source.display().to_string())?;
     let mut poses = Vec::with_capacity(files.len());
     let mut betas = None;
     for f in files {

@@ -27,6 +27,32 @@ pub use detect::{load_motion, load_motion_with_fps, resolve_motion, DEFAULT_FOLD
 pub use native::write_native;
 pub use procedural::{procedural, procedural_named, ProceduralKind};
 
+/// The highest frame rate a motion is read, generated or resampled at.
+pub const MAX_FPS: f32 = 240.0;
+
+/// The most frames a motion may hold: 100,000 (55 minutes at 30 fps, 67 MB of poses).
+pub const MAX_FRAMES: usize = 100_000;
+
+/// Refuses a frame rate outside (0, [`MAX_FPS`]]; `what` names the option or key.
+pub fn check_fps(fps: f32, what: &str) -> Result<(), BodyError> {
+    if !(fps.is_finite() && fps > 0.0 && fps <= MAX_FPS) {
+        return Err(BodyError::Invalid(format!(
+            "{what} is {fps}, expected a frame rate in (0, {MAX_FPS}]"
+        )));
+    }
+    Ok(())
+}
+
+/// Refuses a frame count above [`MAX_FRAMES`] before anything is allocated for it.
+pub fn check_frames(frames: usize, what: &str) -> Result<(), BodyError> {
+    if frames > MAX_FRAMES {
+        return Err(BodyError::Invalid(format!(
+            "{what}: {frames} frames, more than the {MAX_FRAMES} a motion may hold"
+        )));
+    }
+    Ok(())
+}
+
 /// Where a motion came from (the layout detected when it was read).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum MotionFormat {
@@ -188,13 +214,18 @@ impl Motion {
     /// The same motion at `fps` frames per second: `round(N * fps / self.fps)`
     /// frames (at least 1) sampled with [`Motion::sample`], so the duration is kept.
     pub fn resample(&self, fps: f32) -> Result<Motion, BodyError> {
-        if !(fps.is_finite() && fps > 0.0) {
+        check_fps(fps, "resample fps")?;
+        let n = self.poses.len() as f64;
+        let m = (n * fps as f64 / self.fps as f64).round().max(1.0);
+        if m > MAX_FRAMES as f64 {
             return Err(BodyError::Invalid(format!(
-                "resample fps is {fps}, expected a finite number > 0"
+                "resampling {} frames at {} fps to {fps} fps gives {m:.0} frames, more than the \
+                 {MAX_FRAMES} a motion may hold",
+                self.poses.len(),
+                self.fps
             )));
         }
-        let n = self.poses.len() as f64;
-        let m = ((n * fps as f64 / self.fps as f64).round() as usize).max(1);
+        let m = m as usize;
         let poses = (0..m)
             .map(|k| self.sample_frame(k as f64 * self.fps as f64 / fps as f64))
             .collect();

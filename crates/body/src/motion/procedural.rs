@@ -122,14 +122,10 @@ pub fn procedural(
     fps: f32,
     frames: Option<usize>,
 ) -> Result<Motion, BodyError> {
-    if !(fps.is_finite() && fps > 0.0) {
-        return Err(BodyError::Invalid(format!(
-            "fps for procedural motion '{}' is {fps}, expected a finite number > 0",
-            kind.name()
-        )));
-    }
+    super::check_fps(fps, &format!("fps for procedural motion '{}'", kind.name()))?;
     let loop_frames = ((kind.period() * fps).round() as usize).max(2);
     let n = frames.unwrap_or(loop_frames);
+    super::check_frames(n, &format!("procedural motion '{}'", kind.name()))?;
     if n == 0 {
         return Err(BodyError::Invalid(format!(
             "procedural motion '{}' asked for 0 frames, expected at least 1",
