@@ -50,10 +50,8 @@ fn an_npz_declaring_millions_of_frames_is_refused_from_its_header() {
     let mut zip = zip::ZipWriter::new(std::fs::File::create(&path).unwrap());
     let opts =
         zip::write::FileOptions::default().compression_method(zip::CompressionMethod::Stored);
-    for (name, bytes) in [("poses.npy", &npy)] {
-        zip.start_file(name, opts).unwrap();
-        zip.write_all(bytes).unwrap();
-    }
+    zip.start_file("poses.npy", opts).unwrap();
+    zip.write_all(&npy).unwrap();
     zip.finish().unwrap();
     let err = body::motion::load_motion(&path).unwrap_err().to_string();
     assert!(
