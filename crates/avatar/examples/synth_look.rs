@@ -8,7 +8,7 @@ use std::time::Instant;
 
 use avatar::backbone::projective::ProjectiveBackbone;
 use avatar::backbone::StaticInput;
-use avatar::imaging::{image_to_rgb, psnr_masked, rgb_to_f32, save_png};
+use avatar::imaging::{image_to_rgb, rgb_to_f32, save_png};
 use avatar::CanonicalBody;
 use body::ShapeParams;
 use synth::{GarmentKind, MakeOptions, SubjectSpec};
@@ -184,4 +184,9 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         sa.visible.iter().filter(|&&v| v).count()
     );
     Ok(())
+}
+
+/// Masked PSNR ([`common::metrics::psnr_masked`]) as the f32 these reports print.
+fn psnr_masked(a: &[f32], b: &[f32], mask: &[bool]) -> f32 {
+    ::common::metrics::psnr_masked(a, b, mask) as f32
 }

@@ -8,7 +8,7 @@ use body::SkinWeights;
 use rayon::prelude::*;
 
 use crate::error::{AvatarError, Result};
-use crate::grid::{dist2, PointGrid};
+use common::grid::{dist2, PointGrid};
 
 /// Options of the composition step.
 #[derive(Clone, Copy, Debug, PartialEq)]

@@ -8,7 +8,8 @@ use render::{GaussianCloud, RenderOptions};
 
 use crate::backbone::colour::ColourSource;
 use crate::error::Result;
-use crate::imaging::{image_to_rgb, psnr_masked, rgb_to_f32, save_png};
+use crate::imaging::{image_to_rgb, rgb_to_f32, save_png};
+use common::metrics::psnr_masked;
 use crate::pipeline::Reconstruction;
 
 /// Numbers measured while drawing.
@@ -56,7 +57,7 @@ pub fn rerender(
     let mask: Vec<bool> = person.iter().map(|&m| m >= 0.5).collect();
     let alpha: Vec<bool> = out.alpha.data.iter().map(|&a| a > 0.5).collect();
     let n = DebugNumbers {
-        psnr_in_mask: psnr_masked(&out.rgb.data, &rgb_to_f32(photo), &mask),
+        psnr_in_mask: psnr_masked(&out.rgb.data, &rgb_to_f32(photo), &mask) as f32,
         silhouette_iou: vision::segment::mask_iou(&mask, &alpha),
     };
     Ok((image_to_rgb(&out.rgb), n))

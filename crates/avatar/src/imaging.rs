@@ -135,23 +135,6 @@ pub fn image_to_rgb(img: &render::Image) -> image::RgbImage {
         .unwrap_or_else(|| image::RgbImage::new(img.width as u32, img.height as u32))
 }
 
-/// PSNR (dB, peak 1) between two RGB float images over the pixels where `mask` is true.
-pub fn psnr_masked(a: &[f32], b: &[f32], mask: &[bool]) -> f32 {
-    let (mut se, mut n) = (0.0f64, 0usize);
-    for (i, &m) in mask.iter().enumerate() {
-        if m {
-            for c in 0..3 {
-                let d = (a[i * 3 + c] - b[i * 3 + c]) as f64;
-                se += d * d;
-            }
-            n += 3;
-        }
-    }
-    if n == 0 || se == 0.0 {
-        return f32::INFINITY;
-    }
-    (10.0 * (n as f64 / se).log10()) as f32
-}
 
 /// Encodes an RGB image as PNG and writes it atomically.
 pub fn save_png(img: &image::RgbImage, path: &std::path::Path) -> crate::Result<()> {

@@ -14,7 +14,6 @@ pub mod debug;
 pub mod error;
 pub mod eval;
 pub mod gaussians;
-pub mod grid;
 pub mod imaging;
 pub mod label;
 pub mod pipeline;

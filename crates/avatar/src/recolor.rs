@@ -6,6 +6,7 @@
 //! is near black or white so they do not clip. Higher SH bands (view-dependent colour) are
 //! scaled per channel by the ratio of new to old DC colour, so their relative strength stays.
 
+use common::colour::{lab_to_srgb, srgb_to_lab};
 use vision::describe::GarmentDescription;
 
 use crate::asset::Avatar;
@@ -57,72 +58,6 @@ pub fn parse_hex_colour(s: &str) -> Result<[f32; 3]> {
         _ => return Err(bad()),
     };
     Ok([v[0], v[1], v[2]].map(|x| x as f32 / 255.0))
-}
-
-fn srgb_to_linear(c: f32) -> f32 {
-    if c <= 0.04045 {
-        c / 12.92
-    } else {
-        ((c + 0.055) / 1.055).powf(2.4)
-    }
-}
-
-fn linear_to_srgb(c: f32) -> f32 {
-    if c <= 0.003_130_8 {
-        c * 12.92
-    } else {
-        1.055 * c.powf(1.0 / 2.4) - 0.055
-    }
-}
-
-const WHITE: [f32; 3] = [0.950_47, 1.0, 1.088_83];
-
-fn f_lab(t: f32) -> f32 {
-    let d = 6.0f32 / 29.0;
-    if t > d * d * d {
-        t.cbrt()
-    } else {
-        t / (3.0 * d * d) + 4.0 / 29.0
-    }
-}
-
-fn f_lab_inv(t: f32) -> f32 {
-    let d = 6.0f32 / 29.0;
-    if t > d {
-        t * t * t
-    } else {
-        3.0 * d * d * (t - 4.0 / 29.0)
-    }
-}
-
-/// sRGB in [0, 1] (values outside are clamped) to CIE Lab (D65).
-pub fn srgb_to_lab(c: [f32; 3]) -> [f32; 3] {
-    let [r, g, b] = c.map(|v| srgb_to_linear(v.clamp(0.0, 1.0)));
-    let x = 0.412_456_4 * r + 0.357_576_1 * g + 0.180_437_5 * b;
-    let y = 0.212_672_9 * r + 0.715_152_2 * g + 0.072_175 * b;
-    let z = 0.019_333_9 * r + 0.119_192 * g + 0.950_304_1 * b;
-    let (fx, fy, fz) = (
-        f_lab(x / WHITE[0]),
-        f_lab(y / WHITE[1]),
-        f_lab(z / WHITE[2]),
-    );
-    [116.0 * fy - 16.0, 500.0 * (fx - fy), 200.0 * (fy - fz)]
-}
-
-/// CIE Lab (D65) to sRGB, clamped to [0, 1].
-pub fn lab_to_srgb(lab: [f32; 3]) -> [f32; 3] {
-    let fy = (lab[0] + 16.0) / 116.0;
-    let fx = fy + lab[1] / 500.0;
-    let fz = fy - lab[2] / 200.0;
-    let (x, y, z) = (
-        WHITE[0] * f_lab_inv(fx),
-        WHITE[1] * f_lab_inv(fy),
-        WHITE[2] * f_lab_inv(fz),
-    );
-    let r = 3.240_454_2 * x - 1.537_138_5 * y - 0.498_531_4 * z;
-    let g = -0.969_266 * x + 1.876_010_8 * y + 0.041_556 * z;
-    let b = 0.055_643_4 * x - 0.204_025_9 * y + 1.057_225_2 * z;
-    [r, g, b].map(|v| linear_to_srgb(v.max(0.0)).clamp(0.0, 1.0))
 }
 
 fn median(mut v: Vec<f32>) -> f32 {
@@ -258,27 +193,6 @@ pub fn set_description_colour(d: &mut GarmentDescription, rgb: [f32; 3]) {
 #[cfg(test)]
 mod tests {
     use super::*;
-
-    #[test]
-    fn lab_round_trip() {
-        for c in [
-            [0.1, 0.5, 0.9],
-            [0.54, 0.11, 0.24],
-            [1.0, 1.0, 1.0],
-            [0.0; 3],
-        ] {
-            let back = lab_to_srgb(srgb_to_lab(c));
-            for k in 0..3 {
-                assert!((back[k] - c[k]).abs() < 1e-3, "{c:?} -> {back:?}");
-            }
-        }
-        // Reference: sRGB white is L=100, a=b=0; pure red is about (53.24, 80.09, 67.20).
-        let w = srgb_to_lab([1.0; 3]);
-        assert!((w[0] - 100.0).abs() < 0.05 && w[1].abs() < 0.05 && w[2].abs() < 0.05);
-        let r = srgb_to_lab([1.0, 0.0, 0.0]);
-        assert!((r[0] - 53.24).abs() < 0.1 && (r[1] - 80.09).abs() < 0.2);
-        assert!((r[2] - 67.20).abs() < 0.2);
-    }
 
     #[test]
     fn hex() {

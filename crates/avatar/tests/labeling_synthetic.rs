@@ -6,7 +6,7 @@ mod common;
 
 use avatar::backbone::projective::{ProjectiveBackbone, ProjectiveDetails};
 use avatar::backbone::{StaticAvatar, StaticBackbone, StaticInput};
-use avatar::imaging::{psnr_masked, rgb_to_f32};
+use avatar::imaging::rgb_to_f32;
 use avatar::label::logistic::LogisticClassifier;
 use avatar::label::rule::RuleClassifier;
 use avatar::label::{
@@ -358,4 +358,9 @@ fn offsets_stay_in_the_person_mask_and_the_hull_below_the_chest() {
             "{kind:?}: an offset of {longest_above} m above the upper chest"
         );
     }
+}
+
+/// Masked PSNR ([`::common::metrics::psnr_masked`]) as the f32 these reports print.
+fn psnr_masked(a: &[f32], b: &[f32], mask: &[bool]) -> f32 {
+    ::common::metrics::psnr_masked(a, b, mask) as f32
 }

@@ -8,7 +8,7 @@
 
 use std::io::Read;
 
-use avatar::eval::ssim::{psnr, ssim};
+use ::common::metrics::{psnr, ssim};
 
 fn load(name: &str) -> (Vec<f32>, usize, usize) {
     let path = concat!(

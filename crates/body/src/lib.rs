@@ -2,7 +2,6 @@
 //! body and users' own SMPL-X `.npz` files, forward kinematics, linear blend
 //! skinning, the diffused skinning field and motions.
 
-pub mod atomic;
 pub mod builtin;
 pub mod error;
 pub mod forward;

@@ -176,7 +176,7 @@ fn export_obj(model: &str, motion: &str, frame: usize, output: &Path) -> Result<
     let pose: Pose = mo.for_body(shaped.joints[0]).frame(frame);
     let posed = m.pose_shaped(&shaped, &pose)?;
     let obj = to_obj(&posed.vertices, &m.faces, &m.id);
-    body::atomic::write_atomic(output, obj.as_bytes())?;
+    render::write_atomic(output, obj.as_bytes())?;
     println!(
         "wrote {} (motion {motion}, frame {frame}/{}, {} vertices)",
         output.display(),

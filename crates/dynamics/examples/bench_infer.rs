@@ -9,7 +9,7 @@ use std::time::Instant;
 use avatar::canonical::CanonicalBody;
 use body::{Pose, ShapeParams, SkinWeights};
 use burn::tensor::Device;
-use dynamics::rng::SplitMix;
+use common::SplitMix64;
 use dynamics::{AssetFeatures, Dynamics, DynamicsConfig, MotionWindow, SemanticCode};
 
 fn median(mut v: Vec<f64>) -> f64 {
@@ -31,7 +31,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
 
     let model = body::builtin::builtin()?;
     let body = CanonicalBody::new(model, &ShapeParams::Neutral)?;
-    let mut r = SplitMix::new(1);
+    let mut r = SplitMix64::scrambled(1);
     let nv = body.da.vertices.len();
     let mut means = Vec::with_capacity(n);
     let mut skin = SkinWeights {

@@ -65,9 +65,12 @@ fn ck(path: &Path, msg: impl Into<String>) -> DynamicsError {
     }
 }
 
-/// Writes `bytes` to `path` atomically (the body crate's temp-file-and-rename writer).
+/// Writes `bytes` to `path` atomically ([`common::write_atomic`]).
 fn write_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
-    body::atomic::write_atomic(path, bytes).map_err(DynamicsError::from)
+    common::write_atomic(path, bytes).map_err(|source| DynamicsError::Io {
+        path: path.to_path_buf(),
+        source,
+    })
 }
 
 /// Serialises exported tensors with their header.

@@ -20,7 +20,6 @@ pub mod error;
 pub mod features;
 pub mod infer;
 pub mod model;
-pub mod rng;
 pub mod tensors;
 pub mod weights;
 

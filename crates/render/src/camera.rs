@@ -218,6 +218,6 @@ impl Camera {
 
     /// Writes the camera JSON atomically (temp file + rename).
     pub fn save(&self, path: &Path) -> Result<()> {
-        crate::io_util::write_atomic(path, self.to_json_string().as_bytes())
+        crate::write_atomic(path, self.to_json_string().as_bytes())
     }
 }

@@ -14,7 +14,6 @@ pub mod error;
 pub mod fastmath;
 pub mod forward;
 pub mod image;
-mod io_util;
 pub mod mesh;
 pub mod naive;
 pub mod ply;
@@ -34,7 +33,14 @@ pub use camera::Camera;
 pub use cloud::{logit, sigmoid, GaussianCloud};
 pub use error::{RenderError, Result};
 pub use image::Image;
-pub use io_util::write_atomic;
+
+/// Writes `bytes` to `path` atomically ([`common::write_atomic`]), the error naming the path.
+pub fn write_atomic(path: &std::path::Path, bytes: &[u8]) -> Result<()> {
+    common::write_atomic(path, bytes).map_err(|source| RenderError::Io {
+        path: path.to_path_buf(),
+        source,
+    })
+}
 pub use mesh::{rasterize_mesh, MeshRaster};
 pub use ply::{read_ply, write_ply};
 pub use sh::SH_C0;

@@ -426,5 +426,5 @@ pub fn ply_bytes(cloud: &GaussianCloud) -> Result<Vec<u8>> {
 /// Writes a cloud as a 3DGS PLY file atomically (temp file + rename).
 pub fn write_ply(path: &Path, cloud: &GaussianCloud) -> Result<()> {
     let bytes = ply_bytes(cloud)?;
-    crate::io_util::write_atomic(path, &bytes)
+    crate::write_atomic(path, &bytes)
 }

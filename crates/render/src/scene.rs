@@ -1,4 +1,4 @@
-//! Test and benchmark scenes: a seeded RNG, a procedural humanoid mesh, area-weighted surface
+//! Test and benchmark scenes: a procedural humanoid mesh, area-weighted surface
 //! sampling of any triangle mesh into Gaussians, and a camera framing a standing body.
 
 use glam::{Mat3, Quat, Vec3};
@@ -7,36 +7,7 @@ use crate::camera::Camera;
 use crate::cloud::{logit, GaussianCloud};
 use crate::error::{RenderError, Result};
 
-/// SplitMix64 random generator (deterministic for a seed).
-#[derive(Clone, Debug)]
-pub struct SplitMix64(pub u64);
-
-impl SplitMix64 {
-    /// Next 64 random bits.
-    pub fn next_u64(&mut self) -> u64 {
-        self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
-        let mut z = self.0;
-        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
-        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
-        z ^ (z >> 31)
-    }
-
-    /// Uniform in [0, 1).
-    pub fn next_f32(&mut self) -> f32 {
-        (self.next_u64() >> 40) as f32 / (1u64 << 24) as f32
-    }
-
-    /// Uniform in [lo, hi).
-    pub fn range(&mut self, lo: f32, hi: f32) -> f32 {
-        lo + (hi - lo) * self.next_f32()
-    }
-
-    /// Approximately standard normal (sum of 4 uniforms, rescaled).
-    pub fn normal(&mut self) -> f32 {
-        let s: f32 = (0..4).map(|_| self.next_f32()).sum();
-        (s - 2.0) * (3.0f32).sqrt()
-    }
-}
+pub use common::SplitMix64;
 
 /// Appends a UV ellipsoid with centre `c`, semi-axes `r` along the columns of `rot`.
 fn add_ellipsoid(v: &mut Vec<[f32; 3]>, f: &mut Vec<[u32; 3]>, c: Vec3, r: Vec3, rot: Mat3) {
@@ -217,9 +188,9 @@ pub fn sample_surface_cloud(
         };
         for (j, v) in sh.iter_mut().enumerate() {
             *v = if j < 3 {
-                (base[j] + 0.04 * rng.normal() - 0.5) / crate::SH_C0
+                (base[j] + 0.04 * rng.irwin_hall_normal() - 0.5) / crate::SH_C0
             } else {
-                0.02 * rng.normal()
+                0.02 * rng.irwin_hall_normal()
             };
         }
         cloud.push(

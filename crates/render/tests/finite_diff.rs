@@ -140,7 +140,7 @@ fn sh_render_gradients_match_finite_differences() {
 #[test]
 fn color_render_gradients_match_finite_differences() {
     let (cloud, cam, wr, wa) = smooth_scene(0, 5);
-    let mut rng = render::scene::SplitMix64(9);
+    let mut rng = ::common::SplitMix64(9);
     let colors: Vec<f32> = (0..cloud.len() * 3).map(|_| rng.range(0.0, 1.0)).collect();
     let opts = RenderOptions {
         background: [0.2, 0.3, 0.4],

@@ -2,7 +2,7 @@
 //! mesh: signed distance of garment vertices (closest point on the mesh),
 //! edge strain statistics.
 
-use crate::grid::PointGrid;
+use common::grid::PointGrid;
 use crate::vec3::{add, dot, normalize, scale, sub, vertex_normals};
 
 /// Closest point on triangle (a, b, c) to p, with its barycentrics.
@@ -69,7 +69,7 @@ impl<'a> MeshDistance<'a> {
                 scale(add(add(a, b), c), 1.0 / 3.0)
             })
             .collect();
-        let grid = PointGrid::new(&centroids, None, 0.04);
+        let grid = PointGrid::new(&centroids, 0.04, |_| true);
         MeshDistance {
             vertices,
             faces,
@@ -84,7 +84,8 @@ impl<'a> MeshDistance<'a> {
     /// normal at the closest point); `None` when no face is within reach.
     pub fn signed_distance(&self, p: [f32; 3]) -> Option<f32> {
         let mut best: Option<(f32, u32, [f32; 3], [f32; 3])> = None;
-        self.grid.for_each_near(p, self.reach + 0.04, |fi| {
+        self.grid.for_near_radius(p, self.reach + 0.04, |fi| {
+            let fi = fi as u32;
             let f = self.faces[fi as usize];
             let [a, b, c] = f.map(|k| self.vertices[k as usize]);
             let (q, bary) = closest_on_triangle(p, a, b, c);

@@ -4,7 +4,7 @@
 //! vertex is pushed out along that normal, with Coulomb-like friction
 //! removing part of its motion relative to the body.
 
-use crate::grid::PointGrid;
+use common::grid::PointGrid;
 use crate::vec3::{add, dot, lerp, scale, sub, vertex_normals};
 use rayon::prelude::*;
 
@@ -29,7 +29,8 @@ impl BodyCollider {
         surface: &[u32],
     ) -> Self {
         let normals = vertex_normals(&cur, faces);
-        let grid = PointGrid::new(&cur, Some(surface), SEARCH_RADIUS);
+        let on_surface = crate::garment::index_mask(cur.len(), surface);
+        let grid = PointGrid::new(&cur, SEARCH_RADIUS, |i| on_surface[i]);
         BodyCollider {
             prev,
             cur,
@@ -48,10 +49,10 @@ impl BodyCollider {
     pub fn nearest(&self, q: [f32; 3], s: f32) -> Option<(usize, f32)> {
         let mut best: Option<(usize, f32)> = None;
         let r2 = SEARCH_RADIUS * SEARCH_RADIUS;
-        self.grid.for_each_near(q, SEARCH_RADIUS, |i| {
-            let d = crate::vec3::dist2(self.at(i as usize, s), q);
-            if d <= r2 && best.is_none_or(|(bi, bd)| d < bd || (d == bd && (i as usize) < bi)) {
-                best = Some((i as usize, d));
+        self.grid.for_near_radius(q, SEARCH_RADIUS, |i| {
+            let d = crate::vec3::dist2(self.at(i, s), q);
+            if d <= r2 && best.is_none_or(|(bi, bd)| d < bd || (d == bd && i < bi)) {
+                best = Some((i, d));
             }
         });
         best

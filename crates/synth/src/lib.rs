@@ -11,7 +11,6 @@ pub mod collide;
 pub mod dataset;
 pub mod error;
 pub mod garment;
-pub mod grid;
 pub mod layout;
 pub mod preview;
 pub mod rng;

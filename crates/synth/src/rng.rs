@@ -1,7 +1,7 @@
 //! Seeded random draws for subject generation (SplitMix64 underneath, so
 //! the same seed gives the same subject on every platform and thread count).
 
-use body::surface::SplitMix64;
+use common::SplitMix64;
 
 /// A seeded generator with the few draws the generator needs.
 #[derive(Debug, Clone)]

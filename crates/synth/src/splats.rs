@@ -6,7 +6,7 @@
 use crate::canonical::SubjectBody;
 use crate::error::Result;
 use crate::garment::GarmentMesh;
-use crate::grid::PointGrid;
+use common::grid::PointGrid;
 use crate::spec::SubjectSpec;
 use crate::vec3::{cross, dot, normalize, scale, sub, vertex_normals};
 use body::kinematics::Kinematics;
@@ -242,8 +242,9 @@ impl SubjectSplats {
             normals.push(normalize(n));
         }
         // Occlusion: body points near the garment, garment points near the body.
-        let body_grid = PointGrid::new(body_vertices, Some(body_surface), 0.04);
-        let garment_grid = PointGrid::new(garment_x, None, 0.05);
+        let on_surface = crate::garment::index_mask(body_vertices.len(), body_surface);
+        let body_grid = PointGrid::new(body_vertices, 0.04, |i| on_surface[i]);
+        let garment_grid = PointGrid::new(garment_x, 0.05, |_| true);
         let light = normalize(LIGHT);
         let colors: Vec<f32> = (0..self.len())
             .into_par_iter()
@@ -251,11 +252,11 @@ impl SubjectSplats {
                 let p = means[i];
                 let ao = if self.labels[i] == LABEL_BODY {
                     garment_grid
-                        .nearest(garment_x, p, 0.1)
+                        .nearest_within(garment_x, p, 0.1)
                         .map_or(1.0, |(_, d2)| 1.0 - 0.45 * (-d2.sqrt() / 0.05).exp())
                 } else {
                     body_grid
-                        .nearest(body_vertices, p, 0.06)
+                        .nearest_within(body_vertices, p, 0.06)
                         .map_or(1.0, |(_, d2)| 1.0 - 0.4 * (-d2.sqrt() / 0.02).exp())
                 };
                 let lambert = dot(normals[i], light).max(0.0);

@@ -5,6 +5,9 @@ use std::path::PathBuf;
 /// Errors of datasets, losses, metrics, training and evaluation.
 #[derive(Debug, thiserror::Error)]
 pub enum TrainError {
+    /// The LPIPS network's weights or inputs.
+    #[error(transparent)]
+    Lpips(#[from] common::metrics::lpips::LpipsError),
     /// A file could not be read or written.
     #[error("{path}: {source}")]
     Io {

@@ -7,27 +7,18 @@ use avatar::{CanonicalBody, ShapeJson};
 use train::loss::graph::{BoundaryInfo, BoundaryParams, GarmentGraph, K_NEIGHBOURS};
 use train::TrainError;
 
-struct Rng(u64);
+/// The project's SplitMix64 (`common::rng`).
+use common::SplitMix64 as Rng;
 
-impl Rng {
-    fn next(&mut self) -> f32 {
-        self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
-        let mut z = self.0;
-        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
-        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
-        z ^= z >> 31;
-        ((z >> 40) as f32) / (1u64 << 24) as f32
-    }
-}
 
 fn random_points(n: usize, seed: u64, scale: [f32; 3]) -> Vec<[f32; 3]> {
     let mut r = Rng(seed);
     (0..n)
         .map(|_| {
             [
-                r.next() * scale[0],
-                r.next() * scale[1],
-                r.next() * scale[2],
+                r.next_f32() * scale[0],
+                r.next_f32() * scale[1],
+                r.next_f32() * scale[2],
             ]
         })
         .collect()

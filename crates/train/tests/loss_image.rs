@@ -24,20 +24,17 @@ const N: usize = W * H;
 const STEP: f32 = 1.0 / 16384.0;
 const REL_TOL: f64 = 1e-5;
 
-/// A small deterministic generator (SplitMix64).
-struct Rng(u64);
+/// The project's SplitMix64 (`common::rng`).
+use common::SplitMix64 as Rng;
 
-impl Rng {
-    fn next(&mut self) -> f64 {
-        self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
-        let mut z = self.0;
-        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
-        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
-        z ^= z >> 31;
-        (z >> 11) as f64 / (1u64 << 53) as f64
-    }
-    fn range(&mut self, lo: f64, hi: f64) -> f64 {
-        lo + (hi - lo) * self.next()
+/// Uniform f64 draws in a range for the fixtures.
+trait Range64 {
+    fn range64(&mut self, lo: f64, hi: f64) -> f64;
+}
+
+impl Range64 for Rng {
+    fn range64(&mut self, lo: f64, hi: f64) -> f64 {
+        lo + (hi - lo) * self.next_f64()
     }
 }
 
@@ -57,19 +54,19 @@ fn scene(seed: u64) -> Scene {
     let background = [0.9f32, 0.85, 0.95];
     // Masks: soft values with exact zeros and ones.
     let mask = |r: &mut Rng| -> f32 {
-        let u = r.next();
+        let u = r.next_f64();
         if u < 0.2 {
             0.0
         } else if u < 0.45 {
             1.0
         } else {
-            r.range(0.0, 1.0) as f32
+            r.range64(0.0, 1.0) as f32
         }
     };
     let person: Vec<f32> = (0..N).map(|_| mask(&mut r)).collect();
     let garment: Vec<f32> = (0..N).map(|_| mask(&mut r)).collect();
     let reliable: Vec<f32> = (0..N).map(|_| mask(&mut r)).collect();
-    let target: Vec<f32> = (0..N * 3).map(|_| r.range(0.35, 0.65) as f32).collect();
+    let target: Vec<f32> = (0..N * 3).map(|_| r.range64(0.35, 0.65) as f32).collect();
     let mut rgb = vec![0.0f32; N * 3];
     let mut base = vec![0.0f32; N * 3];
     for i in 0..H {
@@ -81,12 +78,12 @@ fn scene(seed: u64) -> Scene {
                 let tc = m * target[p * 3 + c] as f64 + (1.0 - m) * background[c] as f64;
                 // The composited targets lie in [0.35, 0.95], so renders stay in [0.05, 1.25]
                 // (values above 1 are fine for the loss).
-                let x = (tc + sign * r.range(0.05, 0.3)) as f32;
+                let x = (tc + sign * r.range64(0.05, 0.3)) as f32;
                 rgb[p * 3 + c] = x;
                 // Base: a checkerboard offset from the render, a third of it close to the
                 // target (so the derived anchor mask is not empty).
                 let bsign = if (i + 2 * j + c) % 2 == 0 { 1.0 } else { -1.0 };
-                base[p * 3 + c] = (x as f64 + bsign * r.range(0.05, 0.2)) as f32;
+                base[p * 3 + c] = (x as f64 + bsign * r.range64(0.05, 0.2)) as f32;
             }
         }
     }
@@ -104,7 +101,7 @@ fn scene(seed: u64) -> Scene {
             }
         }
     }
-    let alpha: Vec<f32> = (0..N).map(|_| r.range(0.1, 0.9) as f32).collect();
+    let alpha: Vec<f32> = (0..N).map(|_| r.range64(0.1, 0.9) as f32).collect();
     Scene {
         rgb,
         alpha,
@@ -357,10 +354,10 @@ fn ssim_value_matches_the_metric() {
                 (m * s.target[p * 3 + c] as f64 + (1.0 - m) * s.background[c] as f64) as f32;
         }
     }
-    let map = avatar::eval::ssim::ssim_map(&s.rgb, &tc, W, H, 3);
+    let map = common::metrics::ssim::ssim_map(&s.rgb, &tc, W, H, 3);
     let mean = map.iter().map(|&v| v as f64).sum::<f64>() / N as f64;
     let ours = 1.0 - l.terms[0].1;
-    println!("ssim: ours {ours:.8}, avatar::eval::ssim {mean:.8}");
+    println!("ssim: ours {ours:.8}, common::metrics::ssim {mean:.8}");
     assert!((ours - mean).abs() < 1e-5);
 }
 
@@ -437,11 +434,11 @@ fn timing_512() {
     let (w, h) = (512usize, 512usize);
     let n = w * h;
     let mut r = Rng(12);
-    let rgb: Vec<f32> = (0..n * 3).map(|_| r.next() as f32).collect();
-    let tgt: Vec<f32> = (0..n * 3).map(|_| r.next() as f32).collect();
-    let base: Vec<f32> = (0..n * 3).map(|_| r.next() as f32).collect();
-    let alpha: Vec<f32> = (0..n).map(|_| r.next() as f32).collect();
-    let pm: Vec<f32> = (0..n).map(|_| r.next() as f32).collect();
+    let rgb: Vec<f32> = (0..n * 3).map(|_| r.next_f64() as f32).collect();
+    let tgt: Vec<f32> = (0..n * 3).map(|_| r.next_f64() as f32).collect();
+    let base: Vec<f32> = (0..n * 3).map(|_| r.next_f64() as f32).collect();
+    let alpha: Vec<f32> = (0..n).map(|_| r.next_f64() as f32).collect();
+    let pm: Vec<f32> = (0..n).map(|_| r.next_f64() as f32).collect();
     let t = ImageTarget {
         width: w,
         height: h,

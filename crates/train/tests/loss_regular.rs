@@ -6,19 +6,17 @@ use train::loss::graph::{BoundaryInfo, BoundaryParams, GarmentGraph, K_NEIGHBOUR
 use train::loss::regular::{regularisers, RegularInputs, RegularWeights};
 use train::TrainError;
 
-struct Rng(u64);
+/// The project's SplitMix64 (`common::rng`).
+use common::SplitMix64 as Rng;
 
-impl Rng {
-    fn next(&mut self) -> f64 {
-        self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
-        let mut z = self.0;
-        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
-        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
-        z ^= z >> 31;
-        (z >> 11) as f64 / (1u64 << 53) as f64
-    }
+/// Signed draws for the fixtures.
+trait Signed {
+    fn signed(&mut self, a: f64) -> f64;
+}
+
+impl Signed for Rng {
     fn signed(&mut self, a: f64) -> f64 {
-        a * (2.0 * self.next() - 1.0)
+        a * (2.0 * self.next_f64() - 1.0)
     }
 }
 
@@ -357,7 +355,7 @@ fn grad_check(name: &str, w: &RegularWeights) {
         (0..n * 3).map(|_| r.signed(0.005)).collect::<Vec<_>>(),
         (0..n * 3).map(|_| r.signed(0.005)).collect::<Vec<_>>(),
         (0..n * 3).map(|_| r.signed(0.1)).collect::<Vec<_>>(),
-        (0..n).map(|_| 0.5 + r.next() * 0.5).collect::<Vec<_>>(),
+        (0..n).map(|_| 0.5 + r.next_f64() * 0.5).collect::<Vec<_>>(),
     ];
     let ad = Device::flex().autodiff();
     let x = t2(&dx, 3, &ad).require_grad();

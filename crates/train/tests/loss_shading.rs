@@ -18,18 +18,9 @@ const W: usize = 24;
 const H: usize = 20;
 const N: usize = W * H;
 
-struct Rng(u64);
+/// The project's SplitMix64 (`common::rng`).
+use common::SplitMix64 as Rng;
 
-impl Rng {
-    fn next(&mut self) -> f64 {
-        self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
-        let mut z = self.0;
-        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
-        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
-        z ^= z >> 31;
-        (z >> 11) as f64 / (1u64 << 53) as f64
-    }
-}
 
 fn grey(v: f32) -> [f32; 3] {
     [v, v, v]
@@ -75,8 +66,8 @@ fn target_is_darken_only() {
     assert!((s[5] - 0.5).abs() < 1e-6);
     // Random images: never above 1, never below s_min, 1 exactly where equal.
     let mut r = Rng(1);
-    let base: Vec<f32> = (0..N * 3).map(|_| r.next() as f32).collect();
-    let frame: Vec<f32> = (0..N * 3).map(|_| r.next() as f32).collect();
+    let base: Vec<f32> = (0..N * 3).map(|_| r.next_f64() as f32).collect();
+    let frame: Vec<f32> = (0..N * 3).map(|_| r.next_f64() as f32).collect();
     let s = shading_target(&frame, &base, &p).unwrap();
     assert!(s.iter().all(|&v| (p.s_min..=1.0).contains(&v)));
     let s = shading_target(&base, &base, &p).unwrap();
@@ -163,11 +154,11 @@ fn shading_loss_gradient_matches_finite_differences() {
     let frame: Vec<f32> = base
         .chunks(3)
         .flat_map(|c| {
-            let k = 0.3 + 0.9 * r.next() as f32;
+            let k = 0.3 + 0.9 * r.next_f64() as f32;
             [c[0] * k, c[1] * k, c[2] * k]
         })
         .collect();
-    let s_hat: Vec<f32> = (0..N).map(|_| (0.2 + 0.8 * r.next()) as f32).collect();
+    let s_hat: Vec<f32> = (0..N).map(|_| (0.2 + 0.8 * r.next_f64()) as f32).collect();
     let (l, g) = shading_loss(&s_hat, &frame, &base, gm(&mask), W, H, &p).unwrap();
     assert!(l > 0.0 && l.is_finite());
     let reliable = reliability_mask(&base, &mask, W, H, &p).unwrap();
@@ -297,12 +288,12 @@ fn background_band_matches_brute_force_and_targets_one() {
     for trial in 0..4 {
         // A random garment blob inside a person blob grown by a random margin.
         let (ci, cj) = (
-            10 + (rng.next() * 20.0) as usize,
-            10 + (rng.next() * 28.0) as usize,
+            10 + (rng.next_f64() * 20.0) as usize,
+            10 + (rng.next_f64() * 28.0) as usize,
         );
         let (ri, rj) = (
-            3 + (rng.next() * 6.0) as usize,
-            3 + (rng.next() * 8.0) as usize,
+            3 + (rng.next_f64() * 6.0) as usize,
+            3 + (rng.next_f64() * 8.0) as usize,
         );
         let grow = trial;
         let mut garment = vec![0.0f32; n];

@@ -5,7 +5,7 @@
 use std::path::PathBuf;
 
 use train::metrics::lpips::Lpips;
-use train::TrainError;
+use train::metrics::lpips::LpipsError;
 
 fn fixtures() -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("tests/fixtures/lpips")
@@ -144,12 +144,12 @@ fn rejects_bad_inputs() {
     let a = vec![0.5f32; 64 * 64 * 3];
     assert!(matches!(
         lp.distance(&a, &a[..10], 64, 64),
-        Err(TrainError::Invalid(_))
+        Err(LpipsError::Invalid(_))
     ));
     let small = vec![0.5f32; 16 * 16 * 3];
     assert!(matches!(
         lp.distance(&small, &small, 16, 16),
-        Err(TrainError::Invalid(_))
+        Err(LpipsError::Invalid(_))
     ));
 }
 
@@ -168,7 +168,7 @@ fn weight_errors_name_file_and_key() {
     let path = dir.path().join("missing.safetensors");
     safetensors::serialize_to_file(kept, &None, &path).expect("write");
     match Lpips::load(&path) {
-        Err(e @ TrainError::Weights { .. }) => {
+        Err(e @ LpipsError::Weights { .. }) => {
             let msg = e.to_string();
             assert!(msg.contains("missing.safetensors"), "{msg}");
             assert!(msg.contains("lin3.model.1.weight"), "{msg}");
@@ -195,7 +195,7 @@ fn weight_errors_name_file_and_key() {
     let path = dir.path().join("shape.safetensors");
     safetensors::serialize_to_file(replaced, &None, &path).expect("write");
     match Lpips::load(&path) {
-        Err(e @ TrainError::Weights { .. }) => {
+        Err(e @ LpipsError::Weights { .. }) => {
             let msg = e.to_string();
             assert!(msg.contains("lin0.model.1.weight"), "{msg}");
             assert!(
@@ -209,7 +209,7 @@ fn weight_errors_name_file_and_key() {
     // Not a file.
     assert!(matches!(
         Lpips::load(dir.path().join("nope.safetensors")),
-        Err(TrainError::Io { .. })
+        Err(LpipsError::Io { .. })
     ));
 }
 

@@ -5,7 +5,7 @@
 use rayon::prelude::*;
 use render::mesh::NO_FACE;
 
-use crate::grid::PointGrid;
+use common::grid::PointGrid;
 use crate::imaging::bilinear3;
 
 /// Inputs of the colouring.

@@ -15,7 +15,7 @@ use super::{StaticAvatar, StaticBackbone, StaticInput};
 use crate::canonical::CanonicalBody;
 use crate::error::{AvatarError, Result};
 use crate::gaussians::{orthonormal, AvatarGaussians};
-use crate::grid::PointGrid;
+use common::grid::PointGrid;
 use crate::imaging::Projector;
 use body::surface::SurfacePoint;
 

@@ -3,7 +3,7 @@
 
 use rayon::prelude::*;
 
-use crate::grid::{dist2, PointGrid};
+use common::grid::{dist2, PointGrid};
 
 /// Neighbours averaged.
 pub const K: usize = 4;

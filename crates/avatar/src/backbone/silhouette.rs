@@ -5,7 +5,7 @@
 use rayon::prelude::*;
 use render::mesh::NO_FACE;
 
-use crate::grid::PointGrid;
+use common::grid::PointGrid;
 use crate::imaging::Projector;
 
 /// Settings of the silhouette fit.
@@ -285,7 +285,7 @@ fn smooth(raw: &[f32], inp: &RimInput, opts: &SilhouetteOptions) -> Vec<f32> {
             let ni = inp.posed_normals[i];
             grid.for_near(inp.canon[i], 1, |j| {
                 let nj = inp.posed_normals[j];
-                if crate::grid::dist2(inp.canon[i], inp.canon[j]) <= r * r
+                if common::grid::dist2(inp.canon[i], inp.canon[j]) <= r * r
                     && ni[0] * nj[0] + ni[1] * nj[1] + ni[2] * nj[2] > 0.8
                 {
                     s += raw[j];

@@ -195,14 +195,14 @@ pub fn field_share(
 ) -> Vec<f32> {
     let verts = &body.da.vertices;
     let reach = SURFACE_NEAR + SURFACE_RAMP;
-    let grid = crate::grid::PointGrid::new(verts, reach, |_| true);
+    let grid = common::grid::PointGrid::new(verts, reach, |_| true);
     means
         .iter()
         .zip(closed)
         .map(|(&p, &q)| {
             let d = grid
                 .nearest(verts, q, 1, |_| true)
-                .map_or(f32::INFINITY, |h| crate::grid::dist2(verts[h.0], q).sqrt());
+                .map_or(f32::INFINITY, |h| common::grid::dist2(verts[h.0], q).sqrt());
             let t = ((d - SURFACE_NEAR) / SURFACE_RAMP).clamp(0.0, 1.0);
             let ramp = t * t * (3.0 - 2.0 * t);
             geom.gamma(p).max(ramp)

@@ -8,7 +8,7 @@ use crate::asset::Avatar;
 use crate::canonical::CanonicalBody;
 use crate::error::Result;
 use crate::gaussians::AvatarGaussians;
-use crate::grid::PointGrid;
+use common::grid::PointGrid;
 
 /// Nearest-vertex skinning: row i is the skin row of the Da-pose vertex nearest to `means[i]`.
 pub fn nearest_vertex_skin(body: &CanonicalBody, means: &[[f32; 3]]) -> SkinWeights {
@@ -32,7 +32,7 @@ pub fn nearest_vertex_skin(body: &CanonicalBody, means: &[[f32; 3]]) -> SkinWeig
             || {
                 (0..verts.len())
                     .min_by(|&a, &b| {
-                        crate::grid::dist2(verts[a], p).total_cmp(&crate::grid::dist2(verts[b], p))
+                        common::grid::dist2(verts[a], p).total_cmp(&common::grid::dist2(verts[b], p))
                     })
                     .unwrap_or(0)
             },

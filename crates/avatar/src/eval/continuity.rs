@@ -16,7 +16,7 @@ use crate::compose::{ComposeOptions, Composition};
 use crate::continuity::{initialise_garment, skinning_field, ContinuityOptions};
 use crate::error::{AvatarError, Result};
 use crate::eval::baseline::monolithic;
-use crate::eval::ssim::ssim_masked;
+use common::metrics::ssim_masked;
 use crate::gaussians::AvatarGaussians;
 use crate::label::rule::RuleClassifier;
 use crate::pipeline::{reconstruct, PhotoInput};

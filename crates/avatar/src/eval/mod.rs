@@ -1,7 +1,5 @@
-//! Evaluation: image metrics (SSIM, PSNR) and the continuity metric with its monolithic baseline.
+//! Evaluation: the continuity metric with its monolithic baseline. The image metrics (PSNR,
+//! SSIM, LPIPS) live in [`common::metrics`].
 
 pub mod baseline;
 pub mod continuity;
-pub mod ssim;
-
-pub use ssim::{psnr, ssim, ssim_masked};

@@ -210,7 +210,7 @@ impl Default for SmoothOptions {
 /// The k nearest neighbours (within `radius`) of every point, sorted by distance then index.
 pub fn knn_graph(pts: &[[f32; 3]], k: usize, radius: f32) -> Vec<Vec<u32>> {
     use rayon::prelude::*;
-    let grid = crate::grid::PointGrid::new(pts, radius, |_| true);
+    let grid = common::grid::PointGrid::new(pts, radius, |_| true);
     let r2 = radius * radius;
     (0..pts.len())
         .into_par_iter()
@@ -219,7 +219,7 @@ pub fn knn_graph(pts: &[[f32; 3]], k: usize, radius: f32) -> Vec<Vec<u32>> {
             let mut near: Vec<(f32, u32)> = Vec::new();
             grid.for_near(pts[i], 1, |j| {
                 if j != i {
-                    let d = crate::grid::dist2(pts[i], pts[j]);
+                    let d = common::grid::dist2(pts[i], pts[j]);
                     if d <= r2 {
                         near.push((d, j as u32));
                     }

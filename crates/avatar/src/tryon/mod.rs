@@ -19,7 +19,7 @@ use crate::asset::{Avatar, GarmentAsset};
 use crate::canonical::{CanonicalBody, ShapeJson};
 use crate::error::{AvatarError, Result};
 use crate::gaussians::AvatarGaussians;
-use crate::grid::PointGrid;
+use common::grid::PointGrid;
 pub use fill::FillColour;
 pub use residue::ResidueOptions;
 pub use slot::Slot;

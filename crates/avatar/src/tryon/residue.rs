@@ -21,7 +21,7 @@ use std::collections::VecDeque;
 use rayon::prelude::*;
 use vision::parts::BodyPart;
 
-use crate::grid::{dist2, PointGrid};
+use common::grid::{dist2, PointGrid};
 
 /// Parameters of the residue search.
 #[derive(Clone, Copy, Debug, PartialEq)]

@@ -2,7 +2,7 @@
 
 #![allow(dead_code)]
 
-use avatar::grid::PointGrid;
+use ::common::grid::PointGrid;
 use avatar::{AvatarGaussians, CanonicalBody};
 use glam::Vec3;
 use synth::{GarmentKind, MakeOptions, SubjectSpec};

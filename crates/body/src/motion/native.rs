@@ -98,7 +98,7 @@ pub fn load_native_from(npz: &mut Npz) -> Result<Motion, BodyError> {
 pub fn write_native(motion: &Motion, path: &Path) -> Result<(), BodyError> {
     motion.validate()?;
     let bytes = encode_native(motion).map_err(|e| BodyError::io(path, e))?;
-    crate::atomic::write_atomic(path, &bytes)
+    common::write_atomic(path, &bytes).map_err(|e| crate::BodyError::io(path, e))
 }
 
 /// The native `.npz` bytes of a motion.

@@ -88,7 +88,7 @@ impl SkinningField {
         );
         meta.insert("num_joints".to_string(), self.num_joints.to_string());
         let bytes = safetensors::serialize(tensors, &Some(meta)).map_err(fmt)?;
-        crate::atomic::write_atomic(path, &bytes)
+        common::write_atomic(path, &bytes).map_err(|e| crate::BodyError::io(path, e))
     }
 
     /// Reads a field written by [`SkinningField::save`].

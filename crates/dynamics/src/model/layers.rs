@@ -7,14 +7,14 @@ use burn::nn::Linear;
 use burn::tensor::activation::{sigmoid, softmax};
 use burn::tensor::{Device, Tensor, TensorData};
 
-use crate::rng::SplitMix;
+use common::SplitMix64;
 
 /// Epsilon of the layer norms.
 pub const LN_EPS: f32 = 1e-5;
 
 /// Deterministic parameter factory.
 pub struct Init<'d> {
-    rng: SplitMix,
+    rng: SplitMix64,
     device: &'d Device,
 }
 
@@ -22,7 +22,7 @@ impl<'d> Init<'d> {
     /// Draws from `seed` and creates tensors on `device`.
     pub fn new(seed: u64, device: &'d Device) -> Self {
         Init {
-            rng: SplitMix::new(seed),
+            rng: SplitMix64::scrambled(seed),
             device,
         }
     }
@@ -37,8 +37,8 @@ impl<'d> Init<'d> {
     /// A linear layer `[d_in, d_out]` with PyTorch's default U(-1/sqrt(d_in), 1/sqrt(d_in)).
     pub fn linear(&mut self, d_in: usize, d_out: usize) -> Linear {
         let k = 1.0 / (d_in.max(1) as f32).sqrt();
-        let w = (0..d_in * d_out).map(|_| self.rng.uniform(-k, k)).collect();
-        let b = (0..d_out).map(|_| self.rng.uniform(-k, k)).collect();
+        let w = (0..d_in * d_out).map(|_| self.rng.range(-k, k)).collect();
+        let b = (0..d_out).map(|_| self.rng.range(-k, k)).collect();
         Linear {
             weight: self.param(w, [d_in, d_out]),
             bias: Some(self.param(b, [d_out])),

@@ -3,7 +3,7 @@
 
 use avatar::canonical::CanonicalBody;
 use body::{Pose, ShapeParams, SkinWeights};
-use dynamics::rng::SplitMix;
+use ::common::SplitMix64;
 use dynamics::weights::NamedTensors;
 use dynamics::{AssetFeatures, DynamicsConfig, MotionWindow, SemanticCode};
 
@@ -15,7 +15,7 @@ pub fn body() -> CanonicalBody<'static> {
 
 /// `n` Gaussians on body vertices (lifted 1 cm), with the vertices' skinning weights.
 pub fn asset(body: &CanonicalBody, n: usize, seed: u64) -> AssetFeatures {
-    let mut r = SplitMix::new(seed);
+    let mut r = SplitMix64::scrambled(seed);
     let nv = body.da.vertices.len();
     let skin_all = &body.model.skin;
     let mut means = Vec::new();
@@ -35,11 +35,11 @@ pub fn asset(body: &CanonicalBody, n: usize, seed: u64) -> AssetFeatures {
         skin.offsets.push(skin.joints.len() as u32);
     }
     let ls: Vec<[f32; 3]> = (0..n)
-        .map(|_| [0; 3].map(|_| r.uniform(-6.0, -4.0)))
+        .map(|_| [0; 3].map(|_| r.range(-6.0, -4.0)))
         .collect();
-    let op: Vec<f32> = (0..n).map(|_| r.uniform(-2.0, 4.0)).collect();
+    let op: Vec<f32> = (0..n).map(|_| r.range(-2.0, 4.0)).collect();
     let dc: Vec<[f32; 3]> = (0..n)
-        .map(|_| [0; 3].map(|_| r.uniform(-1.0, 1.0)))
+        .map(|_| [0; 3].map(|_| r.range(-1.0, 1.0)))
         .collect();
     AssetFeatures::new(&means, &ls, &op, &dc, &skin, body).expect("features")
 }
@@ -75,7 +75,7 @@ pub fn sem() -> SemanticCode {
 
 /// Every tensor replaced by N(0, std^2) noise (so all heads are active).
 pub fn perturbed(tensors: &NamedTensors, std: f32, seed: u64) -> NamedTensors {
-    let mut r = SplitMix::new(seed);
+    let mut r = SplitMix64::scrambled(seed);
     let mut out = tensors.clone();
     for t in out.values_mut() {
         for v in &mut t.values {

@@ -143,7 +143,7 @@ pub fn to64(v: &[f32]) -> Vec<f64> {
 
 /// A random small scene in front of a `w` x `h` camera at the origin looking down +z.
 pub fn random_scene(n: usize, degree: u32, seed: u64, w: u32, h: u32) -> (GaussianCloud, Camera) {
-    let mut rng = render::scene::SplitMix64(seed);
+    let mut rng = ::common::SplitMix64(seed);
     let mut cloud = GaussianCloud::new(degree);
     let k3 = cloud.sh_k() * 3;
     for _ in 0..n {
@@ -196,7 +196,7 @@ pub fn random_scene(n: usize, degree: u32, seed: u64, w: u32, h: u32) -> (Gaussi
 
 /// Fixed pseudo-random loss weights for rgb `[npx*3]` and alpha `[npx]`.
 pub fn loss_weights(npx: usize, seed: u64) -> (Vec<f32>, Vec<f32>) {
-    let mut rng = render::scene::SplitMix64(seed);
+    let mut rng = ::common::SplitMix64(seed);
     let wr = (0..npx * 3).map(|_| rng.range(-1.0, 1.0)).collect();
     let wa = (0..npx).map(|_| rng.range(-1.0, 1.0)).collect();
     (wr, wa)
@@ -206,7 +206,7 @@ pub fn loss_weights(npx: usize, seed: u64) -> (Vec<f32>, Vec<f32>) {
 /// are non-zero only within ~1.5 sigma of each stack centre, far from the alpha = 1/255 border
 /// where the blend is discontinuous: the loss is smooth in every parameter there.
 pub fn smooth_scene(degree: u32, seed: u64) -> (GaussianCloud, Camera, Vec<f32>, Vec<f32>) {
-    let mut rng = render::scene::SplitMix64(seed);
+    let mut rng = ::common::SplitMix64(seed);
     let mut cloud = GaussianCloud::new(degree);
     let k3 = cloud.sh_k() * 3;
     let f = 77.0f32;

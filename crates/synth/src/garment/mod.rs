@@ -7,7 +7,7 @@ pub mod tube;
 
 use crate::canonical::SubjectBody;
 use crate::error::{Result, SynthError};
-use crate::grid::PointGrid;
+use common::grid::PointGrid;
 use body::SkinWeights;
 use serde::{Deserialize, Serialize};
 
@@ -166,14 +166,15 @@ fn rigid_attachment(mesh: &mut GarmentMesh) {
 /// Nearest canonical body-surface vertex of each point, and that vertex's skinning weights.
 pub fn nearest_body(body: &SubjectBody, points: &[[f32; 3]]) -> (Vec<u32>, SkinWeights) {
     let verts = &body.da.vertices;
-    let grid = PointGrid::new(verts, Some(&body.surface), 0.04);
+    let on_surface = index_mask(verts.len(), &body.surface);
+    let grid = PointGrid::new(verts, 0.04, |i| on_surface[i]);
     let nearest: Vec<u32> = points
         .iter()
         .map(|&p| {
             let mut r = 0.08;
             loop {
-                if let Some((i, _)) = grid.nearest(verts, p, r) {
-                    break i;
+                if let Some((i, _)) = grid.nearest_within(verts, p, r) {
+                    break i as u32;
                 }
                 r *= 2.0;
                 if r > 8.0 {
@@ -183,6 +184,17 @@ pub fn nearest_body(body: &SubjectBody, points: &[[f32; 3]]) -> (Vec<u32>, SkinW
         })
         .collect();
     (nearest.clone(), copy_weights(&body.model.skin, &nearest))
+}
+
+/// A mask of `n` entries, true at `indices`.
+pub fn index_mask(n: usize, indices: &[u32]) -> Vec<bool> {
+    let mut mask = vec![false; n];
+    for &i in indices {
+        if let Some(m) = mask.get_mut(i as usize) {
+            *m = true;
+        }
+    }
+    mask
 }
 
 /// The weights rows `rows` of `skin`, in order.

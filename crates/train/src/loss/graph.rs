@@ -6,7 +6,7 @@
 //! when `j` is among the K nearest of `i` or `i` among those of `j`), stored once per pair as
 //! `[i, j]` with `i < j` in ascending order, with the rest vector `x_i - x_j` and its length,
 //! and a CSR adjacency (ascending neighbours) for the Laplacian. The search is exact (a uniform
-//! grid, `avatar::grid::PointGrid`, with rings grown until the K-th distance is covered) and
+//! grid, `common::grid::PointGrid`, with rings grown until the K-th distance is covered) and
 //! ties go to the lower index, so the graph is deterministic.
 //!
 //! [`BoundaryInfo`]: for each garment Gaussian, the outward direction from the canonical body
@@ -19,7 +19,7 @@
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
-use avatar::grid::{dist2, PointGrid};
+use common::grid::{dist2, PointGrid};
 use avatar::CanonicalBody;
 
 use crate::{Result, TrainError};

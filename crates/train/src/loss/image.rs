@@ -17,7 +17,7 @@
 //! - `gradient`: L1 between the forward differences of render and target along x and y, on the
 //!   pixel pairs inside the garment (pair weight `m_g(p) m_g(q)`), normalised by the pair weights.
 //! - `ssim`: `1 - SSIM`, with the 11x11 Gaussian window (sigma 1.5) and the constants of
-//!   `avatar::eval::ssim`, reflect borders, the map averaged over all pixels and channels.
+//!   `common::metrics::ssim`, reflect borders, the map averaged over all pixels and channels.
 //! - `silhouette`: `alpha` against the person mask, mean squared error or binary cross-entropy.
 //! - `anchor`: weak image-space anchor, `sum R |render - base| / (3 sum R)` to the render without
 //!   dynamics on reliable pixels `R` (given, or the person pixels where the base render is
@@ -29,7 +29,7 @@
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
-use avatar::eval::ssim::{K1, K2, RADIUS, SIGMA};
+use common::metrics::ssim::{K1, K2, RADIUS, SIGMA};
 
 use crate::{Result, TrainError};
 
@@ -462,7 +462,7 @@ struct Op1 {
     wt: Vec<f64>,
 }
 
-/// The normalised 11-tap Gaussian of `avatar::eval::ssim`, in f64.
+/// The normalised 11-tap Gaussian of `common::metrics::ssim`, in f64.
 fn kernel() -> [f64; 2 * RADIUS + 1] {
     let mut k = [0.0f64; 2 * RADIUS + 1];
     let sigma = SIGMA as f64;
@@ -488,7 +488,7 @@ impl Op1 {
         start.push(0);
         for o in 0..n {
             for (t, kv) in k.iter().enumerate() {
-                idx.push(avatar::eval::ssim::reflect(o as isize + t as isize - r, n));
+                idx.push(common::metrics::ssim::reflect(o as isize + t as isize - r, n));
                 wt.push(*kv);
             }
             start.push(idx.len());

@@ -9,51 +9,16 @@
 //! Images are row-major, channel-interleaved f32 with values in [0, 1]; masks are row-major
 //! `bool`, one per pixel.
 
-pub mod lpips;
+pub use common::metrics::lpips;
 
 use rayon::prelude::*;
 use serde::Serialize;
 
-pub use avatar::eval::ssim::{ssim, ssim_map, ssim_masked};
+pub use common::metrics::{psnr, psnr_masked, ssim, ssim_map, ssim_masked};
 
 use crate::{Result, TrainError};
 use lpips::Lpips;
 
-/// PSNR in dB for data range 1 between two 3-channel interleaved images: `10 log10(1 / MSE)`
-/// with the MSE over the pixels where `mask` is set (all pixels when `None`) times the 3
-/// channels, accumulated in f64. Identical images give `+inf`; an empty mask gives NaN.
-///
-/// # Panics
-///
-/// When `a` and `b` differ in length, the length is not a multiple of 3, or `mask` does not
-/// hold one entry per pixel (callers with untrusted sizes check first, as [`MetricRow`] does).
-pub fn psnr(a: &[f32], b: &[f32], mask: Option<&[bool]>) -> f64 {
-    assert_eq!(a.len(), b.len(), "psnr: images differ in size");
-    assert_eq!(a.len() % 3, 0, "psnr: images must have 3 channels");
-    let npx = a.len() / 3;
-    if let Some(m) = mask {
-        assert_eq!(m.len(), npx, "psnr: mask must hold one entry per pixel");
-    }
-    let (sum, n) = a
-        .par_chunks(3)
-        .zip(b.par_chunks(3))
-        .enumerate()
-        .filter(|(i, _)| mask.is_none_or(|m| m[*i]))
-        .map(|(_, (pa, pb))| {
-            let s: f64 = pa
-                .iter()
-                .zip(pb)
-                .map(|(x, y)| (f64::from(*x) - f64::from(*y)).powi(2))
-                .sum();
-            (s, 3usize)
-        })
-        .reduce(|| (0.0, 0), |(s0, n0), (s1, n1)| (s0 + s1, n0 + n1));
-    if n == 0 {
-        return f64::NAN;
-    }
-    let mse = sum / n as f64;
-    10.0 * (1.0 / mse).log10()
-}
 
 /// Axis-aligned pixel bounding box `[x0, y0, x1, y1]` of projected points (e.g. the fitted
 /// SMPL-X vertices projected with the fitted camera). Non-finite points are skipped; `None`
@@ -388,7 +353,7 @@ pub fn frame_metrics(
             )));
         }
     }
-    let full_psnr = psnr(pred, gt, None);
+    let full_psnr = psnr(pred, gt);
     let full_ssim = f64::from(ssim(pred, gt, size, size, 3));
     let full_lpips = match lpips {
         Some(l) => Some(f64::from(l.distance(pred, gt, size, size)?)),
@@ -397,7 +362,7 @@ pub fn frame_metrics(
     let nonempty = garment.filter(|g| g.iter().any(|&k| k));
     let (g_psnr, g_ssim, g_lpips) = match nonempty {
         Some(g) => {
-            let gp = psnr(pred, gt, Some(g));
+            let gp = psnr_masked(pred, gt, g);
             let gs = f64::from(ssim_masked(pred, gt, size, size, 3, g));
             let gl = match lpips {
                 Some(l) => {
@@ -432,31 +397,6 @@ pub fn whiten_outside(img: &[f32], mask: &[bool]) -> Vec<f32> {
 #[cfg(test)]
 mod tests {
     use super::*;
-
-    #[test]
-    fn psnr_known_values() {
-        // MSE 0.01 -> 20 dB.
-        let a = vec![0.5f32; 4 * 3];
-        let b = vec![0.6f32; 4 * 3];
-        assert!((psnr(&a, &b, None) - 20.0).abs() < 1e-5);
-        // MSE 0.25 -> 6.0206 dB.
-        let b = vec![0.0f32; 4 * 3];
-        assert!((psnr(&a, &b, None) - 10.0 * 4f64.log10()).abs() < 1e-9);
-        // Identical -> inf.
-        assert_eq!(psnr(&a, &a, None), f64::INFINITY);
-    }
-
-    #[test]
-    fn psnr_masked_uses_only_masked_pixels() {
-        // Pixel 0 differs by 0.1 in every channel, pixel 1 by 0.5.
-        let a = vec![0.0f32; 6];
-        let b = vec![0.1, 0.1, 0.1, 0.5, 0.5, 0.5];
-        let m = [true, false];
-        assert!((psnr(&a, &b, Some(&m)) - 20.0).abs() < 1e-5);
-        // Unmasked: MSE (0.01 + 0.25) / 2 = 0.13.
-        assert!((psnr(&a, &b, None) - 10.0 * (1.0 / 0.13f64).log10()).abs() < 1e-5);
-        assert!(psnr(&a, &b, Some(&[false, false])).is_nan());
-    }
 
     #[test]
     fn canvas_box_geometry() {

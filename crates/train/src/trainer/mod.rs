@@ -16,7 +16,7 @@ use body::BodyModel;
 use burn::module::Module;
 use burn::optim::{AdamConfig, GradientsParams, ModuleOptimizer, OptimizerRecord};
 use burn::tensor::{Device, Tensor};
-use dynamics::rng::SplitMix;
+use common::SplitMix64;
 use dynamics::{DynamicsConfig, GarmentDynamics};
 use serde::{Deserialize, Serialize};
 
@@ -157,7 +157,7 @@ pub struct Trainer<'m> {
     optim: ModuleOptimizer,
     sequences: Vec<Sequence>,
     subjects: Vec<PreparedSubject<'m>>,
-    rng: SplitMix,
+    rng: SplitMix64,
     samples_drawn: u64,
     /// Iterations done.
     pub iteration: usize,
@@ -235,7 +235,7 @@ impl<'m> Trainer<'m> {
             device: Device::flex().autodiff(),
             model: Some(net),
             optim: AdamConfig::new().init(),
-            rng: SplitMix::new(options.seed ^ 0x005e_ed0f_7a1e),
+            rng: SplitMix64::scrambled(options.seed ^ 0x005e_ed0f_7a1e),
             samples_drawn: 0,
             iteration: 0,
             history: Vec::new(),

@@ -1,6 +1,6 @@
 //! The dominant colour of a region and its name from a small palette (nearest in CIE Lab).
 
-use crate::segment::lab::{delta_e, rgb_to_lab};
+use common::colour::{delta_e, rgb8_to_lab};
 
 /// Named colours (sRGB).
 pub const PALETTE: [(&str, [u8; 3]); 26] = [
@@ -34,10 +34,10 @@ pub const PALETTE: [(&str, [u8; 3]); 26] = [
 
 /// The palette name nearest to `rgb` in Lab.
 pub fn colour_name(rgb: [u8; 3]) -> &'static str {
-    let lab = rgb_to_lab(rgb);
+    let lab = rgb8_to_lab(rgb);
     PALETTE
         .iter()
-        .min_by(|a, b| delta_e(lab, rgb_to_lab(a.1)).total_cmp(&delta_e(lab, rgb_to_lab(b.1))))
+        .min_by(|a, b| delta_e(lab, rgb8_to_lab(a.1)).total_cmp(&delta_e(lab, rgb8_to_lab(b.1))))
         .map_or("unknown", |p| p.0)
 }
 
@@ -54,7 +54,7 @@ pub fn dominant_colour(rgb: &image::RgbImage, idx: &[usize]) -> Option<[u8; 3]> 
         .step_by(step)
         .map(|&i| [raw[3 * i], raw[3 * i + 1], raw[3 * i + 2]])
         .collect();
-    let lab: Vec<[f32; 3]> = px.iter().map(|&c| rgb_to_lab(c)).collect();
+    let lab: Vec<[f32; 3]> = px.iter().map(|&c| rgb8_to_lab(c)).collect();
     let k = 3.min(lab.len());
     let mut ls: Vec<f32> = lab.iter().map(|l| l[0]).collect();
     ls.sort_by(f32::total_cmp);

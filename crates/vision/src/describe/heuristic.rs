@@ -8,7 +8,7 @@ use super::{GarmentDescriber, GarmentDescription};
 use crate::error::VisionError;
 use crate::parts::{BodyPart, PartMap};
 use crate::segment::gmm::Gmm;
-use crate::segment::lab::{delta_e, rgb_to_lab};
+use common::colour::{delta_e, rgb8_to_lab};
 use crate::segment::{SegLabel, Segmentation, WorkingFrame, WORKING_LONG_SIDE};
 
 /// Heuristic describer settings.
@@ -216,7 +216,7 @@ impl HeuristicDescriber {
                 .filter(|&x| seg.labels[y * w + x] == SegLabel::Lower)
                 .map(|x| {
                     let k = 3 * (y * w + x);
-                    rgb_to_lab([raw[k], raw[k + 1], raw[k + 2]])
+                    rgb8_to_lab([raw[k], raw[k + 1], raw[k + 2]])
                 })
                 .collect()
         };
@@ -308,7 +308,7 @@ pub fn waist_band(rgb: &image::RgbImage, seg: &Segmentation, parts: &PartMap) ->
             }
             let bare = match (&skin, &garment_model) {
                 (Some(s), Some(g)) => {
-                    let c = rgb_to_lab([raw[3 * i], raw[3 * i + 1], raw[3 * i + 2]]);
+                    let c = rgb8_to_lab([raw[3 * i], raw[3 * i + 1], raw[3 * i + 2]]);
                     s.log_density(c) > g.log_density(c) + 1.0
                 }
                 _ => false,
@@ -351,7 +351,7 @@ fn region_lab(rgb: &image::RgbImage, seg: &Segmentation, label: SegLabel) -> Vec
     let step = idx.len().div_ceil(4000).max(1);
     idx.iter()
         .step_by(step)
-        .map(|&i| rgb_to_lab([raw[3 * i], raw[3 * i + 1], raw[3 * i + 2]]))
+        .map(|&i| rgb8_to_lab([raw[3 * i], raw[3 * i + 1], raw[3 * i + 2]]))
         .collect()
 }
 
@@ -744,7 +744,7 @@ fn mean_lab(rgb: &image::RgbImage, seg: &Segmentation, label: SegLabel) -> Optio
     let mut n = 0usize;
     for (p, &l) in rgb.pixels().zip(&seg.labels) {
         if l == label {
-            let c = rgb_to_lab(p.0);
+            let c = rgb8_to_lab(p.0);
             for d in 0..3 {
                 s[d] += c[d] as f64;
             }

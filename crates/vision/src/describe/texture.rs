@@ -2,7 +2,7 @@
 //! high-pass lightness variance, the gradient-orientation histogram and the shape of the
 //! minority-colour blobs.
 
-use crate::segment::lab::rgb_to_lab;
+use common::colour::rgb8_to_lab;
 
 /// High-pass lightness standard deviation (L units) below which a region is solid.
 const SOLID_STD: f32 = 5.0;
@@ -12,7 +12,7 @@ const EDGE: f32 = 3.0;
 /// Classifies the texture of the pixels where `mask` is true (row-major `w` x `h`).
 pub fn classify_texture(rgb: &image::RgbImage, mask: &[bool]) -> &'static str {
     let (w, h) = (rgb.width() as usize, rgb.height() as usize);
-    let l: Vec<f32> = rgb.pixels().map(|p| rgb_to_lab(p.0)[0]).collect();
+    let l: Vec<f32> = rgb.pixels().map(|p| rgb8_to_lab(p.0)[0]).collect();
     // Interior: mask pixels whose 5x5 neighbourhood is all mask (no region-boundary edges).
     let interior = erode(mask, w, h, 2);
     let count = interior.iter().filter(|&&m| m).count();

@@ -2,7 +2,7 @@
 //! `structural_similarity(gaussian_weights=True, sigma=1.5, use_sample_covariance=False,
 //! data_range=1)`: an 11x11 separable Gaussian (sigma 1.5, truncated at 3.5 sigma), K1 = 0.01,
 //! K2 = 0.03, the SSIM map averaged over the pixels at least 5 from the border and over the
-//! channels. Also PSNR. Images are row-major, channel-interleaved f32 in [0, 1]. No dependencies.
+//! channels. Images are row-major, channel-interleaved f32 in [0, 1]. No dependencies.
 
 /// Gaussian sigma of the window.
 pub const SIGMA: f32 = 1.5;
@@ -152,14 +152,3 @@ pub fn ssim_masked(a: &[f32], b: &[f32], w: usize, h: usize, c: usize, mask: &[b
     }
 }
 
-/// PSNR in dB for data range 1: 10 log10(1 / MSE) over all values (infinite when identical).
-pub fn psnr(a: &[f32], b: &[f32]) -> f32 {
-    assert_eq!(a.len(), b.len(), "psnr: images differ in size");
-    let mse: f64 = a
-        .iter()
-        .zip(b)
-        .map(|(x, y)| ((x - y) as f64).powi(2))
-        .sum::<f64>()
-        / a.len().max(1) as f64;
-    (10.0 * (1.0 / mse).log10()) as f32
-}

@@ -22,7 +22,32 @@ use burn::tensor::ops::{ConvOptions, MaxPoolOptions};
 use burn::tensor::{Device, Tensor, TensorData};
 use safetensors::{Dtype, SafeTensors};
 
-use crate::{Result, TrainError};
+/// Errors of loading the LPIPS weights and of calling the network.
+#[derive(Debug, thiserror::Error)]
+pub enum LpipsError {
+    /// The weight file could not be read.
+    #[error("{path}: {source}")]
+    Io {
+        /// The file.
+        path: PathBuf,
+        /// What went wrong.
+        source: std::io::Error,
+    },
+    /// The weight file is not safetensors, or a key is missing or has the wrong shape or dtype.
+    #[error("{path}: {msg}")]
+    Weights {
+        /// The file.
+        path: PathBuf,
+        /// What is wrong with it.
+        msg: String,
+    },
+    /// Images that do not fit the network (sizes, lengths), or a failed tensor read.
+    #[error("{0}")]
+    Invalid(String),
+}
+
+/// Result of the LPIPS calls.
+pub type Result<T> = std::result::Result<T, LpipsError>;
 
 /// The scaling layer's per-channel shift (applied to images already mapped to [-1, 1]).
 pub const SHIFT: [f32; 3] = [-0.030, -0.088, -0.188];
@@ -109,7 +134,7 @@ impl std::fmt::Debug for Lpips {
 
 /// Read one f32 tensor of the expected shape from a safetensors archive.
 fn read_tensor(st: &SafeTensors<'_>, key: &str, shape: &[usize], path: &Path) -> Result<Vec<f32>> {
-    let weights_err = |msg: String| TrainError::Weights {
+    let weights_err = |msg: String| LpipsError::Weights {
         path: path.to_path_buf(),
         msg,
     };
@@ -148,11 +173,11 @@ fn read_tensor(st: &SafeTensors<'_>, key: &str, shape: &[usize], path: &Path) ->
 impl Lpips {
     /// Load the weights from a safetensors file with the `lpips` package's key names.
     ///
-    /// Fails with [`TrainError::Io`] when the file cannot be read and [`TrainError::Weights`]
+    /// Fails with [`LpipsError::Io`] when the file cannot be read and [`LpipsError::Weights`]
     /// (naming the file and the key) when a key is missing or has the wrong shape or dtype.
     pub fn load(path: impl AsRef<Path>) -> Result<Self> {
         let path = path.as_ref();
-        let bytes = std::fs::read(path).map_err(|source| TrainError::Io {
+        let bytes = std::fs::read(path).map_err(|source| LpipsError::Io {
             path: path.to_path_buf(),
             source,
         })?;
@@ -162,7 +187,7 @@ impl Lpips {
     /// Build from the bytes of a safetensors file; `path` only names the source in errors.
     pub fn from_bytes(bytes: &[u8], path: impl AsRef<Path>) -> Result<Self> {
         let path = path.as_ref();
-        let st = SafeTensors::deserialize(bytes).map_err(|e| TrainError::Weights {
+        let st = SafeTensors::deserialize(bytes).map_err(|e| LpipsError::Weights {
             path: path.to_path_buf(),
             msg: format!("not a safetensors file: {e}"),
         })?;
@@ -200,16 +225,16 @@ impl Lpips {
         let n = w
             .checked_mul(h)
             .and_then(|n| n.checked_mul(3))
-            .ok_or_else(|| TrainError::Invalid(format!("lpips: image size {w}x{h} overflows")))?;
+            .ok_or_else(|| LpipsError::Invalid(format!("lpips: image size {w}x{h} overflows")))?;
         if a.len() != n || b.len() != n {
-            return Err(TrainError::Invalid(format!(
+            return Err(LpipsError::Invalid(format!(
                 "lpips: images must be {w}x{h}x3 = {n} values, got {} and {}",
                 a.len(),
                 b.len()
             )));
         }
         if w < MIN_SIDE || h < MIN_SIDE {
-            return Err(TrainError::Invalid(format!(
+            return Err(LpipsError::Invalid(format!(
                 "lpips: images must be at least {MIN_SIDE}x{MIN_SIDE}, got {w}x{h}"
             )));
         }
@@ -298,10 +323,10 @@ impl Lpips {
     fn scalar(&self, t: Tensor<1>) -> Result<f32> {
         let v = t
             .try_into_vec_as::<f32>()
-            .map_err(|e| TrainError::Invalid(format!("lpips: reading the result failed: {e:?}")))?;
+            .map_err(|e| LpipsError::Invalid(format!("lpips: reading the result failed: {e:?}")))?;
         v.first()
             .copied()
-            .ok_or_else(|| TrainError::Invalid("lpips: empty result".into()))
+            .ok_or_else(|| LpipsError::Invalid("lpips: empty result".into()))
     }
 
     /// LPIPS distance between two `h x w x 3` interleaved images with values in [0, 1].
@@ -333,12 +358,12 @@ impl Lpips {
         let planar = match ta.grad(&grads) {
             Some(g) => g
                 .try_into_vec_as::<f32>()
-                .map_err(|e| TrainError::Invalid(format!("lpips: reading the gradient: {e:?}")))?,
+                .map_err(|e| LpipsError::Invalid(format!("lpips: reading the gradient: {e:?}")))?,
             // No path from `a` to the loss (cannot happen with this graph): a zero gradient.
             None => vec![0.0; 3 * n],
         };
         if planar.len() != 3 * n {
-            return Err(TrainError::Invalid(format!(
+            return Err(LpipsError::Invalid(format!(
                 "lpips: gradient has {} values, expected {}",
                 planar.len(),
                 3 * n

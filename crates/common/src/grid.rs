@@ -1,4 +1,4 @@
-//! A uniform 3D grid over a point set for nearest-neighbour and k-nearest queries.
+//! A uniform 3D grid over a point set for nearest-neighbour, radius and k-nearest queries.
 
 /// Points bucketed into cubic cells (CSR by cell).
 #[derive(Clone, Debug)]
@@ -23,7 +23,7 @@ impl PointGrid {
                 }
             }
         }
-        if !(lo[0] <= hi[0]) {
+        if lo[0].partial_cmp(&hi[0]).is_none_or(|o| o.is_gt()) {
             lo = [0.0; 3];
             hi = [0.0; 3];
         }
@@ -121,6 +121,27 @@ impl PointGrid {
         }
         best
     }
+    /// Calls `f(index)` for every point in the cells that can hold points within distance `r`
+    /// of `q` (a superset of those points).
+    pub fn for_near_radius(&self, q: [f32; 3], r: f32, f: impl FnMut(usize)) {
+        let rings = (r / self.cell).ceil().max(1.0);
+        let rings = if rings.is_finite() { rings.min(1024.0) as usize } else { 1024 };
+        self.for_near(q, rings, f);
+    }
+
+    /// The point accepted by `keep` at build time nearest to `q` within distance `r` (ties to
+    /// the lower index), with its squared distance: exact, whatever the grid's cell size.
+    pub fn nearest_within(&self, pts: &[[f32; 3]], q: [f32; 3], r: f32) -> Option<(usize, f32)> {
+        let r2 = r * r;
+        let mut best: Option<(usize, f32)> = None;
+        self.for_near_radius(q, r, |i| {
+            let d = dist2(pts[i], q);
+            if d <= r2 && best.is_none_or(|b| d < b.1 || (d == b.1 && i < b.0)) {
+                best = Some((i, d));
+            }
+        });
+        best
+    }
 }
 
 /// Squared distance.
@@ -128,4 +149,31 @@ impl PointGrid {
 pub fn dist2(a: [f32; 3], b: [f32; 3]) -> f32 {
     let d = [a[0] - b[0], a[1] - b[1], a[2] - b[2]];
     d[0] * d[0] + d[1] * d[1] + d[2] * d[2]
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::rng::SplitMix64;
+
+    #[test]
+    fn nearest_within_matches_brute_force_inside_and_outside_the_box() {
+        let mut rng = SplitMix64::new(3);
+        let pts: Vec<[f32; 3]> = (0..2000)
+            .map(|_| [rng.next_f32(), rng.next_f32(), rng.next_f32()])
+            .collect();
+        let keep = |i: usize| !i.is_multiple_of(3);
+        let g = PointGrid::new(&pts, 0.05, keep);
+        for _ in 0..400 {
+            // Queries reach 0.2 beyond the unit box, where the grid clamps its cells.
+            let q = [0; 3].map(|_| rng.range(-0.2, 1.2));
+            let r = rng.range(0.01, 0.3);
+            let brute = (0..pts.len())
+                .filter(|&i| keep(i))
+                .map(|i| (i, dist2(pts[i], q)))
+                .filter(|x| x.1 <= r * r)
+                .min_by(|a, b| a.1.total_cmp(&b.1).then(a.0.cmp(&b.0)));
+            assert_eq!(g.nearest_within(&pts, q, r), brute, "query {q:?} radius {r}");
+        }
+    }
 }
