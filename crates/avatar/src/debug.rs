@@ -8,9 +8,9 @@ use render::{GaussianCloud, RenderOptions};
 
 use crate::backbone::colour::ColourSource;
 use crate::error::Result;
-use crate::imaging::{image_to_rgb, rgb_to_f32, save_png};
-use common::metrics::psnr_masked;
+use crate::imaging::{image_to_rgb, mean_background, rgb_to_f32, save_png};
 use crate::pipeline::Reconstruction;
+use common::metrics::psnr_masked;
 
 /// Numbers measured while drawing.
 #[derive(Clone, Debug, Default)]
@@ -61,21 +61,6 @@ pub fn rerender(
         silhouette_iou: vision::segment::mask_iou(&mask, &alpha),
     };
     Ok((image_to_rgb(&out.rgb), n))
-}
-
-/// Mean photo colour outside the person mask.
-pub fn mean_background(photo: &image::RgbImage, person: &[f32]) -> [f32; 3] {
-    let (mut s, mut n) = ([0.0f64; 3], 0.0f64);
-    for (p, &m) in photo.pixels().zip(person) {
-        if m < 0.5 {
-            (0..3).for_each(|c| s[c] += p.0[c] as f64 / 255.0);
-            n += 1.0;
-        }
-    }
-    if n == 0.0 {
-        return [1.0; 3];
-    }
-    s.map(|v| (v / n) as f32)
 }
 
 /// Writes every debug picture into `dir`; returns the re-render numbers.

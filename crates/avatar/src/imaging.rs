@@ -135,11 +135,25 @@ pub fn image_to_rgb(img: &render::Image) -> image::RgbImage {
         .unwrap_or_else(|| image::RgbImage::new(img.width as u32, img.height as u32))
 }
 
-
 /// Encodes an RGB image as PNG and writes it atomically.
 pub fn save_png(img: &image::RgbImage, path: &std::path::Path) -> crate::Result<()> {
     let mut out = std::io::Cursor::new(Vec::new());
     img.write_to(&mut out, image::ImageFormat::Png)
         .map_err(|e| crate::AvatarError::Invalid(format!("encoding {}: {e}", path.display())))?;
     render::write_atomic(path, &out.into_inner()).map_err(crate::AvatarError::from)
+}
+
+/// Mean photo colour outside the person mask.
+pub fn mean_background(photo: &image::RgbImage, person: &[f32]) -> [f32; 3] {
+    let (mut s, mut n) = ([0.0f64; 3], 0.0f64);
+    for (p, &m) in photo.pixels().zip(person) {
+        if m < 0.5 {
+            (0..3).for_each(|c| s[c] += p.0[c] as f64 / 255.0);
+            n += 1.0;
+        }
+    }
+    if n == 0.0 {
+        return [1.0; 3];
+    }
+    s.map(|v| (v / n) as f32)
 }

@@ -3,11 +3,11 @@
 
 mod common;
 
+use ::common::colour::srgb_to_lab;
 use avatar::backbone::projective::{ProjectiveBackbone, ProjectiveOptions};
 use avatar::label::rule::RuleClassifier;
 use avatar::pipeline::{reconstruct, PhotoInput};
 use avatar::recolor::{base_lab, recolor_avatar, Recolor};
-use ::common::colour::srgb_to_lab;
 use avatar::tryon::{try_on, TryOnOptions};
 use avatar::{Avatar, CanonicalBody, SampleOptions, ShapeJson};
 use body::ShapeParams;

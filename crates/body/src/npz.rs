@@ -8,7 +8,7 @@ use std::path::{Path, PathBuf};
 
 /// The most values one array may hold: 64 Mi (512 MB as f64). The largest SMPL-X tensors
 /// (pose correctives, 10475 x 3 x 486) hold 15.3 M; a motion of the most frames
-/// ([`crate::motion::MAX_FRAMES`]) x 165 values, 16.5 M.
+/// (`motion::MAX_FRAMES`) x 165 values, 16.5 M.
 pub const MAX_ARRAY_ELEMENTS: u64 = 64 * 1024 * 1024;
 
 /// An open `.npz` archive remembering its path for error messages.

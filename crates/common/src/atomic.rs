@@ -72,9 +72,9 @@ pub fn write_atomic(path: &Path, bytes: &[u8]) -> std::io::Result<()> {
 #[cfg(test)]
 mod tests {
     use super::write_atomic;
-    use std::path::Path;
     #[cfg(unix)]
     use std::os::unix::fs::FileTypeExt;
+    use std::path::Path;
 
     #[test]
     fn threads_writing_the_same_file_all_succeed_and_leave_one_whole_copy() {
@@ -113,13 +113,19 @@ mod tests {
         let link = dir.path().join("link.bin");
         std::os::unix::fs::symlink("real.bin", &link).unwrap();
         write_atomic(&link, b"new").unwrap();
-        assert!(std::fs::symlink_metadata(&link).unwrap().file_type().is_symlink());
+        assert!(std::fs::symlink_metadata(&link)
+            .unwrap()
+            .file_type()
+            .is_symlink());
         assert_eq!(std::fs::read(&real).unwrap(), b"new");
 
         let err = write_atomic(dir.path(), b"x").unwrap_err();
         assert_eq!(err.kind(), std::io::ErrorKind::InvalidInput);
         let err = write_atomic(Path::new("/dev/null"), b"x").unwrap_err();
         assert_eq!(err.kind(), std::io::ErrorKind::InvalidInput);
-        assert!(std::fs::symlink_metadata("/dev/null").unwrap().file_type().is_char_device());
+        assert!(std::fs::symlink_metadata("/dev/null")
+            .unwrap()
+            .file_type()
+            .is_char_device());
     }
 }

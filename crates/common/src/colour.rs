@@ -105,7 +105,12 @@ mod tests {
 
     #[test]
     fn float_round_trip_within_a_thousandth() {
-        for c in [[0.1, 0.5, 0.9], [0.54, 0.11, 0.24], [1.0, 1.0, 1.0], [0.0; 3]] {
+        for c in [
+            [0.1, 0.5, 0.9],
+            [0.54, 0.11, 0.24],
+            [1.0, 1.0, 1.0],
+            [0.0; 3],
+        ] {
             let back = lab_to_srgb(srgb_to_lab(c));
             for k in 0..3 {
                 assert!((back[k] - c[k]).abs() < 1e-3, "{c:?} -> {back:?}");
@@ -115,10 +120,18 @@ mod tests {
 
     #[test]
     fn eight_bit_round_trip_is_exact_to_one_level() {
-        for c in [[10u8, 200, 30], [200, 10, 90], [128, 128, 128], [30, 40, 200]] {
+        for c in [
+            [10u8, 200, 30],
+            [200, 10, 90],
+            [128, 128, 128],
+            [30, 40, 200],
+        ] {
             let back = lab_to_rgb8(rgb8_to_lab(c));
             for k in 0..3 {
-                assert!((back[k] as i32 - c[k] as i32).abs() <= 1, "{c:?} -> {back:?}");
+                assert!(
+                    (back[k] as i32 - c[k] as i32).abs() <= 1,
+                    "{c:?} -> {back:?}"
+                );
             }
         }
     }

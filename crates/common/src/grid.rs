@@ -125,7 +125,11 @@ impl PointGrid {
     /// of `q` (a superset of those points).
     pub fn for_near_radius(&self, q: [f32; 3], r: f32, f: impl FnMut(usize)) {
         let rings = (r / self.cell).ceil().max(1.0);
-        let rings = if rings.is_finite() { rings.min(1024.0) as usize } else { 1024 };
+        let rings = if rings.is_finite() {
+            rings.min(1024.0) as usize
+        } else {
+            1024
+        };
         self.for_near(q, rings, f);
     }
 
@@ -173,7 +177,11 @@ mod tests {
                 .map(|i| (i, dist2(pts[i], q)))
                 .filter(|x| x.1 <= r * r)
                 .min_by(|a, b| a.1.total_cmp(&b.1).then(a.0.cmp(&b.0)));
-            assert_eq!(g.nearest_within(&pts, q, r), brute, "query {q:?} radius {r}");
+            assert_eq!(
+                g.nearest_within(&pts, q, r),
+                brute,
+                "query {q:?} radius {r}"
+            );
         }
     }
 }

@@ -49,7 +49,11 @@ pub fn fingerprint(cfg: &DynamicsConfig, layout: &[(String, Vec<usize>)]) -> Str
         }
     };
     eat(&format!("v{FORMAT_VERSION};"));
-    for (k, v) in cfg.architecture() {
+    for (k, v) in cfg
+        .architecture()
+        .into_iter()
+        .chain(crate::features::feature_sizes())
+    {
         eat(&format!("{k}={v};"));
     }
     for (name, shape) in layout {

@@ -120,7 +120,8 @@ impl DynamicsConfig {
         Ok(())
     }
 
-    /// The architecture-defining fields as `name=value` pairs (what a checkpoint must match).
+    /// The configurable architecture-defining fields as `name=value` pairs; a checkpoint must
+    /// match these and the feature sizes (`features::feature_sizes`).
     pub fn architecture(&self) -> Vec<(&'static str, usize)> {
         vec![
             ("window", self.window),
@@ -132,11 +133,6 @@ impl DynamicsConfig {
             ("z_dim", self.z_dim),
             ("img_dim", self.img_dim),
             ("skin_hidden", self.skin_hidden),
-            ("asset_dim", crate::features::ASSET_DIM),
-            ("skin_dim", crate::features::SKIN_DIM),
-            ("motion_dim", crate::features::MOTION_DIM),
-            ("semantic_dim", crate::features::SEMANTIC_DIM),
-            ("top_k", crate::features::TOP_K),
         ]
     }
 }

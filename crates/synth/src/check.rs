@@ -2,8 +2,8 @@
 //! mesh: signed distance of garment vertices (closest point on the mesh),
 //! edge strain statistics.
 
-use common::grid::PointGrid;
 use crate::vec3::{add, dot, normalize, scale, sub, vertex_normals};
+use common::grid::PointGrid;
 
 /// Closest point on triangle (a, b, c) to p, with its barycentrics.
 pub fn closest_on_triangle(

@@ -4,8 +4,8 @@
 //! vertex is pushed out along that normal, with Coulomb-like friction
 //! removing part of its motion relative to the body.
 
-use common::grid::PointGrid;
 use crate::vec3::{add, dot, lerp, scale, sub, vertex_normals};
+use common::grid::PointGrid;
 use rayon::prelude::*;
 
 /// How far from a body vertex a cloth vertex is tested, metres.

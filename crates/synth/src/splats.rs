@@ -6,12 +6,12 @@
 use crate::canonical::SubjectBody;
 use crate::error::Result;
 use crate::garment::GarmentMesh;
-use common::grid::PointGrid;
 use crate::spec::SubjectSpec;
 use crate::vec3::{cross, dot, normalize, scale, sub, vertex_normals};
 use body::kinematics::Kinematics;
 use body::surface::{sample_surface, surface_position, surface_weights, SurfacePoint};
 use body::SkinWeights;
+use common::grid::PointGrid;
 use glam::{Mat3, Quat, Vec3};
 use rayon::prelude::*;
 use render::GaussianCloud;

@@ -10,7 +10,6 @@ use train::TrainError;
 /// The project's SplitMix64 (`common::rng`).
 use common::SplitMix64 as Rng;
 
-
 fn random_points(n: usize, seed: u64, scale: [f32; 3]) -> Vec<[f32; 3]> {
     let mut r = Rng(seed);
     (0..n)

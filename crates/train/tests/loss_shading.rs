@@ -21,7 +21,6 @@ const N: usize = W * H;
 /// The project's SplitMix64 (`common::rng`).
 use common::SplitMix64 as Rng;
 
-
 fn grey(v: f32) -> [f32; 3] {
     [v, v, v]
 }

@@ -3,8 +3,10 @@
 //! one tensor group per Gaussian layer. Loading validates everything against the body model
 //! and fails with the file name and the problem.
 
+pub mod continuity_record;
 mod tensors;
 
+pub use continuity_record::{ContinuityOptions, ContinuityRecord};
 use std::collections::HashMap;
 use std::path::Path;
 
@@ -40,7 +42,7 @@ pub struct GarmentAsset {
     /// Reference (path or id) of the Garment Dynamic Module checkpoint, once trained.
     pub dynamics: Option<String>,
     /// What the continuity initialisation (Eq. 6-9) did, `None` until it has run.
-    pub continuity: Option<crate::continuity::ContinuityRecord>,
+    pub continuity: Option<ContinuityRecord>,
 }
 
 /// A garment-aware avatar: body layer G^b, garment assets, and the photo pose and camera.
@@ -81,7 +83,7 @@ pub struct LayerHeader {
     pub dynamics: Option<String>,
     /// Continuity initialisation record (garment layers, once it has run).
     #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub continuity: Option<crate::continuity::ContinuityRecord>,
+    pub continuity: Option<ContinuityRecord>,
 }
 
 /// theta_0 in the header.

@@ -5,8 +5,8 @@
 use rayon::prelude::*;
 use render::mesh::NO_FACE;
 
-use common::grid::PointGrid;
 use crate::imaging::bilinear3;
+use common::grid::PointGrid;
 
 /// Inputs of the colouring.
 pub struct ColourInput<'a> {

@@ -15,9 +15,9 @@ use super::{StaticAvatar, StaticBackbone, StaticInput};
 use crate::canonical::CanonicalBody;
 use crate::error::{AvatarError, Result};
 use crate::gaussians::{orthonormal, AvatarGaussians};
-use common::grid::PointGrid;
 use crate::imaging::Projector;
 use body::surface::SurfacePoint;
+use common::grid::PointGrid;
 
 /// An imported static avatar: its Gaussians (posed) and the pose they were made in.
 #[derive(Clone, Debug)]

@@ -184,7 +184,7 @@ pub fn refine(
     let ro = render::RenderOptions {
         background: opts
             .background
-            .unwrap_or_else(|| crate::debug::mean_background(input.photo, input.person_mask)),
+            .unwrap_or_else(|| crate::imaging::mean_background(input.photo, input.person_mask)),
         ..Default::default()
     };
     let inv = 1.0 / (3.0 * n_mask as f32);

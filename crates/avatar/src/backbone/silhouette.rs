@@ -5,8 +5,8 @@
 use rayon::prelude::*;
 use render::mesh::NO_FACE;
 
-use common::grid::PointGrid;
 use crate::imaging::Projector;
+use common::grid::PointGrid;
 
 /// Settings of the silhouette fit.
 #[derive(Clone, Debug, PartialEq)]

@@ -9,9 +9,9 @@ pub mod requery;
 pub mod seam;
 
 use body::skinning_field::{cache_dir, field_for_body, FieldOptions, SkinningField};
-use serde::{Deserialize, Serialize};
 
 use crate::asset::{Avatar, GarmentAsset};
+pub use crate::asset::{ContinuityOptions, ContinuityRecord};
 use crate::canonical::CanonicalBody;
 use crate::error::{AvatarError, Result};
 
@@ -22,51 +22,6 @@ pub use seam::{close_seam, stretch_gaussian_x, SeamGeometry};
 const MIN_STRETCH: f32 = 0.25;
 /// See [`MIN_STRETCH`].
 const MAX_STRETCH: f32 = 4.0;
-
-/// Which continuity steps to run (ablation switches; both on by default).
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
-pub struct ContinuityOptions {
-    /// Seam closing (Eq. 6-7) for skirt-like garments.
-    pub seam_closing: bool,
-    /// Skinning re-query from the diffused field (Eq. 9) for skirt-like garments.
-    pub skin_requery: bool,
-}
-
-impl ContinuityOptions {
-    /// Both steps (the paper's method).
-    pub const ALL: ContinuityOptions = ContinuityOptions {
-        seam_closing: true,
-        skin_requery: true,
-    };
-    /// Neither step ("w/o continuity init").
-    pub const NONE: ContinuityOptions = ContinuityOptions {
-        seam_closing: false,
-        skin_requery: false,
-    };
-}
-
-impl Default for ContinuityOptions {
-    fn default() -> Self {
-        Self::ALL
-    }
-}
-
-/// What the continuity initialisation did to one garment (stored in the asset header).
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-pub struct ContinuityRecord {
-    /// The switches it ran with.
-    pub options: ContinuityOptions,
-    /// Whether the garment was skirt-like (tau) when it ran.
-    pub skirt_like: bool,
-    /// Seam closing was applied (skirt-like and switched on).
-    pub seam_closed: bool,
-    /// Skinning weights were re-queried (skirt-like and switched on).
-    pub skin_requeried: bool,
-    /// Garment Gaussians that seam closing moved (gamma > 0).
-    pub moved: usize,
-    /// Largest seam-closing displacement in metres.
-    pub max_shift: f32,
-}
 
 /// The diffused skinning field of `body`'s shape in the Da-pose, from the on-disk cache
 /// (`body::skinning_field::cache_dir()`) when present, else built and cached.

@@ -32,7 +32,8 @@ pub fn nearest_vertex_skin(body: &CanonicalBody, means: &[[f32; 3]]) -> SkinWeig
             || {
                 (0..verts.len())
                     .min_by(|&a, &b| {
-                        common::grid::dist2(verts[a], p).total_cmp(&common::grid::dist2(verts[b], p))
+                        common::grid::dist2(verts[a], p)
+                            .total_cmp(&common::grid::dist2(verts[b], p))
                     })
                     .unwrap_or(0)
             },

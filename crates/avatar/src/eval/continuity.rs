@@ -16,11 +16,11 @@ use crate::compose::{ComposeOptions, Composition};
 use crate::continuity::{initialise_garment, skinning_field, ContinuityOptions};
 use crate::error::{AvatarError, Result};
 use crate::eval::baseline::monolithic;
-use common::metrics::ssim_masked;
 use crate::gaussians::AvatarGaussians;
 use crate::label::rule::RuleClassifier;
 use crate::pipeline::{reconstruct, PhotoInput};
 use crate::SampleOptions;
+use common::metrics::ssim_masked;
 
 /// The variants of the table, in order.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]

@@ -8,7 +8,7 @@ pub mod compress;
 pub mod convert;
 pub mod file;
 pub mod joint_map;
-pub mod macros;
+pub use crate::model::macros;
 pub mod obj;
 pub mod repose;
 pub mod rig;

@@ -34,7 +34,11 @@ pub fn psnr(a: &[f32], b: &[f32]) -> f64 {
 /// When `a` and `b` differ in length or `mask` does not hold one entry per 3-channel pixel.
 pub fn psnr_masked(a: &[f32], b: &[f32], mask: &[bool]) -> f64 {
     assert_eq!(a.len(), b.len(), "psnr: images differ in size");
-    assert_eq!(a.len(), 3 * mask.len(), "psnr: mask must hold one entry per pixel");
+    assert_eq!(
+        a.len(),
+        3 * mask.len(),
+        "psnr: mask must hold one entry per pixel"
+    );
     let (mut se, mut n) = (0.0f64, 0usize);
     for ((pa, pb), _) in a
         .chunks_exact(3)

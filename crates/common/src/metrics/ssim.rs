@@ -151,4 +151,3 @@ pub fn ssim_masked(a: &[f32], b: &[f32], w: usize, h: usize, c: usize, mask: &[b
         (s / n as f64) as f32
     }
 }
-

@@ -1,6 +1,6 @@
 //! Building blocks in burn: deterministic initialisation, layer norm, SiLU, softplus and a
-//! pre-norm transformer block. Written out here (not burn-nn's attention) so the plain-Rust
-//! inference in [`crate::infer`] can mirror every operation exactly.
+//! pre-norm transformer block. Written out here (not burn-nn's attention) so the
+//! plain-Rust inference (the `infer` module) can mirror every operation exactly.
 
 use burn::module::{Module, Param};
 use burn::nn::Linear;

@@ -1,9 +1,9 @@
 //! Shared fixtures: a canonical body, synthetic garment features, motions and perturbed weights.
 #![allow(dead_code)]
 
+use ::common::SplitMix64;
 use avatar::canonical::CanonicalBody;
 use body::{Pose, ShapeParams, SkinWeights};
-use ::common::SplitMix64;
 use dynamics::weights::NamedTensors;
 use dynamics::{AssetFeatures, DynamicsConfig, MotionWindow, SemanticCode};
 
@@ -38,9 +38,7 @@ pub fn asset(body: &CanonicalBody, n: usize, seed: u64) -> AssetFeatures {
         .map(|_| [0; 3].map(|_| r.range(-6.0, -4.0)))
         .collect();
     let op: Vec<f32> = (0..n).map(|_| r.range(-2.0, 4.0)).collect();
-    let dc: Vec<[f32; 3]> = (0..n)
-        .map(|_| [0; 3].map(|_| r.range(-1.0, 1.0)))
-        .collect();
+    let dc: Vec<[f32; 3]> = (0..n).map(|_| [0; 3].map(|_| r.range(-1.0, 1.0))).collect();
     AssetFeatures::new(&means, &ls, &op, &dc, &skin, body).expect("features")
 }
 

@@ -7,8 +7,8 @@ pub mod tube;
 
 use crate::canonical::SubjectBody;
 use crate::error::{Result, SynthError};
-use common::grid::PointGrid;
 use body::SkinWeights;
+use common::grid::PointGrid;
 use serde::{Deserialize, Serialize};
 
 /// The garment categories.

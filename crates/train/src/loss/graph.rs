@@ -19,8 +19,8 @@
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
-use common::grid::{dist2, PointGrid};
 use avatar::CanonicalBody;
+use common::grid::{dist2, PointGrid};
 
 use crate::{Result, TrainError};
 

@@ -488,7 +488,10 @@ impl Op1 {
         start.push(0);
         for o in 0..n {
             for (t, kv) in k.iter().enumerate() {
-                idx.push(common::metrics::ssim::reflect(o as isize + t as isize - r, n));
+                idx.push(common::metrics::ssim::reflect(
+                    o as isize + t as isize - r,
+                    n,
+                ));
                 wt.push(*kv);
             }
             start.push(idx.len());

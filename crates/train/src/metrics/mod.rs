@@ -19,7 +19,6 @@ pub use common::metrics::{psnr, psnr_masked, ssim, ssim_map, ssim_masked};
 use crate::{Result, TrainError};
 use lpips::Lpips;
 
-
 /// Axis-aligned pixel bounding box `[x0, y0, x1, y1]` of projected points (e.g. the fitted
 /// SMPL-X vertices projected with the fitted camera). Non-finite points are skipped; `None`
 /// when no finite point is left.

@@ -8,8 +8,8 @@ use super::{GarmentDescriber, GarmentDescription};
 use crate::error::VisionError;
 use crate::parts::{BodyPart, PartMap};
 use crate::segment::gmm::Gmm;
-use common::colour::{delta_e, rgb8_to_lab};
 use crate::segment::{SegLabel, Segmentation, WorkingFrame, WORKING_LONG_SIDE};
+use common::colour::{delta_e, rgb8_to_lab};
 
 /// Heuristic describer settings.
 #[derive(Clone, Debug, PartialEq)]

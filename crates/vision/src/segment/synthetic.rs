@@ -217,7 +217,10 @@ pub fn da_pose_arms_down() -> Pose {
 
 /// True when two colours are too close in Lab to be told apart by colour alone.
 fn lab_close(a: [u8; 3], b: [u8; 3]) -> bool {
-    common::colour::delta_e(common::colour::rgb8_to_lab(a), common::colour::rgb8_to_lab(b)) < 25.0
+    common::colour::delta_e(
+        common::colour::rgb8_to_lab(a),
+        common::colour::rgb8_to_lab(b),
+    ) < 25.0
 }
 
 /// Rest-pose heights (y) used to place garment borders.

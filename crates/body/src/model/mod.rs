@@ -2,6 +2,8 @@
 //! produces: template mesh, SMPL-X joint set, joint regressor, skinning weights,
 //! shape blend shapes and, where the source has them, pose correctives.
 
+pub mod macros;
+
 use crate::error::BodyError;
 use crate::joints::{JOINT_PARENTS, NUM_JOINTS};
 
@@ -216,7 +218,7 @@ pub enum ShapeKind {
         num_expression: usize,
     },
     /// Built-in body: coefficients from macro sliders by MakeHuman's blending rules.
-    Macro(crate::builtin::MacroBlend),
+    Macro(macros::MacroBlend),
 }
 
 /// A named sub-mesh sharing the model's vertex array (e.g. `helper-skirt`).
