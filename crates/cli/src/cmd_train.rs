@@ -20,31 +20,9 @@ pub struct TrainArgs {
     /// The checkpoint to write (sidecars `.train.json` and `.optim` are written beside it).
     #[arg(short, long)]
     pub output: PathBuf,
-    /// Iterations in all (default: the training options', the shipped checkpoint's recipe).
-    #[arg(long)]
-    pub iterations: Option<usize>,
-    /// Adam learning rate (default: the training options').
-    #[arg(long)]
-    pub lr: Option<f64>,
-    /// Samples per Adam step, their losses averaged (default 1; a resumed run keeps its own).
-    #[arg(long)]
-    pub batch: Option<usize>,
-    /// Seed of the sample order and the initial weights (default: the training options').
-    #[arg(long)]
-    pub seed: Option<u64>,
-    /// Gaussians per reconstructed avatar (default: the training options').
-    #[arg(long)]
-    pub gaussians: Option<usize>,
-    /// Train on at most this many sequences of the training split.
-    #[arg(long)]
-    pub max_subjects: Option<usize>,
-    /// Weight of the shading (darken-only) loss (default: the training options' default).
-    #[arg(long)]
-    pub shading_weight: Option<f32>,
-    /// Checkpoint every this many iterations (0: only at the end; default: the training
-    /// options').
-    #[arg(long)]
-    pub checkpoint_every: Option<usize>,
+    /// The training options (defaults: the shipped checkpoint's recipe).
+    #[command(flatten)]
+    pub train: TrainOptions,
     /// Continue the run saved at `--output` (its options and sample stream; `--iterations`
     /// may raise the total).
     #[arg(long)]
@@ -62,37 +40,42 @@ pub struct TrainArgs {
     /// Print one JSON line of losses per this many iterations instead of the progress bar.
     #[arg(long)]
     pub log_every: Option<usize>,
+    /// The flags given on the command line (filled by `main` from clap's matches), so that
+    /// `--resume` can refuse those it would ignore.
+    #[arg(skip)]
+    pub given: Vec<String>,
 }
+
+/// The flags `--resume` honours; any other given flag is refused.
+const RESUME_FLAGS: [&str; 5] = [
+    "--data",
+    "--output",
+    "--resume",
+    "--iterations",
+    "--log-every",
+];
 
 /// Runs `train`.
 pub fn run(a: TrainArgs) -> Result<()> {
-    if a.iterations == Some(0) {
+    if a.train.iterations == 0 {
         bail!("--iterations must be at least 1");
     }
-    if a.batch == Some(0) {
+    if a.train.batch == 0 {
         bail!("--batch must be at least 1");
     }
-    if let Some(n) = a.gaussians {
-        avatar::check_gaussian_count(n, "--gaussians")?;
-    }
+    avatar::check_gaussian_count(a.train.gaussians, "--gaussians")?;
     if a.resume {
-        let saved = [
-            ("--options", a.options.is_some()),
-            ("--no-shading", a.no_shading),
-            ("--batch", a.batch.is_some()),
-            ("--lr", a.lr.is_some()),
-            ("--seed", a.seed.is_some()),
-            ("--gaussians", a.gaussians.is_some()),
-            ("--max-subjects", a.max_subjects.is_some()),
-            ("--shading-weight", a.shading_weight.is_some()),
-            ("--checkpoint-every", a.checkpoint_every.is_some()),
-        ];
-        let given: Vec<&str> = saved.iter().filter(|(_, g)| *g).map(|(n, _)| *n).collect();
-        if !given.is_empty() {
+        let ignored: Vec<&str> = a
+            .given
+            .iter()
+            .map(String::as_str)
+            .filter(|f| !RESUME_FLAGS.contains(f))
+            .collect();
+        if !ignored.is_empty() {
             bail!(
                 "--resume continues with the options and module saved beside the checkpoint \
                  (only --iterations may raise the total); drop {}",
-                given.join(", ")
+                ignored.join(", ")
             );
         }
     }
@@ -111,25 +94,20 @@ pub fn run(a: TrainArgs) -> Result<()> {
     let progress = |m: &str| eprintln!("{m}");
     let t0 = Instant::now();
     let mut tr = if a.resume {
-        Trainer::resume(model, &set, &a.output, a.iterations, &progress)?
+        Trainer::resume(
+            model,
+            &set,
+            &a.output,
+            Some(a.train.iterations).filter(|_| a.given.iter().any(|f| f == "--iterations")),
+            &progress,
+        )?
     } else {
         if let Some(dir) = a.output.parent().filter(|d| !d.as_os_str().is_empty()) {
             if !dir.is_dir() {
                 bail!("{}: the output folder does not exist", dir.display());
             }
         }
-        let d = TrainOptions::default();
-        let opts = TrainOptions {
-            iterations: a.iterations.unwrap_or(d.iterations),
-            lr: a.lr.unwrap_or(d.lr),
-            batch: a.batch.unwrap_or(d.batch),
-            seed: a.seed.unwrap_or(d.seed),
-            gaussians: a.gaussians.unwrap_or(d.gaussians),
-            max_subjects: a.max_subjects.or(d.max_subjects),
-            checkpoint_every: a.checkpoint_every.unwrap_or(d.checkpoint_every),
-            shading_weight: a.shading_weight.unwrap_or(d.shading_weight),
-            ..d
-        };
+        let opts = a.train.clone();
         let mut opts = match &a.options {
             Some(p) => opts.with_overrides_file(p)?,
             None => opts,

@@ -1,7 +1,7 @@
 //! `forwardrobe`: one photo to a garment-aware animatable 3D Gaussian avatar.
 
 use anyhow::Result;
-use clap::{Parser, Subcommand};
+use clap::{CommandFactory, FromArgMatches, Parser, Subcommand};
 
 mod cmd_animate;
 mod cmd_bench;
@@ -74,7 +74,29 @@ enum Command {
 }
 
 fn main() -> Result<()> {
-    dispatch(Cli::parse().command)
+    let command = Cli::command();
+    let matches = command.clone().get_matches();
+    let mut cli = Cli::from_arg_matches(&matches).unwrap_or_else(|e| e.exit());
+    if let (Command::Train(a), Some(m), Some(c)) = (
+        &mut cli.command,
+        matches.subcommand_matches("train"),
+        command.find_subcommand("train"),
+    ) {
+        a.given = flags_on_command_line(c, m);
+    }
+    dispatch(cli.command)
+}
+
+/// The `--long` names of `command`'s arguments that were given on the command line (not
+/// defaulted).
+fn flags_on_command_line(command: &clap::Command, m: &clap::ArgMatches) -> Vec<String> {
+    command
+        .get_arguments()
+        .filter(|arg| {
+            m.value_source(arg.get_id().as_str()) == Some(clap::parser::ValueSource::CommandLine)
+        })
+        .filter_map(|arg| arg.get_long().map(|l| format!("--{l}")))
+        .collect()
 }
 
 fn dispatch(command: Command) -> Result<()> {

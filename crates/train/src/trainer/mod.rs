@@ -32,38 +32,54 @@ use subject::PreparedSubject;
 /// Background of the synthetic frames (the real layout's frames are matted onto the same).
 pub const BACKGROUND: [f32; 3] = synth::subject::BACKGROUND;
 
-/// Training options (stored beside each checkpoint so a resumed run continues identically).
-#[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
+/// Training options: one type for the command line (clap), the `--options` JSON and the
+/// `.train.json` beside each checkpoint (serde), so a resumed run continues identically. The
+/// defaults are written once, in [`Default`]; the flags read them from there. The loss weights
+/// have no flags of their own: they are set through a JSON file of overrides.
+#[derive(Clone, Debug, Serialize, Deserialize, PartialEq, clap::Args)]
 pub struct TrainOptions {
     /// Iterations in all (a resumed run continues up to this count).
+    #[arg(long, default_value_t = TrainOptions::default().iterations)]
     pub iterations: usize,
     /// Adam learning rate (at the start of the run).
+    #[arg(long, default_value_t = TrainOptions::default().lr)]
     pub lr: f64,
     /// Samples per Adam step: their losses are averaged before one backward (1: one sample
     /// per step, what runs saved before it existed used).
     #[serde(default = "one_sample")]
+    #[arg(long, default_value_t = TrainOptions::default().batch)]
     pub batch: usize,
     /// Seed of the sample order and of the module's initialisation.
+    #[arg(long, default_value_t = TrainOptions::default().seed)]
     pub seed: u64,
     /// Gaussians of each reconstructed avatar.
+    #[arg(long, default_value_t = TrainOptions::default().gaussians)]
     pub gaussians: usize,
-    /// At most this many training sequences (all when `None`).
+    /// At most this many training sequences (all when not given).
+    #[arg(long)]
     pub max_subjects: Option<usize>,
     /// Image-space loss weights.
+    #[arg(skip = TrainOptions::default().image)]
     pub image: ImageLossWeights,
     /// Residual regulariser weights.
+    #[arg(skip = TrainOptions::default().regular)]
     pub regular: RegularWeights,
     /// Shading pseudo-target parameters.
+    #[arg(skip = TrainOptions::default().shading)]
     pub shading: ShadingParams,
-    /// Weight of the shading loss.
+    /// Weight of the shading (darken-only) loss.
+    #[arg(long, default_value_t = TrainOptions::default().shading_weight)]
     pub shading_weight: f32,
     /// The silhouette chamfer of the projected garment centres (0 weights: off).
     #[serde(default = "chamfer_off")]
+    #[arg(skip = TrainOptions::default().chamfer)]
     pub chamfer: ChamferParams,
     /// Save a checkpoint every this many iterations (0: only at the end).
+    #[arg(long, default_value_t = TrainOptions::default().checkpoint_every)]
     pub checkpoint_every: usize,
     /// Train the skinning adapter F_skin (Eq. 14) through the centres' gradient.
     #[serde(default = "default_true")]
+    #[arg(skip = TrainOptions::default().train_skin)]
     pub train_skin: bool,
 }
 
