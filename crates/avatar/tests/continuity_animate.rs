@@ -200,7 +200,19 @@ fn seam_closing_stretches_the_moved_gaussians_and_requery_keeps_surface_weights_
     let mut g = av.garments[0].clone();
     initialise_garment(&body, &mut g, Some(&field), &ContinuityOptions::ALL).unwrap();
     let closed = g.gaussians.canonical_means(&body);
-    let share = avatar::continuity::field_share(&body, &geom, &means, &closed);
+    // Which Gaussians lie on the body, found here independently of the production code: brute
+    // force distance to the nearest Da-pose body vertex, before and after closing.
+    let verts = &body.da.vertices;
+    let to_body = |p: [f32; 3]| {
+        verts
+            .iter()
+            .map(|v| ((v[0] - p[0]).powi(2) + (v[1] - p[1]).powi(2) + (v[2] - p[2]).powi(2)).sqrt())
+            .fold(f32::INFINITY, f32::min)
+    };
+    // The documented rule (`continuity::field_share`): within 1 cm of the surface and not moved
+    // by the seam keeps the surface weights exactly; 4 cm or more off the body takes the field's.
+    const ON_BODY: f32 = 0.01;
+    const OFF_BODY: f32 = 0.04;
     let (mut widened, mut kept, mut to_field) = (0, 0, 0);
     for i in 0..means.len() {
         let k = geom.stretch(means[i]).clamp(0.25, 4.0);
@@ -225,7 +237,9 @@ fn seam_closing_stretches_the_moved_gaussians_and_requery_keeps_surface_weights_
                 .zip(s.weights[r].iter().copied())
                 .collect::<Vec<_>>()
         };
-        if share[i] == 0.0 {
+        let unmoved = closed[i] == means[i];
+        let d = to_body(closed[i]);
+        if unmoved && d <= ON_BODY * 0.99 {
             // On the body and untouched by the seam: exactly the surface weights.
             let (a, b) = (row(&g0.skin), row(&g.gaussians.skin));
             assert_eq!(a.len(), b.len());
@@ -236,8 +250,9 @@ fn seam_closing_stretches_the_moved_gaussians_and_requery_keeps_surface_weights_
                 );
             }
             kept += 1;
-        } else if share[i] == 1.0 {
-            to_field += 1;
+        } else if d >= OFF_BODY * 1.01 {
+            // Off the body: the field's weights, so not the surface row it started with.
+            to_field += (row(&g0.skin) != row(&g.gaussians.skin)) as usize;
         }
     }
     assert!(

@@ -10,6 +10,10 @@ use train::eval::{evaluate, EvalModels, EvalOptions, EvalTable, EvalVariant};
 use train::trainer::{TrainOptions, Trainer};
 
 fn write_set(out: &Path) {
+    write_set_split(out, 2, 0.5);
+}
+
+fn write_set_split(out: &Path, subjects: usize, test_fraction: f32) {
     let mut make = MakeOptions {
         frames: 6,
         size: 64,
@@ -20,13 +24,13 @@ fn write_set(out: &Path) {
     make.sim.settle = 1;
     make.sim.substeps = 4;
     let opts = DatasetOptions {
-        subjects: 2,
+        subjects,
         seed: 3,
         views: 1,
         make,
         garments: Some(vec![GarmentKind::Skirt]),
         motion: Some("kick".into()),
-        test_fraction: 0.5,
+        test_fraction,
     };
     synth::write_dataset(&opts, out, &|| {}).unwrap();
 }
@@ -311,4 +315,51 @@ fn a_failed_evaluation_leaves_no_contact_sheets() {
         !sheets_staging(&out).exists(),
         "the staging folder was left"
     );
+}
+
+/// Training learns: on the tiny set the image loss of the last steps is below that of the
+/// first, and the trained module's garment PSNR on the sequence it trained on beats the
+/// untrained module's (which animates like plain LBS).
+#[test]
+fn training_lowers_the_loss_and_raises_garment_psnr_on_its_own_sequence() {
+    // One subject, no test split: training and evaluation see the same sequence.
+    let dir = tempfile::tempdir().unwrap();
+    write_set_split(&dir.path().join("set"), 1, 0.0);
+    let set = TrainSet::open(&dir.path().join("set")).unwrap();
+    let model = body::builtin::builtin().unwrap();
+    let cfg = dynamics::DynamicsConfig::default();
+    const STEPS: usize = 150;
+    const BLOCK: usize = 15;
+    let mut t = Trainer::new(model, &set, cfg.clone(), options(STEPS), &|_| {}).unwrap();
+    let mut losses = Vec::with_capacity(STEPS);
+    while t.iteration < STEPS {
+        losses.push(t.step().unwrap().image);
+    }
+    let mean = |s: &[f64]| s.iter().sum::<f64>() / s.len() as f64;
+    let (first, last) = (mean(&losses[..BLOCK]), mean(&losses[STEPS - BLOCK..]));
+    eprintln!("image loss: first {BLOCK} steps {first:.5}, last {BLOCK} {last:.5}");
+    assert!(last < 0.95 * first, "loss did not fall: {first} -> {last}");
+
+    let path = dir.path().join("m.ckpt");
+    t.save(&path).unwrap();
+    let trained = dynamics::Dynamics::load(&path).unwrap();
+    let untrained = dynamics::Dynamics::new(&cfg, 5).unwrap();
+    let opts = EvalOptions {
+        gaussians: 3000,
+        frames_per_sequence: 3,
+        canvas: 64,
+        max_sequences: None,
+        all_sequences: true,
+        sheets: None,
+    };
+    let rows = [EvalVariant::Full];
+    let garment = |d: &dynamics::Dynamics| {
+        let r = evaluate(model, &set, full(d), &rows, None, &opts, &|_| {}).unwrap();
+        let m = &r.table[0].1;
+        eprintln!("psnr {:?} garment {:?}", m.psnr, m.garment_psnr);
+        m.garment_psnr.unwrap()
+    };
+    let (before, after) = (garment(&untrained), garment(&trained));
+    eprintln!("garment PSNR: untrained {before:.3} dB, trained {after:.3} dB");
+    assert!(after > before + 0.1, "garment PSNR did not rise: {before} -> {after}");
 }
