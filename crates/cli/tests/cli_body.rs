@@ -205,6 +205,49 @@ fn demo_writes_its_outputs() {
             "no {row} row"
         );
     }
+    check_continuity_values(&dir.path().join("continuity.json"));
+}
+
+/// The values of `eval continuity`'s table (as the demo writes it) within their bounds: every
+/// row measured the same frames, the split fraction is a fraction, the garment PSNR and SSIM
+/// are those of a rendered garment (PSNR 8-60 dB: below 8 the garment is not drawn, above 60
+/// it would be a copy of the truth; SSIM in (0, 1]), the per-motion rows of the only motion
+/// equal the overall rows, and the continuity initialisation splits the skirt no more than the
+/// monolithic baseline does (the paper's claim, Sec. 3.3).
+fn check_continuity_values(path: &std::path::Path) {
+    let json: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(path).unwrap()).unwrap();
+    let names = [
+        "baseline",
+        "no_seam_closing",
+        "no_skin_requery",
+        "no_composition",
+        "full",
+    ];
+    let field = |row: &serde_json::Value, k: &str| {
+        row[k]
+            .as_f64()
+            .unwrap_or_else(|| panic!("{k} missing in {row}"))
+    };
+    let frames = field(&json["all"]["full"], "frames");
+    assert!(frames >= 1.0, "no frames measured");
+    for name in names {
+        let row = &json["all"][name];
+        assert_eq!(field(row, "frames"), frames, "{name}: frames");
+        let split = field(row, "split_fraction");
+        assert!((0.0..=1.0).contains(&split), "{name}: split {split}");
+        let psnr = field(row, "garment_psnr");
+        assert!((8.0..=60.0).contains(&psnr), "{name}: garment PSNR {psnr}");
+        let ssim = field(row, "garment_ssim");
+        assert!(ssim > 0.0 && ssim <= 1.0, "{name}: garment SSIM {ssim}");
+        assert_eq!(&json[name], row, "{name}: the top-level row is the overall one");
+        assert_eq!(&json["kick"][name], row, "{name}: one motion, kick");
+    }
+    let (full, base) = (
+        field(&json["all"]["full"], "split_fraction"),
+        field(&json["all"]["baseline"], "split_fraction"),
+    );
+    assert!(full <= base, "full splits {full}, the baseline {base}");
 }
 
 /// The `v x y z` lines of an OBJ file.
