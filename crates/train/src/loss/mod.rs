@@ -2,8 +2,9 @@
 //!
 //! - [`image`]: the reconstruction terms of `L_rec` (full-image, foreground and garment L1,
 //!   image-gradient, SSIM, silhouette and the weak image-space anchor) as plain Rust returning
-//!   `dL/d(rgb)` and `dL/d(alpha)` for `render::backward`. LPIPS is added by the trainer from
-//!   [`crate::metrics::lpips`].
+//!   `dL/d(rgb)` and `dL/d(alpha)` for `render::backward`. LPIPS is not a training term: it is
+//!   an evaluation metric (`eval --lpips`); its gradient exists (`Lpips::distance_and_grad`)
+//!   but no run has used it.
 //! - [`graph`]: the K = 8 nearest-neighbour graph over the canonical garment centres
 //!   (garment-garment edges, rest vectors) and the outer-boundary normals.
 //! - [`regular`]: the residual regularisers of `L_reg` and the SH / shading terms of `L_app` as
