@@ -35,8 +35,9 @@ pub struct PhotoInput<'a> {
     pub pose0: &'a Pose,
     /// Fitted camera.
     pub camera: &'a Camera,
-    /// Garment description tau.
-    pub description: &'a GarmentDescription,
+    /// Garment description tau; `None` for a person without a garment the front end found
+    /// (the avatar is then body-only: every Gaussian in the body layer, no garment layer).
+    pub description: Option<&'a GarmentDescription>,
 }
 
 /// Everything a reconstruction made, for saving and for debug pictures.
@@ -199,7 +200,10 @@ pub fn reconstruct_with<'m>(
         ETA_G,
         &SmoothOptions::default(),
     );
-    let (bi, gi) = split(&membership, ETA_G);
+    let (bi, gi) = match inp.description {
+        Some(_) => split(&membership, ETA_G),
+        None => ((0..membership.len()).collect(), Vec::new()),
+    };
     let mut is_garment = vec![false; membership.len()];
     gi.iter().for_each(|&i| is_garment[i] = true);
     timings.push(("labelling".to_string(), t.elapsed().as_secs_f64()));
@@ -209,13 +213,17 @@ pub fn reconstruct_with<'m>(
         pose0: inp.pose0.clone(),
         camera: Some(inp.camera.clone()),
         body: sa.gaussians.select(&bi),
-        garments: vec![GarmentAsset {
-            name: "garment0".into(),
-            gaussians: sa.gaussians.select(&gi),
-            description: inp.description.clone(),
-            dynamics: None,
-            continuity: None,
-        }],
+        garments: inp
+            .description
+            .map(|d| GarmentAsset {
+                name: "garment0".into(),
+                gaussians: sa.gaussians.select(&gi),
+                description: d.clone(),
+                dynamics: None,
+                continuity: None,
+            })
+            .into_iter()
+            .collect(),
     };
     Ok(Reconstruction {
         body,

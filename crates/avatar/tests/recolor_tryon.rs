@@ -15,8 +15,19 @@ use synth::GarmentKind;
 use vision::describe::GarmentDescription;
 
 fn avatar_of(seed: u64, kind: GarmentKind, cat: &str) -> (Avatar, synth::SubjectSpec) {
+    avatar_described(seed, kind, Some(cat))
+}
+
+/// The avatar of a synthetic subject described as wearing `cat`, or as wearing no garment the
+/// front end found (`None`: a body-only avatar).
+fn avatar_described(
+    seed: u64,
+    kind: GarmentKind,
+    cat: Option<&str>,
+) -> (Avatar, synth::SubjectSpec) {
     let s = common::synthetic(seed, kind, 256);
     let model = body::builtin::builtin().unwrap();
+    let cat = cat.unwrap_or("none");
     let desc = GarmentDescription {
         category: cat.into(),
         skirt_like: GarmentDescription::category_is_skirt_like(cat),
@@ -36,7 +47,7 @@ fn avatar_of(seed: u64, kind: GarmentKind, cat: &str) -> (Avatar, synth::Subject
             shape: ShapeParams::Macro(s.subject.spec.macro_sliders()),
             pose0: &s.subject.poses[0],
             camera: &s.subject.cameras[0],
-            description: &desc,
+            description: (cat != "none").then_some(&desc),
         },
         &ProjectiveBackbone {
             opts: ProjectiveOptions {
@@ -167,6 +178,27 @@ fn try_on_moves_a_skirt_onto_a_trousers_avatar() {
     let e = try_on(model, &other, skirt, &alice.shape, &TryOnOptions::default()).unwrap_err();
     assert!(e.to_string().contains("body model"), "{e}");
     let _ = ShapeJson::Neutral;
+}
+
+/// A person without a garment the front end found gets a body-only avatar: every Gaussian in
+/// the body layer, no garment layer; it saves and loads, and `try_on` dresses it.
+#[test]
+fn a_body_only_avatar_is_valid_and_try_on_dresses_it() {
+    let model = body::builtin::builtin().unwrap();
+    let (bare, _) = avatar_described(12, GarmentKind::Trousers, None);
+    assert!(bare.garments.is_empty());
+    assert_eq!(bare.body.len(), bare.total());
+    let bytes = bare.to_bytes(model).unwrap();
+    let back = Avatar::from_bytes(std::path::Path::new("bare.fwr"), &bytes, model).unwrap();
+    assert!(back.garments.is_empty());
+    assert_eq!(back.total(), bare.total());
+    let (alice, _) = avatar_of(11, GarmentKind::Skirt, "skirt");
+    let skirt = &alice.garments[0];
+    let (out, rep) = try_on(model, &bare, skirt, &alice.shape, &TryOnOptions::default()).unwrap();
+    assert_eq!(out.garments.len(), 1);
+    assert_eq!(out.garments[0].description.category, "skirt");
+    assert!(rep.removed_layers.is_empty(), "{:?}", rep.removed_layers);
+    look("tryon_body_only.png", &[render(&bare), render(&out)]);
 }
 
 /// The body part (`vision::parts::BodyPart` as u8) of each of `layer`'s anchors.

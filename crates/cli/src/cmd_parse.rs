@@ -81,15 +81,14 @@ pub fn run(a: ParseArgs) -> Result<()> {
         .map(|(k, v)| format!("{k} {v:.3} s"))
         .collect();
     eprintln!(
-        "parse {}: {}x{}, {}; 2D error {:.2} % of height, silhouette IoU {:.2}; garment {} (skirt_like {})",
+        "parse {}: {}x{}, {}; 2D error {:.2} % of height, silhouette IoU {:.2}; garment {}",
         a.photo.display(),
         analysis.photo.width(),
         analysis.photo.height(),
         times.join(", "),
         100.0 * analysis.fit.reprojection_rel,
         analysis.fit.silhouette_iou.unwrap_or(0.0),
-        analysis.description.category,
-        analysis.description.skirt_like
+        analysis.garment_summary()
     );
     Ok(())
 }

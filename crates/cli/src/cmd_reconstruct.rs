@@ -128,13 +128,13 @@ pub fn run(a: ReconstructArgs) -> Result<()> {
         })
         .collect();
     eprintln!(
-        "{} -> {}: {} Gaussians, body layer {}, garment layers [{}] (skirt_like {}); {:.2} s in all",
+        "{} -> {}: {} Gaussians, body layer {}, garment layers [{}] (garment {}); {:.2} s in all",
         a.photo.display(),
         a.output.display(),
         av.total(),
         av.body.len(),
         garments.join(", "),
-        made.analysis.description.skirt_like,
+        made.analysis.garment_summary(),
         t0.elapsed().as_secs_f64()
     );
     eprintln!("timings:");

@@ -240,7 +240,10 @@ fn check_continuity_values(path: &std::path::Path) {
         assert!((8.0..=60.0).contains(&psnr), "{name}: garment PSNR {psnr}");
         let ssim = field(row, "garment_ssim");
         assert!(ssim > 0.0 && ssim <= 1.0, "{name}: garment SSIM {ssim}");
-        assert_eq!(&json[name], row, "{name}: the top-level row is the overall one");
+        assert_eq!(
+            &json[name], row,
+            "{name}: the top-level row is the overall one"
+        );
         assert_eq!(&json["kick"][name], row, "{name}: one motion, kick");
     }
     let (full, base) = (

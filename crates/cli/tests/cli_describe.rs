@@ -5,7 +5,8 @@
 use std::path::Path;
 use std::process::Command;
 
-/// Runs `forwardrobe parse PHOTO -o DIR` and returns garment.json's (category, skirt_like).
+/// Runs `forwardrobe parse PHOTO -o DIR` and returns garment.json's (category, skirt_like)
+/// of its one garment (the file is a list of garments).
 fn describe(photo: &Path, dir: &Path) -> (String, bool) {
     let out = Command::new(env!("CARGO_BIN_EXE_forwardrobe"))
         .arg("parse")
@@ -21,7 +22,9 @@ fn describe(photo: &Path, dir: &Path) -> (String, bool) {
         String::from_utf8_lossy(&out.stderr)
     );
     let text = std::fs::read_to_string(dir.join("garment.json")).unwrap();
-    let v: serde_json::Value = serde_json::from_str(&text).unwrap();
+    let list: serde_json::Value = serde_json::from_str(&text).unwrap();
+    assert_eq!(list.as_array().map(Vec::len), Some(1), "{text}");
+    let v = &list[0];
     (
         v["category"].as_str().unwrap().to_string(),
         v["skirt_like"].as_bool().unwrap(),

@@ -34,7 +34,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         "{}: {} Gaussians, garment {}",
         fwr.display(),
         made.avatar().total(),
-        made.analysis.description.category
+        made.analysis.garment_summary()
     );
 
     let drive = DriveOptions::new("kick");

@@ -209,7 +209,8 @@ pub fn reconstruct_photo<'m>(
     if let Some((imp, false)) = import.as_mut() {
         imp.pose = analysis.fit.pose.clone();
     }
-    let reconstruction = reconstruct_analysed(
+    let mut analysis = analysis;
+    let mut reconstruction = reconstruct_analysed(
         models,
         &analysis,
         opts,
@@ -218,10 +219,46 @@ pub fn reconstruct_photo<'m>(
         progress,
     )
     .map_err(|e| e.in_file(path))?;
+    analysis
+        .warnings
+        .extend(drop_empty_garments(&mut reconstruction).map_err(|e| e.in_file(path))?);
     Ok(PhotoAvatar {
         analysis,
         reconstruction,
     })
+}
+
+/// A garment layer holding fewer than this share of the avatar's Gaussians is no garment: the
+/// labelling found (almost) nothing of what the description named.
+pub const MIN_GARMENT_SHARE_OF_AVATAR: f64 = 0.002;
+
+/// Moves garment layers the labelling left (nearly) empty back into the body layer, so the
+/// avatar never carries an empty garment; returns a warning for each.
+fn drop_empty_garments(r: &mut Reconstruction<'_>) -> Result<Vec<String>> {
+    let total = r.avatar.total();
+    let mut warnings = Vec::new();
+    let (keep, drop): (Vec<_>, Vec<_>) = std::mem::take(&mut r.avatar.garments)
+        .into_iter()
+        .partition(|g| g.gaussians.len() as f64 >= MIN_GARMENT_SHARE_OF_AVATAR * total as f64);
+    for g in drop {
+        warnings.push(format!(
+            "the {} the photo shows got only {} of {total} Gaussians in the labelling: it is \
+             left in the body layer{}",
+            g.description.category,
+            g.gaussians.len(),
+            if keep.is_empty() {
+                " and the avatar is body-only; `tryon` can dress it"
+            } else {
+                ""
+            }
+        ));
+        r.avatar.body.extend(&g.gaussians)?;
+    }
+    if keep.is_empty() {
+        r.is_garment.iter_mut().for_each(|v| *v = false);
+    }
+    r.avatar.garments = keep;
+    Ok(warnings)
 }
 
 fn reconstruct_analysed<'m>(
@@ -254,16 +291,21 @@ fn reconstruct_analysed<'m>(
         shape: ShapeParams::Macro(a.fit.sliders),
         pose0: &a.fit.pose,
         camera: &a.fit.camera,
-        description: &a.description,
+        description: a.description.as_ref(),
     };
-    let segmenter = ColorModelSegmenter::default();
+    let colour = ColorModelSegmenter::default();
+    let segmenter: &dyn vision::segment::GarmentSegmenter = if a.garments_from_prior {
+        &vision::segment::prior::PriorSegmenter
+    } else {
+        &colour
+    };
     Ok(match import {
         Some(imp) => reconstruct_imported(
             models.body,
             &pin,
             imp,
             &backbone.opts.refine,
-            &segmenter,
+            segmenter,
             classifier,
             progress,
         )?,
@@ -271,7 +313,7 @@ fn reconstruct_analysed<'m>(
             models.body,
             &pin,
             &backbone,
-            &segmenter,
+            segmenter,
             classifier,
             progress,
         )?,
@@ -322,7 +364,7 @@ pub fn write_analysis(
     save(&|p| gmask.save(p), &dir.join("garment_mask.png"))?;
     write(
         "garment.json",
-        serde_json::to_string_pretty(&a.description)
+        serde_json::to_string_pretty(&a.description.iter().collect::<Vec<_>>())
             .map_err(|e| PipelineError::Invalid(format!("garment.json: {e}")))?,
     )?;
     let fit_overlay = a.fit.overlay(models.body, &a.photo)?;

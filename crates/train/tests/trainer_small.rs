@@ -361,5 +361,8 @@ fn training_lowers_the_loss_and_raises_garment_psnr_on_its_own_sequence() {
     };
     let (before, after) = (garment(&untrained), garment(&trained));
     eprintln!("garment PSNR: untrained {before:.3} dB, trained {after:.3} dB");
-    assert!(after > before + 0.1, "garment PSNR did not rise: {before} -> {after}");
+    assert!(
+        after > before + 0.1,
+        "garment PSNR did not rise: {before} -> {after}"
+    );
 }

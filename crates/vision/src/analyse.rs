@@ -6,6 +6,7 @@ use crate::describe::{GarmentDescriber, GarmentDescription};
 use crate::fit::{fit_body, BodyFit, FitObservations, FitOptions, Priors};
 use crate::landmarks::{parse_file, parse_person, ParseOptions, PersonParse};
 use crate::parts::PartMap;
+use crate::segment::prior::prior_segmentation;
 use crate::segment::{ColorModelSegmenter, GarmentSegmenter, Segmentation, WorkingFrame};
 use crate::VisionError;
 use body::BodyModel;
@@ -64,8 +65,11 @@ pub struct PhotoAnalysis {
     pub frame: Option<WorkingFrame>,
     /// The garment segmentation (full resolution).
     pub segmentation: Segmentation,
-    /// The garment description.
-    pub description: GarmentDescription,
+    /// The garment description; `None` when the person wears no garment the front end can
+    /// find (a body-only avatar follows, and `warnings` says so).
+    pub description: Option<GarmentDescription>,
+    /// The garment labels come from the body-part prior (the colour segmentation found none).
+    pub garments_from_prior: bool,
     /// Warnings of the parse and the fit, in that order.
     pub warnings: Vec<String>,
     /// Seconds per stage, in order.
@@ -74,12 +78,23 @@ pub struct PhotoAnalysis {
 
 impl PhotoAnalysis {
     /// The garment mask (1 on garment pixels, 0 elsewhere), full resolution, row-major.
+    /// All zero when no garment was found.
     pub fn garment_mask(&self) -> Vec<f32> {
+        let any = self.description.is_some();
         self.segmentation
             .labels
             .iter()
-            .map(|l| l.is_garment() as u8 as f32)
+            .map(|l| (any && l.is_garment()) as u8 as f32)
             .collect()
+    }
+
+    /// The garments found, for a line of output: `skirt (skirt_like true)`, or `none
+    /// (body-only)`.
+    pub fn garment_summary(&self) -> String {
+        match &self.description {
+            Some(d) => format!("{} (skirt_like {})", d.category, d.skirt_like),
+            None => "none (body-only)".into(),
+        }
     }
 
     /// The body-part map at full resolution.
@@ -141,6 +156,23 @@ fn parse_options(opts: &AnalyseOptions) -> ParseOptions {
     }
 }
 
+/// Below this share of the person's pixels labelled garment, the colour segmentation is taken
+/// to have found nothing and the body-part prior labels the garments instead.
+pub const MIN_GARMENT_SHARE: f32 = 0.02;
+
+/// The share of the person's pixels (`person_mask >= 0.5`) that `seg` labels upper or lower
+/// garment.
+pub fn garment_share(seg: &Segmentation, person_mask: &[f32]) -> f32 {
+    let person = person_mask.iter().filter(|&&m| m >= 0.5).count();
+    let garment = seg
+        .labels
+        .iter()
+        .zip(person_mask)
+        .filter(|(l, &m)| m >= 0.5 && l.is_garment())
+        .count();
+    garment as f32 / person.max(1) as f32
+}
+
 /// Fit, part map, segmentation and description of a parsed photo.
 fn analyse_parsed(
     model: &BodyModel,
@@ -183,22 +215,52 @@ fn analyse_parsed(
         None => crate::parts::part_map(model, &posed, &fit.camera)?,
     };
     mark("part map", &mut timings);
-    let segmentation = match &frame {
-        Some(f) => segmenter.segment_in_frame(&photo, &parse.mask, &parts, f)?,
-        None => segmenter.segment(&photo, &parse.mask, &parts)?,
-    };
-    mark("segmentation", &mut timings);
-    let description = match &frame {
-        Some(f) => describer.describe_in_frame(&photo, &segmentation, &parts, f)?,
-        None => describer.describe(&photo, &segmentation, &parts)?,
-    };
-    mark("description", &mut timings);
-    let warnings = parse
+    let mut warnings: Vec<String> = parse
         .warnings
         .iter()
         .chain(&fit.warnings)
         .cloned()
         .collect();
+    let mut segmentation = match &frame {
+        Some(f) => segmenter.segment_in_frame(&photo, &parse.mask, &parts, f)?,
+        None => segmenter.segment(&photo, &parse.mask, &parts)?,
+    };
+    let garments_from_prior = garment_share(&segmentation, &parse.mask) < MIN_GARMENT_SHARE;
+    if garments_from_prior {
+        warnings.push(format!(
+            "the colour segmentation found almost no garment ({:.1} % of the person; a \
+             greyscale or low-contrast photo, or clothes close to the background's colour): \
+             the garments come from the body-part prior inside the person mask",
+            100.0 * garment_share(&segmentation, &parse.mask)
+        ));
+        segmentation = match &frame {
+            Some(f) => {
+                let fg: Vec<bool> = parse.mask.iter().map(|&m| m >= 0.5).collect();
+                f.expand_labels(
+                    &prior_segmentation(&f.shrink_mask(&parse.mask), &parts),
+                    &fg,
+                )
+            }
+            None => prior_segmentation(&parse.mask, &parts),
+        };
+    }
+    mark("segmentation", &mut timings);
+    let described = match &frame {
+        Some(f) => describer.describe_in_frame(&photo, &segmentation, &parts, f),
+        None => describer.describe(&photo, &segmentation, &parts),
+    };
+    warnings.extend(describer.take_warnings());
+    let description = match described {
+        Ok(d) => Some(d),
+        Err(VisionError::NoGarment(why)) => {
+            warnings.push(format!(
+                "no garment found ({why}): the avatar is body-only; `tryon` can dress it"
+            ));
+            None
+        }
+        Err(e) => return Err(e),
+    };
+    mark("description", &mut timings);
     Ok(PhotoAnalysis {
         photo,
         parse,
@@ -207,6 +269,7 @@ fn analyse_parsed(
         frame,
         segmentation,
         description,
+        garments_from_prior,
         warnings,
         timings,
     })

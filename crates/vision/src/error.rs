@@ -16,6 +16,10 @@ pub enum VisionError {
     /// The input is unusable (too small, empty, wrong size, ...).
     #[error("invalid input: {0}")]
     Invalid(String),
+    /// The segmentation holds no garment: the person gets a body-only avatar (the front end
+    /// turns this into a warning, never an error of its own).
+    #[error("no garment found: {0}")]
+    NoGarment(String),
     /// No person was found in the photo.
     #[error("no person found: {0}")]
     NoPerson(String),

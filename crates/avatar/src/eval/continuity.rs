@@ -307,7 +307,7 @@ pub fn case_avatar<'m>(
             shape: case.shape.clone(),
             pose0: &case.poses[0],
             camera: &case.cameras[0],
-            description: &case.description,
+            description: Some(&case.description),
         },
         &backbone,
         &seg,

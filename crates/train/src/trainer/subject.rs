@@ -74,7 +74,7 @@ pub fn reconstruct_sequence(model: &BodyModel, seq: &Sequence, gaussians: usize)
             shape: seq.shape.clone(),
             pose0: &seq.poses[f],
             camera,
-            description: &seq.description,
+            description: Some(&seq.description),
         },
         &backbone,
         &seg,

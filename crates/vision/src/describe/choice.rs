@@ -38,9 +38,49 @@ impl DescriberChoice {
                         .map_err(|e| VisionError::Invalid(format!("garment {g:?}: {e}")))?
                 })
             }
-            DescriberChoice::Vlm { endpoint, model } => {
-                Box::new(OpenAiDescriber::new(endpoint, model))
-            }
+            DescriberChoice::Vlm { endpoint, model } => Box::new(VlmWithFallback {
+                vlm: OpenAiDescriber::new(endpoint, model),
+                rules: HeuristicDescriber::default(),
+                warnings: std::sync::Mutex::new(Vec::new()),
+            }),
         })
+    }
+}
+
+/// The VLM describer, falling back to the image heuristics (with a warning) when the endpoint
+/// times out, answers with an HTTP error or gives an answer that fails the schema.
+struct VlmWithFallback {
+    vlm: OpenAiDescriber,
+    rules: HeuristicDescriber,
+    warnings: std::sync::Mutex<Vec<String>>,
+}
+
+impl GarmentDescriber for VlmWithFallback {
+    fn describe(
+        &self,
+        rgb: &image::RgbImage,
+        seg: &crate::segment::Segmentation,
+        parts: &crate::parts::PartMap,
+    ) -> Result<super::GarmentDescription, VisionError> {
+        match self.vlm.describe(rgb, seg, parts) {
+            Ok(d) => Ok(d),
+            Err(e @ VisionError::NoGarment(_)) => Err(e),
+            Err(e) => {
+                if let Ok(mut w) = self.warnings.lock() {
+                    w.push(format!(
+                        "the VLM describer failed ({e}); the garment is described by the image \
+                         rules instead"
+                    ));
+                }
+                self.rules.describe(rgb, seg, parts)
+            }
+        }
+    }
+
+    fn take_warnings(&self) -> Vec<String> {
+        self.warnings
+            .lock()
+            .map(|mut w| std::mem::take(&mut *w))
+            .unwrap_or_default()
     }
 }

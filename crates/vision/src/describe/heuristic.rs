@@ -487,8 +487,8 @@ impl HeuristicDescriber {
         let lower = seg.count(SegLabel::Lower);
         let upper = seg.count(SegLabel::Upper);
         if lower == 0 && upper == 0 {
-            return Err(VisionError::Invalid(
-                "describe: the segmentation has no garment pixels".into(),
+            return Err(VisionError::NoGarment(
+                "the segmentation has no upper or lower garment pixels".into(),
             ));
         }
         let mut shorts_hem: Option<usize> = None;

@@ -43,4 +43,10 @@ pub trait GarmentDescriber {
     ) -> Result<GarmentDescription, VisionError> {
         self.describe(rgb, seg, &frame.expand_parts(parts))
     }
+
+    /// Warnings of the calls so far (a describer that fell back says so here), emptied by the
+    /// call. The default has none.
+    fn take_warnings(&self) -> Vec<String> {
+        Vec::new()
+    }
 }

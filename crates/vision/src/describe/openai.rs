@@ -30,13 +30,13 @@ pub struct OpenAiDescriber {
 }
 
 impl OpenAiDescriber {
-    /// A client with a 60 s timeout, 2 retries and 512-pixel crops.
+    /// A client with a 30 s timeout per attempt, 2 retries and 512-pixel crops.
     pub fn new(endpoint: &str, model: &str) -> OpenAiDescriber {
         OpenAiDescriber {
             endpoint: endpoint.trim_end_matches('/').to_string(),
             model: model.to_string(),
             api_key: None,
-            timeout: Duration::from_secs(60),
+            timeout: Duration::from_secs(30),
             retries: 2,
             max_side: 512,
         }

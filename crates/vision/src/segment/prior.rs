@@ -102,9 +102,98 @@ pub fn distance_to_change(labels: &[u8], w: usize, h: usize) -> Vec<u32> {
     nearest_source(&edge, w, h).1
 }
 
+/// The body-part prior alone as a segmentation: every person pixel (`person_mask >= 0.5`)
+/// takes the most likely class of its nearest fitted body part (pixels the body does not cover
+/// as off-body), every other pixel is background. The fallback when the colour models find no
+/// garment (greyscale or low-contrast photos, clothes close to the background's colour).
+pub fn prior_segmentation(
+    person_mask: &[f32],
+    parts: &crate::parts::PartMap,
+) -> super::Segmentation {
+    let (w, h) = (parts.width, parts.height);
+    let on_body: Vec<bool> = parts
+        .labels
+        .iter()
+        .map(|&p| p != BodyPart::Background)
+        .collect();
+    let (nearest, _) = nearest_source(&on_body, w, h);
+    let labels = (0..w * h)
+        .map(|i| {
+            if person_mask.get(i).is_none_or(|&m| m < 0.5) || nearest[i] == u32::MAX {
+                return super::SegLabel::Background;
+            }
+            let prior = class_prior(parts.labels[nearest[i] as usize], !on_body[i]);
+            let best = (0..CLASSES.len())
+                .max_by(|&a, &b| prior[a].total_cmp(&prior[b]).then(b.cmp(&a)))
+                .unwrap_or(0);
+            CLASSES[best]
+        })
+        .collect();
+    super::Segmentation {
+        width: w,
+        height: h,
+        labels,
+    }
+}
+
+/// A segmenter that labels by [`prior_segmentation`] alone (used wherever the photo's colour
+/// segmentation found no garment, so that the avatar's canonical views are labelled the same
+/// way).
+#[derive(Clone, Copy, Debug, Default)]
+pub struct PriorSegmenter;
+
+impl super::GarmentSegmenter for PriorSegmenter {
+    fn segment(
+        &self,
+        rgb: &image::RgbImage,
+        person_mask: &[f32],
+        parts: &crate::parts::PartMap,
+    ) -> Result<super::Segmentation, crate::VisionError> {
+        super::check_sizes(rgb, person_mask, parts)?;
+        Ok(prior_segmentation(person_mask, parts))
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn the_prior_dresses_the_torso_and_legs_and_leaves_the_background() {
+        use super::super::SegLabel;
+        use crate::parts::PartMap;
+        let (w, h) = (4, 3);
+        let mut parts = PartMap {
+            width: w,
+            height: h,
+            labels: vec![BodyPart::Background; w * h],
+            joint: vec![0; w * h],
+            depth: vec![f32::INFINITY; w * h],
+            joints_2d: Vec::new(),
+            crotch_y: 1.5,
+            knee_y: 2.0,
+            ankle_y: 2.5,
+        };
+        parts.labels[1] = BodyPart::Face;
+        parts.labels[5] = BodyPart::Torso;
+        parts.labels[9] = BodyPart::Legs;
+        let mut mask = vec![1.0f32; w * h];
+        mask[3] = 0.0;
+        let seg = prior_segmentation(&mask, &parts);
+        assert_eq!(seg.labels[1], SegLabel::Skin);
+        assert_eq!(seg.labels[5], SegLabel::Upper);
+        assert_eq!(
+            seg.labels[6],
+            SegLabel::Upper,
+            "off the body: its nearest part's class"
+        );
+        assert_eq!(seg.labels[9], SegLabel::Lower);
+        assert_eq!(
+            seg.labels[3],
+            SegLabel::Background,
+            "outside the person mask"
+        );
+    }
 
     #[test]
     fn bfs_distances() {
