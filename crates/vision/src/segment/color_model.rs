@@ -7,7 +7,7 @@ use rayon::prelude::*;
 use super::gmm::Gmm;
 use super::lab::image_to_lab;
 use super::morph::{fill_holes, majority_filter, remove_small};
-use super::prior::{class_prior, distance_to_change, nearest_source, CLASSES};
+use super::prior::{class_prior, distance_to_change, CLASSES};
 use super::working::{WorkingFrame, WORKING_LONG_SIDE};
 use super::{check_sizes, GarmentSegmenter, SegLabel, Segmentation};
 use crate::error::VisionError;
@@ -138,12 +138,7 @@ impl ColorModelSegmenter {
         let seeds = seed_classes(parts, &fg, w, h, self.seed_inset * person_height);
         let models = self.fit_seeded(&lab, w, &seeds);
         // Nearest body part of every pixel (off-body pixels take their nearest on-body part).
-        let on_body: Vec<bool> = parts
-            .labels
-            .iter()
-            .map(|&p| p != BodyPart::Background)
-            .collect();
-        let (nearest, _) = nearest_source(&on_body, w, h);
+        let (on_body, nearest) = super::prior::nearest_body_part(parts);
         let shin: Vec<u8> = ["left_knee", "right_knee"]
             .iter()
             .filter_map(|n| body::joints::joint_index(n).map(|j| j as u8))

@@ -102,6 +102,18 @@ pub fn distance_to_change(labels: &[u8], w: usize, h: usize) -> Vec<u32> {
     nearest_source(&edge, w, h).1
 }
 
+/// Which pixels the fitted body covers, and for every pixel the index of the nearest covered
+/// pixel (off-body pixels take their nearest on-body part; `u32::MAX` without any).
+pub fn nearest_body_part(parts: &crate::parts::PartMap) -> (Vec<bool>, Vec<u32>) {
+    let on_body: Vec<bool> = parts
+        .labels
+        .iter()
+        .map(|&p| p != BodyPart::Background)
+        .collect();
+    let (nearest, _) = nearest_source(&on_body, parts.width, parts.height);
+    (on_body, nearest)
+}
+
 /// The body-part prior alone as a segmentation: every person pixel (`person_mask >= 0.5`)
 /// takes the most likely class of its nearest fitted body part (pixels the body does not cover
 /// as off-body), every other pixel is background. The fallback when the colour models find no
@@ -111,12 +123,7 @@ pub fn prior_segmentation(
     parts: &crate::parts::PartMap,
 ) -> super::Segmentation {
     let (w, h) = (parts.width, parts.height);
-    let on_body: Vec<bool> = parts
-        .labels
-        .iter()
-        .map(|&p| p != BodyPart::Background)
-        .collect();
-    let (nearest, _) = nearest_source(&on_body, w, h);
+    let (on_body, nearest) = nearest_body_part(parts);
     let labels = (0..w * h)
         .map(|i| {
             if person_mask.get(i).is_none_or(|&m| m < 0.5) || nearest[i] == u32::MAX {
