@@ -5,9 +5,19 @@
 use std::path::Path;
 use std::process::Command;
 
-/// Runs `forwardrobe parse PHOTO -o DIR` and returns garment.json's (category, skirt_like)
-/// of its one garment (the file is a list of garments).
+/// Runs `forwardrobe parse PHOTO -o DIR` and returns the (category, skirt_like) of
+/// garment.json's main garment (the file is a list of garments, the main one first).
 fn describe(photo: &Path, dir: &Path) -> (String, bool) {
+    let list = garments(photo, dir);
+    let v = &list[0];
+    (
+        v["category"].as_str().unwrap().to_string(),
+        v["skirt_like"].as_bool().unwrap(),
+    )
+}
+
+/// Runs `forwardrobe parse PHOTO -o DIR` and returns garment.json's list of garments.
+fn garments(photo: &Path, dir: &Path) -> Vec<serde_json::Value> {
     let out = Command::new(env!("CARGO_BIN_EXE_forwardrobe"))
         .arg("parse")
         .arg(photo)
@@ -23,12 +33,9 @@ fn describe(photo: &Path, dir: &Path) -> (String, bool) {
     );
     let text = std::fs::read_to_string(dir.join("garment.json")).unwrap();
     let list: serde_json::Value = serde_json::from_str(&text).unwrap();
-    assert_eq!(list.as_array().map(Vec::len), Some(1), "{text}");
-    let v = &list[0];
-    (
-        v["category"].as_str().unwrap().to_string(),
-        v["skirt_like"].as_bool().unwrap(),
-    )
+    let list = list.as_array().cloned().unwrap_or_default();
+    assert!(!list.is_empty(), "{text}");
+    list
 }
 
 #[test]
@@ -69,17 +76,21 @@ fn the_real_photos_get_their_garments_category() {
     // black_outfit's black boots were taken for its trousers' hems and it read as a skirt;
     // basketball_shorts' long shorts still read as trousers (not skirt-like, which is what the
     // continuity initialisation asks).
+    // Each also wears a top over the lower garment: the list is [main, top].
     for (name, category, skirt_like) in [
         ("pleated_skirt.png", Some("skirt"), true),
         ("sweater_jeans.png", Some("trousers"), false),
         ("black_outfit.jpg", Some("trousers"), false),
         ("basketball_shorts.png", None, false),
     ] {
-        let (c, s) = describe(&photos.join(name), &dir.path().join(name));
-        eprintln!("{name}: {c} (skirt_like {s})");
+        let list = garments(&photos.join(name), &dir.path().join(name));
+        let cats: Vec<&str> = list.iter().filter_map(|g| g["category"].as_str()).collect();
+        eprintln!("{name}: {cats:?}");
+        assert_eq!(cats.len(), 2, "{name}: {cats:?}");
         if let Some(want) = category {
-            assert_eq!(c, want, "{name}");
+            assert_eq!(cats[0], want, "{name}");
         }
-        assert_eq!(s, skirt_like, "{name}");
+        assert_eq!(cats[1], "top", "{name}");
+        assert_eq!(list[0]["skirt_like"].as_bool(), Some(skirt_like), "{name}");
     }
 }

@@ -23,6 +23,7 @@ pub mod edit;
 mod error;
 pub mod folder;
 pub mod images;
+pub mod layers;
 mod models;
 pub mod photo;
 

@@ -219,6 +219,9 @@ pub fn reconstruct_photo<'m>(
         progress,
     )
     .map_err(|e| e.in_file(path))?;
+    let split = crate::layers::split_garment_layers(&analysis, &mut reconstruction)
+        .map_err(|e| e.in_file(path))?;
+    analysis.warnings.extend(split);
     analysis
         .warnings
         .extend(drop_empty_garments(&mut reconstruction).map_err(|e| e.in_file(path))?);
@@ -291,7 +294,7 @@ fn reconstruct_analysed<'m>(
         shape: ShapeParams::Macro(a.fit.sliders),
         pose0: &a.fit.pose,
         camera: &a.fit.camera,
-        description: a.description.as_ref(),
+        description: a.main_garment(),
     };
     let colour = ColorModelSegmenter::default();
     let segmenter: &dyn vision::segment::GarmentSegmenter = if a.garments_from_prior {
@@ -364,7 +367,7 @@ pub fn write_analysis(
     save(&|p| gmask.save(p), &dir.join("garment_mask.png"))?;
     write(
         "garment.json",
-        serde_json::to_string_pretty(&a.description.iter().collect::<Vec<_>>())
+        serde_json::to_string_pretty(&a.garments)
             .map_err(|e| PipelineError::Invalid(format!("garment.json: {e}")))?,
     )?;
     let fit_overlay = a.fit.overlay(models.body, &a.photo)?;

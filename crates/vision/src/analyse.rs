@@ -2,6 +2,7 @@
 //! garment segmentation and garment description, with the warnings and timings of each stage.
 //! `forwardrobe parse` and `forwardrobe reconstruct` both run exactly this.
 
+use crate::describe::heuristic::describe_upper;
 use crate::describe::{GarmentDescriber, GarmentDescription};
 use crate::fit::{fit_body, BodyFit, FitObservations, FitOptions, Priors};
 use crate::landmarks::{parse_file, parse_person, ParseOptions, PersonParse};
@@ -65,9 +66,10 @@ pub struct PhotoAnalysis {
     pub frame: Option<WorkingFrame>,
     /// The garment segmentation (full resolution).
     pub segmentation: Segmentation,
-    /// The garment description; `None` when the person wears no garment the front end can
-    /// find (a body-only avatar follows, and `warnings` says so).
-    pub description: Option<GarmentDescription>,
+    /// The garments found, the main one first (the lower garment or one-piece when there is
+    /// one, else the top), then a top worn over a lower garment. Empty when the person wears no
+    /// garment the front end can find (a body-only avatar follows, and `warnings` says so).
+    pub garments: Vec<GarmentDescription>,
     /// The garment labels come from the body-part prior (the colour segmentation found none).
     pub garments_from_prior: bool,
     /// Warnings of the parse and the fit, in that order.
@@ -80,7 +82,7 @@ impl PhotoAnalysis {
     /// The garment mask (1 on garment pixels, 0 elsewhere), full resolution, row-major.
     /// All zero when no garment was found.
     pub fn garment_mask(&self) -> Vec<f32> {
-        let any = self.description.is_some();
+        let any = !self.garments.is_empty();
         self.segmentation
             .labels
             .iter()
@@ -88,13 +90,22 @@ impl PhotoAnalysis {
             .collect()
     }
 
-    /// The garments found, for a line of output: `skirt (skirt_like true)`, or `none
-    /// (body-only)`.
+    /// The main garment (the first of [`PhotoAnalysis::garments`]).
+    pub fn main_garment(&self) -> Option<&GarmentDescription> {
+        self.garments.first()
+    }
+
+    /// The garments found, for a line of output: `skirt (skirt_like true) + top (skirt_like
+    /// false)`, or `none (body-only)`.
     pub fn garment_summary(&self) -> String {
-        match &self.description {
-            Some(d) => format!("{} (skirt_like {})", d.category, d.skirt_like),
-            None => "none (body-only)".into(),
+        if self.garments.is_empty() {
+            return "none (body-only)".into();
         }
+        self.garments
+            .iter()
+            .map(|d| format!("{} (skirt_like {})", d.category, d.skirt_like))
+            .collect::<Vec<_>>()
+            .join(" + ")
     }
 
     /// The body-part map at full resolution.
@@ -171,6 +182,39 @@ pub fn garment_share(seg: &Segmentation, person_mask: &[f32]) -> f32 {
         .filter(|(l, &m)| m >= 0.5 && l.is_garment())
         .count();
     garment as f32 / person.max(1) as f32
+}
+
+/// A top worn over a lower garment shows as at least this share of the person's pixels
+/// labelled upper garment; less is label noise (a belt, a hand, a sliver of shirt).
+pub const MIN_TOP_SHARE: f32 = 0.05;
+
+/// The description of the top worn over the main garment when the main garment is a lower one
+/// (skirt, trousers, shorts) and the segmentation shows a top.
+fn top_over_lower(
+    garments: &[GarmentDescription],
+    photo: &RgbImage,
+    seg: &Segmentation,
+    person_mask: &[f32],
+    frame: &Option<WorkingFrame>,
+) -> Option<GarmentDescription> {
+    let main = garments.first()?;
+    if !matches!(main.category.as_str(), "skirt" | "trousers" | "shorts") {
+        return None;
+    }
+    let person = person_mask.iter().filter(|&&m| m >= 0.5).count().max(1);
+    let upper = seg
+        .labels
+        .iter()
+        .zip(person_mask)
+        .filter(|(l, &m)| m >= 0.5 && **l == crate::segment::SegLabel::Upper)
+        .count();
+    if (upper as f32) < MIN_TOP_SHARE * person as f32 {
+        return None;
+    }
+    match frame {
+        Some(f) => describe_upper(&f.shrink_rgb(photo), &f.shrink_labels(seg)),
+        None => describe_upper(photo, seg),
+    }
 }
 
 /// Fit, part map, segmentation and description of a parsed photo.
@@ -250,7 +294,7 @@ fn analyse_parsed(
         None => describer.describe(&photo, &segmentation, &parts),
     };
     warnings.extend(describer.take_warnings());
-    let description = match described {
+    let main = match described {
         Ok(d) => Some(d),
         Err(VisionError::NoGarment(why)) => {
             warnings.push(format!(
@@ -260,6 +304,10 @@ fn analyse_parsed(
         }
         Err(e) => return Err(e),
     };
+    let mut garments: Vec<GarmentDescription> = main.into_iter().collect();
+    if let Some(top) = top_over_lower(&garments, &photo, &segmentation, &parse.mask, &frame) {
+        garments.push(top);
+    }
     mark("description", &mut timings);
     Ok(PhotoAnalysis {
         photo,
@@ -268,7 +316,7 @@ fn analyse_parsed(
         parts,
         frame,
         segmentation,
-        description,
+        garments,
         garments_from_prior,
         warnings,
         timings,

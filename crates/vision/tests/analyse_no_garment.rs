@@ -49,7 +49,7 @@ fn no_garment_found_is_a_body_only_analysis_with_a_warning() {
         &|_| {},
     )
     .expect("no error for a photo without garments");
-    assert!(a.description.is_none());
+    assert!(a.garments.is_empty());
     assert!(a.garment_mask().iter().all(|&m| m == 0.0));
     assert!(
         a.warnings.iter().any(|w| w.contains("body-only")),
@@ -100,7 +100,7 @@ fn a_failing_vlm_falls_back_to_the_rules_with_a_warning() {
         &|_| {},
     )
     .expect("a VLM failure is no error");
-    let d = a.description.expect("described by the rules");
+    let d = a.main_garment().expect("described by the rules");
     assert_eq!(d.category, "skirt");
     assert!(
         a.warnings

@@ -540,6 +540,28 @@ impl HeuristicDescriber {
     }
 }
 
+/// The upper garment worn with a lower one (a top over trousers, shorts or a skirt), described
+/// from the segmentation's upper-garment pixels: category `top`, its dominant colour and
+/// texture, no length. `None` without upper-garment pixels. `rgb` and `seg` share one size.
+pub fn describe_upper(rgb: &image::RgbImage, seg: &Segmentation) -> Option<GarmentDescription> {
+    let mask: Vec<bool> = seg.labels.iter().map(|&l| l == SegLabel::Upper).collect();
+    let idx: Vec<usize> = (0..mask.len()).filter(|&i| mask[i]).collect();
+    if idx.is_empty() || rgb.width() as usize != seg.width || rgb.height() as usize != seg.height {
+        return None;
+    }
+    let colour_rgb = dominant_colour(rgb, &idx).unwrap_or([128, 128, 128]);
+    Some(GarmentDescription {
+        category: "top".into(),
+        skirt_like: false,
+        colour: colour_name(colour_rgb).into(),
+        colour_rgb,
+        texture: classify_texture(rgb, &mask).into(),
+        material: "unknown".into(),
+        length: None,
+        source: "heuristic".into(),
+    })
+}
+
 /// Length class of a hem at leg position `u` (see [`hem_position`]).
 pub fn length_name(u: f32) -> &'static str {
     if u < 0.65 {
