@@ -411,3 +411,63 @@ fn trousers_replace_the_skirt_half_of_a_merged_layer_and_keep_the_top() {
     assert!(rep.split.is_empty(), "{:?}", rep.split);
     assert_eq!(out.garments.len(), 1);
 }
+
+/// A top of its own layer (as the photo pipeline makes it beside a skirt): trousers replace the
+/// skirt layer and keep the top layer whole; a top replaces the top and keeps the skirt.
+#[test]
+fn separate_layers_are_swapped_one_at_a_time() {
+    let model = body::builtin::builtin().unwrap();
+    let (alice, _) = avatar_of(11, GarmentKind::Skirt, "skirt");
+    let (bob, _) = avatar_of(12, GarmentKind::Trousers, "trousers");
+    let (merged, n_top) = with_merged_top(&alice);
+    // The merged layer's blue Gaussians become their own `top` layer.
+    let g = &merged.garments[0].gaussians;
+    let blue: Vec<usize> = (0..g.len()).filter(|&i| is_blue(g, i)).collect();
+    let rest: Vec<usize> = (0..g.len()).filter(|&i| !is_blue(g, i)).collect();
+    assert_eq!(blue.len(), n_top);
+    let mut two = merged.clone();
+    let mut top = two.garments[0].clone();
+    top.name = "garment1".into();
+    top.description.category = "top".into();
+    top.description.skirt_like = false;
+    top.gaussians = g.select(&blue);
+    two.garments[0].gaussians = g.select(&rest);
+    two.garments.push(top);
+    let (out, rep) = try_on(
+        model,
+        &two,
+        &bob.garments[0],
+        &bob.shape,
+        &TryOnOptions::default(),
+    )
+    .unwrap();
+    assert_eq!(rep.removed_layers, vec!["garment0".to_string()]);
+    assert!(rep.split.is_empty(), "{:?}", rep.split);
+    let kept = out
+        .garments
+        .iter()
+        .find(|g| g.name == "garment1")
+        .expect("top kept");
+    assert_eq!(kept.gaussians.len(), n_top, "the top layer kept whole");
+    assert!(out
+        .garments
+        .iter()
+        .any(|g| g.description.category == "trousers"));
+    // And the other way: a top replaces only the top layer.
+    let mut shirt = bob.garments[0].clone();
+    shirt.description.category = "top".into();
+    let (out, rep) = try_on(model, &two, &shirt, &bob.shape, &TryOnOptions::default()).unwrap();
+    assert_eq!(rep.removed_layers, vec!["garment1".to_string()]);
+    let skirt = out
+        .garments
+        .iter()
+        .find(|g| g.name == "garment0")
+        .expect("skirt kept");
+    assert_eq!(skirt.gaussians.len(), rest.len());
+}
+
+/// Whether Gaussian `i` of `g` carries the fixture's blue top colour.
+fn is_blue(g: &avatar::AvatarGaussians, i: usize) -> bool {
+    let c = g.base_colour(i);
+    (0..3).all(|k| (c[k] - BLUE[k]).abs() < 1e-3)
+}

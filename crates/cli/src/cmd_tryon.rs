@@ -17,7 +17,8 @@ pub struct TryOnArgs {
     /// The source garment: an avatar (`.fwr`, its first garment or --layer) or a garment asset (`.fwg`).
     #[arg(long)]
     pub garment: PathBuf,
-    /// Which garment layer of a source avatar to take.
+    /// Which garment layer of a source avatar to take: `lower`, `upper`, `all` (every layer,
+    /// one after the other) or a layer name (default: its first, main garment).
     #[arg(long)]
     pub layer: Option<String>,
     /// Fill exposed body with this colour (`#rrggbb`) instead of the target's skin.
@@ -53,7 +54,7 @@ pub fn run(a: TryOnArgs) -> Result<()> {
         split_at_waist: !a.whole_layers,
         ..Default::default()
     };
-    let (rep, garment) = pipeline::edit::tryon_files(
+    let done = pipeline::edit::tryon_files(
         &models,
         &a.target,
         &a.garment,
@@ -61,6 +62,15 @@ pub fn run(a: TryOnArgs) -> Result<()> {
         &opts,
         &a.output,
     )?;
+    for (rep, garment) in &done {
+        report(rep, garment);
+    }
+    eprintln!("{} -> {}", a.target.display(), a.output.display());
+    Ok(())
+}
+
+/// Prints what one try-on did.
+fn report(rep: &avatar::tryon::TryOnReport, garment: &avatar::GarmentAsset) {
     let c = rep.fill_colour.map(|v| (v * 255.0).round() as u8);
     eprintln!(
         "removed {:?} ({} Gaussians), filled {} exposed and {} of its residue in the body layer \
@@ -81,6 +91,4 @@ pub fn run(a: TryOnArgs) -> Result<()> {
             "kept {name} ({n} Gaussians): the half of the layer the new garment does not dress"
         );
     }
-    eprintln!("{} -> {}", a.target.display(), a.output.display());
-    Ok(())
 }

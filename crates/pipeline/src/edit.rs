@@ -51,7 +51,24 @@ pub fn load_garment(
         Err(e) if e.to_string().contains("forwardrobe.avatar") => {
             let av = Avatar::load(path, models.body)?;
             let names: Vec<&str> = av.garments.iter().map(|g| g.name.as_str()).collect();
+            let by_slot = |want: avatar::tryon::slot::Slot| {
+                av.garments
+                    .iter()
+                    .find(|g| avatar::tryon::slot::slot_of(&g.description.category) == want)
+            };
             let g = match layer {
+                Some("lower") => by_slot(avatar::tryon::slot::Slot::Lower).ok_or_else(|| {
+                    PipelineError::Invalid(format!(
+                        "{}: no lower garment layer (it has {names:?})",
+                        path.display()
+                    ))
+                })?,
+                Some("upper") => by_slot(avatar::tryon::slot::Slot::Upper).ok_or_else(|| {
+                    PipelineError::Invalid(format!(
+                        "{}: no upper garment layer (it has {names:?})",
+                        path.display()
+                    ))
+                })?,
                 Some(l) => av.garments.iter().find(|g| g.name == l).ok_or_else(|| {
                     PipelineError::Invalid(format!(
                         "{}: no garment layer {l:?} (it has {names:?})",
@@ -71,8 +88,9 @@ pub fn load_garment(
     }
 }
 
-/// Dresses the avatar at `target` in the garment at `garment` (see [`load_garment`]) and
-/// writes the result to `output`; returns the report and the garment inserted.
+/// Dresses the avatar at `target` in the garment at `garment` (see [`load_garment`]; `layer`
+/// `all` takes every garment layer of a source avatar, one after the other) and writes the
+/// result to `output`; returns the report and the garment of each try-on.
 pub fn tryon_files(
     models: &Models,
     target: &Path,
@@ -80,11 +98,34 @@ pub fn tryon_files(
     layer: Option<&str>,
     opts: &TryOnOptions,
     output: &Path,
-) -> Result<(TryOnReport, GarmentAsset)> {
-    let t = Avatar::load(target, models.body)?;
-    let (g, shape) = load_garment(models, garment, layer)?;
-    let (out, rep) = try_on(models.body, &t, &g, &shape, opts)?;
-    out.save(output, models.body)
+) -> Result<Vec<(TryOnReport, GarmentAsset)>> {
+    let mut t = Avatar::load(target, models.body)?;
+    let layers: Vec<Option<String>> = match layer {
+        Some("all") => {
+            let av = Avatar::load(garment, models.body).map_err(|e| {
+                PipelineError::Invalid(format!(
+                    "{}: --layer all needs a source avatar ({e})",
+                    garment.display()
+                ))
+            })?;
+            av.garments.iter().map(|g| Some(g.name.clone())).collect()
+        }
+        l => vec![l.map(str::to_string)],
+    };
+    let mut done = Vec::new();
+    for l in &layers {
+        let (g, shape) = load_garment(models, garment, l.as_deref())?;
+        let (out, rep) = try_on(models.body, &t, &g, &shape, opts)?;
+        t = out;
+        done.push((rep, g));
+    }
+    if done.is_empty() {
+        return Err(PipelineError::Invalid(format!(
+            "{}: the avatar has no garment layer",
+            garment.display()
+        )));
+    }
+    t.save(output, models.body)
         .map_err(|e| PipelineError::from(e).in_file(output))?;
-    Ok((rep, g))
+    Ok(done)
 }

@@ -249,6 +249,13 @@ fn choose_removed(
             removed.push(g.clone());
             continue;
         }
+        if own_slot != new_slot {
+            // A layer of its own for the other half (a top under new trousers): kept whole.
+            kept.push(g.clone());
+            continue;
+        }
+        // Described as what the new garment dresses, it may still hold the other half too
+        // (a top merged into a skirt's layer): split at the waist.
         let (upper, lower, _) = slot::split_at_waist(dst, &g.gaussians);
         let (gone, stay, stay_slot) = match new_slot {
             Slot::Lower => (lower, upper, Slot::Upper),

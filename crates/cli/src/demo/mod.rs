@@ -418,7 +418,7 @@ fn tryon_step(
         steps,
         &format!("try-on: the {source} person's garment onto the {target} person"),
         || {
-            let (rep, _) = pipeline::edit::tryon_files(
+            let done = pipeline::edit::tryon_files(
                 models,
                 &a.out.join(format!("{target}.fwr")),
                 &a.out.join(format!("{source}.fwr")),
@@ -426,10 +426,12 @@ fn tryon_step(
                 &TryOnOptions::default(),
                 &a.out.join(format!("{name}.fwr")),
             )?;
-            eprintln!(
-                "  removed {:?} ({} Gaussians), inserted {}",
-                rep.removed_layers, rep.removed_gaussians, rep.inserted
-            );
+            for (rep, _) in &done {
+                eprintln!(
+                    "  removed {:?} ({} Gaussians), inserted {}",
+                    rep.removed_layers, rep.removed_gaussians, rep.inserted
+                );
+            }
             Ok(())
         },
     )
