@@ -3,7 +3,7 @@
 //! Everything is written into a temporary folder first and moved into DIR at the end, so a
 //! failed run leaves nothing half-written.
 
-use anyhow::Result;
+use anyhow::{Context, Result};
 use pipeline::photo::{analyse, write_analysis, PhotoOptions};
 use pipeline::Models;
 use std::path::PathBuf;
@@ -66,7 +66,11 @@ pub fn run(a: ParseArgs) -> Result<()> {
             a.vlm_endpoint.as_deref(),
             a.vlm_model.as_deref(),
         ),
+        stage_pictures: a.debug_dir.clone(),
     };
+    if let Some(d) = &a.debug_dir {
+        std::fs::create_dir_all(d).with_context(|| format!("cannot create {}", d.display()))?;
+    }
     let models = Models::load()?;
     let analysis = analyse(&models, &a.photo, &opts, &|_| {})?;
     pipeline::folder::write_folder(&a.output, |dir| {

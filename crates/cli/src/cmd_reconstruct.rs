@@ -67,6 +67,7 @@ impl ReconstructArgs {
                     allow_multiple: self.allow_multiple,
                 },
                 describer: crate::cmd_parse::describer_choice(self.garment.as_deref(), None, None),
+                stage_pictures: self.debug_dir.clone(),
             },
             gaussians: self.gaussians,
             seed: self.seed,
@@ -94,6 +95,10 @@ pub fn run(a: ReconstructArgs) -> Result<()> {
     let models = Models::load()?;
     models.warm_up_photo()?;
     let load_s = t0.elapsed().as_secs_f64();
+    if let Some(d) = &a.debug_dir {
+        // The stage pictures go here as each stage finishes, before any error can stop the run.
+        std::fs::create_dir_all(d).with_context(|| format!("cannot create {}", d.display()))?;
+    }
     let made = reconstruct_photo(&models, &a.photo, &opts, &step)?;
     step("writing the avatar");
     if let Some(parent) = a.output.parent().filter(|p| !p.as_os_str().is_empty()) {

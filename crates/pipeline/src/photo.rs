@@ -14,7 +14,7 @@ use avatar::pipeline::{reconstruct, reconstruct_imported, PhotoInput, Reconstruc
 use avatar::SampleOptions;
 use body::ShapeParams;
 use std::path::{Path, PathBuf};
-use vision::analyse::{analyse_photo, AnalyseOptions, PhotoAnalysis};
+use vision::analyse::{analyse_photo_observed, AnalyseOptions, PhotoAnalysis, Stage};
 use vision::describe::DescriberChoice;
 use vision::segment::ColorModelSegmenter;
 
@@ -25,6 +25,10 @@ pub struct PhotoOptions {
     pub analyse: AnalyseOptions,
     /// How the garment is described.
     pub describer: DescriberChoice,
+    /// An existing folder that gets each front-end stage's pictures as the stage finishes
+    /// (person mask, landmarks, fit, part map, segmentation), so a run that fails later still
+    /// leaves the pictures of what ran.
+    pub stage_pictures: Option<PathBuf>,
 }
 
 /// Which garment labeller splits the static avatar.
@@ -119,13 +123,70 @@ pub fn analyse(
         )));
     }
     let describer = opts.describer.describer()?;
-    Ok(analyse_photo(
+    analyse_observed(models, path, opts, describer.as_ref(), progress)
+}
+
+/// The front end with the stage pictures of `opts` written as each stage finishes.
+fn analyse_observed(
+    models: &Models,
+    path: &Path,
+    opts: &PhotoOptions,
+    describer: &dyn vision::describe::GarmentDescriber,
+    progress: &dyn Fn(&str),
+) -> Result<PhotoAnalysis> {
+    let mut failed: Option<PipelineError> = None;
+    let mut observe = |stage: Stage<'_>| {
+        if let (Some(dir), None) = (&opts.stage_pictures, &failed) {
+            failed = write_stage(models, &stage, dir).err();
+        }
+    };
+    let analysed = analyse_photo_observed(
         models.body,
         path,
         &opts.analyse,
-        describer.as_ref(),
+        describer,
         progress,
-    )?)
+        &mut observe,
+    );
+    if let Some(e) = failed {
+        return Err(e);
+    }
+    Ok(analysed?)
+}
+
+/// Writes the pictures of one front-end stage into `dir`.
+pub fn write_stage(models: &Models, stage: &Stage<'_>, dir: &Path) -> Result<()> {
+    let save = |img: &image::RgbImage, name: &str| -> Result<()> {
+        Ok(avatar::imaging::save_png(img, &dir.join(name))?)
+    };
+    match stage {
+        Stage::Parsed { photo, parse } => {
+            let mask = image::DynamicImage::ImageLuma8(parse.mask_image()).to_rgb8();
+            save(&mask, "stage1_person_mask.png")?;
+            save(
+                &vision::landmarks::overlay::parse_overlay(photo, parse),
+                "stage1_landmarks.png",
+            )
+        }
+        Stage::Fitted { photo, fit } => save(&fit.overlay(models.body, photo)?, "stage2_fit.png"),
+        Stage::Segmented {
+            photo,
+            parts,
+            frame,
+            segmentation,
+        } => {
+            let parts = match frame {
+                Some(f) => f.expand_parts(parts),
+                None => (*parts).clone(),
+            };
+            save(&parts.to_rgb_image(), "stage3_parts.png")?;
+            save(&segmentation.to_rgb_image(), "stage4_segmentation.png")?;
+            save(
+                &garment_overlay(photo, segmentation),
+                "stage4_garment_overlay.png",
+            )
+        }
+    }
 }
 
 impl ReconstructOptions {
@@ -199,13 +260,7 @@ pub fn reconstruct_photo<'m>(
             path.display()
         )));
     }
-    let analysis = analyse_photo(
-        models.body,
-        path,
-        &opts.photo.analyse,
-        describer.as_ref(),
-        progress,
-    )?;
+    let analysis = analyse_observed(models, path, &opts.photo, describer.as_ref(), progress)?;
     if let Some((imp, false)) = import.as_mut() {
         imp.pose = analysis.fit.pose.clone();
     }

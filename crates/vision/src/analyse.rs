@@ -117,6 +117,36 @@ impl PhotoAnalysis {
     }
 }
 
+/// What the front end has made when a stage finishes, shown to an observer (for debug
+/// pictures that must exist even when a later stage fails).
+pub enum Stage<'a> {
+    /// The person parse of the photo.
+    Parsed {
+        /// The photo.
+        photo: &'a RgbImage,
+        /// Landmarks and person mask.
+        parse: &'a PersonParse,
+    },
+    /// The body fit.
+    Fitted {
+        /// The photo.
+        photo: &'a RgbImage,
+        /// The fitted body.
+        fit: &'a BodyFit,
+    },
+    /// The garment segmentation and the body-part map.
+    Segmented {
+        /// The photo.
+        photo: &'a RgbImage,
+        /// The body-part map, at the working resolution of `frame` when there is one.
+        parts: &'a PartMap,
+        /// The reduced working frame, if any.
+        frame: Option<&'a WorkingFrame>,
+        /// The segmentation.
+        segmentation: &'a Segmentation,
+    },
+}
+
 /// Reads the photo at `path` and runs [`analyse_image`]; errors name the file.
 pub fn analyse_photo(
     model: &BodyModel,
@@ -125,9 +155,21 @@ pub fn analyse_photo(
     describer: &dyn GarmentDescriber,
     progress: &dyn Fn(&str),
 ) -> Result<PhotoAnalysis, VisionError> {
+    analyse_photo_observed(model, path, opts, describer, progress, &mut |_| {})
+}
+
+/// As [`analyse_photo`], showing `observe` each [`Stage`] as it finishes.
+pub fn analyse_photo_observed(
+    model: &BodyModel,
+    path: &Path,
+    opts: &AnalyseOptions,
+    describer: &dyn GarmentDescriber,
+    progress: &dyn Fn(&str),
+    observe: &mut dyn FnMut(Stage<'_>),
+) -> Result<PhotoAnalysis, VisionError> {
     opts.validate()?;
     let parsed = timed_parse(progress, || parse_file(path, &parse_options(opts)))?;
-    analyse_parsed(model, parsed, opts, describer, progress).map_err(|e| e.in_file(path))
+    analyse_parsed(model, parsed, opts, describer, progress, observe).map_err(|e| e.in_file(path))
 }
 
 /// Runs the front end on a photo already in memory.
@@ -143,7 +185,7 @@ pub fn analyse_image(
         let parse = parse_person(&photo, &parse_options(opts))?;
         Ok((photo, parse))
     })?;
-    analyse_parsed(model, parsed, opts, describer, progress)
+    analyse_parsed(model, parsed, opts, describer, progress, &mut |_| {})
 }
 
 /// A parsed photo and the seconds the parse took.
@@ -224,7 +266,12 @@ fn analyse_parsed(
     opts: &AnalyseOptions,
     describer: &dyn GarmentDescriber,
     progress: &dyn Fn(&str),
+    observe: &mut dyn FnMut(Stage<'_>),
 ) -> Result<PhotoAnalysis, VisionError> {
+    observe(Stage::Parsed {
+        photo: &photo,
+        parse: &parse,
+    });
     let mut timings = vec![("person parsing".to_string(), parse_s)];
     let mut lap = Instant::now();
     let mut mark = |name: &str, timings: &mut Vec<(String, f64)>| {
@@ -241,6 +288,10 @@ fn analyse_parsed(
         ..Default::default()
     };
     let fit = fit_body(model, &obs, Some(&parse.mask), &fit_opts)?;
+    observe(Stage::Fitted {
+        photo: &photo,
+        fit: &fit,
+    });
     mark("body fit", &mut timings);
 
     progress("garment segmentation and description");
@@ -289,6 +340,12 @@ fn analyse_parsed(
         };
     }
     mark("segmentation", &mut timings);
+    observe(Stage::Segmented {
+        photo: &photo,
+        parts: &parts,
+        frame: frame.as_ref(),
+        segmentation: &segmentation,
+    });
     let described = match &frame {
         Some(f) => describer.describe_in_frame(&photo, &segmentation, &parts, f),
         None => describer.describe(&photo, &segmentation, &parts),
