@@ -60,8 +60,7 @@ fn a_failing_description_leaves_the_pictures_of_every_earlier_stage() {
             write_stage(&models, &s, &pictures).unwrap();
         },
     )
-    .err()
-    .expect("the broken describer stops the run");
+    .expect_err("the broken describer stops the run");
     assert!(err.to_string().contains("broken"), "{err}");
     assert_eq!(stages, ["parsed", "fitted", "segmented"]);
     for name in [
