@@ -362,6 +362,50 @@ fn analyse_parsed(
         Err(e) => return Err(e),
     };
     let mut garments: Vec<GarmentDescription> = main.into_iter().collect();
+    let outside = crate::frame_cut::parts_outside(
+        &parts,
+        frame.as_ref(),
+        photo.width() as usize,
+        photo.height() as usize,
+    );
+    if !outside.is_empty() {
+        warnings.push(format!(
+            "outside the photo: {}; the avatar's parts there follow the fitted body model and \
+             take the colour of the nearest part the photo shows",
+            outside.join(", ")
+        ));
+    }
+    let lower_slot = |d: &GarmentDescription| {
+        matches!(
+            d.category.as_str(),
+            "skirt" | "trousers" | "shorts" | "dress" | "jumpsuit"
+        )
+    };
+    if outside.contains(&"hips") && garments.first().is_some_and(lower_slot) {
+        // The lower garment is below the frame: not visible, no category guessed.
+        warnings.push(format!(
+            "the lower garment is below the frame: not visible (the {} the rules saw is dropped)",
+            garments[0].category
+        ));
+        let top = match &frame {
+            Some(f) => describe_upper(&f.shrink_rgb(&photo), &f.shrink_labels(&segmentation)),
+            None => describe_upper(&photo, &segmentation),
+        };
+        garments = top.into_iter().collect();
+    } else if crate::frame_cut::hem_cut_by_frame(&segmentation) {
+        if let Some(main) = garments.first_mut().filter(|d| lower_slot(d)) {
+            // Its hem lies below the photo: the length cannot be seen, and so neither can a
+            // hem above the knee (what makes shorts).
+            main.length = Some("unknown".into());
+            if main.category == "shorts" {
+                main.category = "trousers".into();
+            }
+            warnings.push(format!(
+                "the {}'s hem is outside the photo: length unknown",
+                main.category
+            ));
+        }
+    }
     if let Some(top) = top_over_lower(&garments, &photo, &segmentation, &parse.mask, &frame) {
         garments.push(top);
     }

@@ -4,6 +4,7 @@ pub mod analyse;
 pub mod describe;
 pub mod error;
 pub mod fit;
+pub mod frame_cut;
 pub mod landmarks;
 pub mod parts;
 pub mod segment;
