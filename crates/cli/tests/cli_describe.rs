@@ -74,14 +74,14 @@ fn the_real_photos_get_their_garments_category() {
     };
     let dir = tempfile::tempdir().unwrap();
     // black_outfit's black boots were taken for its trousers' hems and it read as a skirt;
-    // basketball_shorts' long shorts still read as trousers (not skirt-like, which is what the
-    // continuity initialisation asks).
+    // basketball_shorts' long shorts over black tights read as trousers until the hem band
+    // between loose shorts and tight leg wear was read (`width_step_hem`).
     // Each also wears a top over the lower garment: the list is [main, top].
     for (name, category, skirt_like) in [
         ("pleated_skirt.png", Some("skirt"), true),
         ("sweater_jeans.png", Some("trousers"), false),
         ("black_outfit.jpg", Some("trousers"), false),
-        ("basketball_shorts.png", None, false),
+        ("basketball_shorts.png", Some("shorts"), false),
     ] {
         let list = garments(&photos.join(name), &dir.path().join(name));
         let cats: Vec<&str> = list.iter().filter_map(|g| g["category"].as_str()).collect();

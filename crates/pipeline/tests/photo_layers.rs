@@ -23,8 +23,8 @@ fn each_shared_photo_gets_a_layer_per_garment() {
         ("pleated_skirt.png", Some("skirt")),
         ("sweater_jeans.png", Some("trousers")),
         ("black_outfit.jpg", Some("trousers")),
-        // Long shorts over tights: still read as trousers (issue 20, open).
-        ("basketball_shorts.png", None),
+        // Long shorts over black tights, a white hem band between them.
+        ("basketball_shorts.png", Some("shorts")),
     ] {
         let made = reconstruct_photo(&models, &photos.join(name), &opts, &|_| {}).expect(name);
         let av = made.avatar();

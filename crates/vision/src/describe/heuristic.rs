@@ -499,7 +499,9 @@ impl HeuristicDescriber {
             let one_piece = upper > 0 && self.is_one_piece(rgb, seg, parts);
             let above_knee = hem_position(seg, parts).is_some_and(|u| u < 0.85);
             if !one_piece && !ev.skirt_like && !above_knee {
-                shorts_hem = self.shorts_hem(rgb, seg, parts);
+                shorts_hem = self
+                    .shorts_hem(rgb, seg, parts)
+                    .or_else(|| width_step_hem(seg, parts));
             }
             match (one_piece, ev.skirt_like) {
                 (true, true) => ("dress", true, vec![SegLabel::Upper, SegLabel::Lower]),
@@ -730,6 +732,68 @@ fn lowest_row(seg: &Segmentation, label: SegLabel) -> Option<usize> {
     main_body_lowest(&counts)
 }
 
+/// Shorts over leg wear of the same colour (tights, leggings) with a hem band of another
+/// colour: between mid-thigh and the upper shin, a band of rows where both legs' lower garment
+/// breaks off at once (the band), under rows where it is wide and over rows where it goes on,
+/// narrower (loose fabric ending over a close-fitting layer). Returns the row above the band.
+/// Trousers neither break off on both legs at once nor go on narrower after a break.
+pub fn width_step_hem(seg: &Segmentation, parts: &PartMap) -> Option<usize> {
+    let (w, h) = (seg.width, seg.height);
+    let (crotch, knee, ankle) = (parts.crotch_y, parts.knee_y, parts.ankle_y);
+    if !(crotch < knee && knee < ankle) {
+        return None;
+    }
+    let x_of = |n: &str| {
+        body::joints::joint_index(n)
+            .and_then(|i| parts.joints_2d.get(i))
+            .map(|p| p[0])
+    };
+    let mid = 0.5 * (x_of("left_hip")? + x_of("right_hip")?);
+    let mid = (mid.max(0.0) as usize).min(w);
+    let widths = |y: usize| {
+        let row = &seg.labels[y * w..(y + 1) * w];
+        let left = row[..mid].iter().filter(|&&l| l == SegLabel::Lower).count();
+        let right = row[mid..].iter().filter(|&&l| l == SegLabel::Lower).count();
+        [left, right]
+    };
+    let leg = ankle - crotch;
+    let k = ((0.04 * leg) as usize).max(3);
+    let max_band = ((BAND_MAX * leg) as usize).max(2);
+    let y0 = ((crotch + 0.5 * (knee - crotch)).max(0.0) as usize).max(k);
+    let y1 = ((knee + 0.35 * (ankle - knee)).max(0.0) as usize).min(h.saturating_sub(k + 1));
+    let median = |rows: std::ops::Range<usize>, side: usize| {
+        let mut v: Vec<usize> = rows.map(|r| widths(r)[side]).collect();
+        v.sort_unstable();
+        v.get(v.len() / 2).copied().unwrap_or(0)
+    };
+    let broken = |y: usize, above: [usize; 2]| {
+        let wy = widths(y);
+        (0..2).all(|s| (wy[s] as f32) <= 0.2 * above[s] as f32)
+    };
+    let mut y = y0;
+    while y < y1 {
+        let above = [median(y - k..y, 0), median(y - k..y, 1)];
+        if above.iter().all(|&a| a >= 4) && broken(y, above) {
+            let end = (y..(y + max_band + 1).min(h)).find(|&r| !broken(r, above))?;
+            if end + k >= h || end == y {
+                return None;
+            }
+            let below = [median(end..end + k, 0), median(end..end + k, 1)];
+            let goes_on_narrower = (0..2)
+                .all(|s| below[s] > 0 && above[s] as f32 >= LOOSE_OVER_TIGHT * below[s] as f32);
+            return (end - y <= max_band && goes_on_narrower).then_some(y - 1);
+        }
+        y += 1;
+    }
+    None
+}
+
+/// See [`width_step_hem`]: the band is at most this share of the hip-to-ankle length.
+pub const BAND_MAX: f32 = 0.15;
+/// See [`width_step_hem`]: the garment above the band is at least this much wider than the
+/// leg wear below it.
+pub const LOOSE_OVER_TIGHT: f32 = 1.15;
+
 /// Per-row counts of lower-garment pixels on the leg/foot pixels of one side.
 fn leg_lower_counts(seg: &Segmentation, parts: &PartMap, left: bool) -> Vec<usize> {
     let w = seg.width;
@@ -774,4 +838,81 @@ fn mean_lab(rgb: &image::RgbImage, seg: &Segmentation, label: SegLabel) -> Optio
         }
     }
     (n > 0).then(|| s.map(|v| (v / n as f64) as f32))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A 100 x 200 part map with the hips at x 40 and 60, the crotch at row 60, the knees at
+    /// row 120 and the ankles at row 180.
+    fn parts() -> PartMap {
+        let (w, h) = (100, 200);
+        let mut joints = vec![[50.0f32, 100.0, 1.0]; body::joints::NUM_JOINTS];
+        let mut put = |n: &str, x: f32, y: f32| {
+            joints[body::joints::joint_index(n).unwrap()] = [x, y, 1.0];
+        };
+        put("left_hip", 40.0, 55.0);
+        put("right_hip", 60.0, 55.0);
+        PartMap {
+            width: w,
+            height: h,
+            labels: vec![BodyPart::Background; w * h],
+            joint: vec![0; w * h],
+            depth: vec![f32::INFINITY; w * h],
+            joints_2d: joints,
+            crotch_y: 60.0,
+            knee_y: 120.0,
+            ankle_y: 180.0,
+        }
+    }
+
+    /// Lower garment on both legs, row by row: `half_width(y)` pixels each side of x 35 and 65
+    /// (0: none).
+    fn legs(half_width: impl Fn(usize) -> usize) -> Segmentation {
+        let mut seg = Segmentation::background(100, 200);
+        for y in 60..180 {
+            let hw = half_width(y);
+            for centre in [35usize, 65] {
+                for x in centre.saturating_sub(hw)..(centre + hw).min(100) {
+                    if hw > 0 {
+                        seg.labels[y * 100 + x] = SegLabel::Lower;
+                    }
+                }
+            }
+        }
+        seg
+    }
+
+    #[test]
+    fn a_hem_band_between_loose_shorts_and_tights_is_found() {
+        // Shorts 12 px wide each side down to row 110, a white band to row 114, tights 8 px.
+        let seg = legs(|y| match y {
+            ..110 => 12,
+            110..114 => 0,
+            _ => 8,
+        });
+        assert_eq!(width_step_hem(&seg, &parts()), Some(109));
+    }
+
+    #[test]
+    fn trousers_tapering_or_ending_have_no_hem_band() {
+        // Tapered trousers: no break.
+        let seg = legs(|y| 14 - (y - 60) / 12);
+        assert_eq!(width_step_hem(&seg, &parts()), None);
+        // A gap that does not end (the garment ends there: bare legs below).
+        let seg = legs(|y| if y < 110 { 12 } else { 0 });
+        assert_eq!(width_step_hem(&seg, &parts()), None);
+        // A break on one leg only (a hand over the thigh).
+        let mut seg = legs(|_| 10);
+        for y in 100..104 {
+            for x in 20..50 {
+                seg.labels[y * 100 + x] = SegLabel::Skin;
+            }
+        }
+        assert_eq!(width_step_hem(&seg, &parts()), None);
+        // After the band, the same width goes on: a stripe across trousers, not shorts.
+        let seg = legs(|y| if (110..114).contains(&y) { 0 } else { 12 });
+        assert_eq!(width_step_hem(&seg, &parts()), None);
+    }
 }
