@@ -113,12 +113,13 @@ impl AvatarGaussians {
             }
         }
         fn finite(name: &str, v: &mut dyn Iterator<Item = f32>) -> std::result::Result<(), String> {
-            for x in v {
-                if !x.is_finite() {
-                    return Err(format!("{name} holds NaN or infinite values"));
-                }
+            match common::files::non_finite(v) {
+                Some(nf) => Err(format!(
+                    "{name} holds {} NaN or infinite values (the first at value {})",
+                    nf.count, nf.first
+                )),
+                None => Ok(()),
             }
-            Ok(())
         }
         finite(
             "anchor_bary",

@@ -162,10 +162,12 @@ pub fn save_tensors(cfg: &DynamicsConfig, tensors: &NamedTensors, path: &Path) -
 
 /// Reads a checkpoint's header and tensors (no architecture check yet).
 pub fn read(path: &Path) -> Result<(Header, NamedTensors)> {
-    let bytes = std::fs::read(path).map_err(|source| DynamicsError::Io {
-        path: path.to_path_buf(),
-        source,
-    })?;
+    // A checkpoint of the module is under a megabyte; 256 MB leaves room for larger configs.
+    let bytes =
+        common::files::read_regular(path, 256 << 20).map_err(|source| DynamicsError::Io {
+            path: path.to_path_buf(),
+            source,
+        })?;
     read_bytes(&bytes, path)
 }
 
@@ -225,6 +227,15 @@ pub fn read_bytes(bytes: &[u8], path: &Path) -> Result<(Header, NamedTensors)> {
             .chunks_exact(4)
             .map(|c| f32::from_le_bytes([c[0], c[1], c[2], c[3]]))
             .collect();
+        if let Some(nf) = common::files::non_finite(values.iter().copied()) {
+            return Err(ck(
+                path,
+                format!(
+                    "tensor {name} holds {} NaN or infinite values (the first at index {})",
+                    nf.count, nf.first
+                ),
+            ));
+        }
         tensors.insert(
             name,
             NamedTensor {

@@ -156,3 +156,24 @@ fn truncated_and_incomplete_checkpoints_error_with_the_file_name() {
         other => panic!("expected an I/O error, got {other}"),
     }
 }
+
+/// One NaN in a saved tensor is refused on load with the tensor, the count and the first index
+/// (it used to load and write NaN Gaussians that animate dropped silently).
+#[test]
+fn a_non_finite_weight_is_refused_by_name() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("nan.ckpt");
+    let cfg = DynamicsConfig::default();
+    let mut tensors = Dynamics::new(&cfg, 2).unwrap().tensors().clone();
+    let name = tensors.keys().next().unwrap().clone();
+    let t = tensors.get_mut(&name).unwrap();
+    t.values[3] = f32::NAN;
+    t.values[5] = f32::INFINITY;
+    checkpoint::save_tensors(&cfg, &tensors, &path).unwrap();
+    let e = checkpoint::read(&path).unwrap_err().to_string();
+    assert!(
+        e.contains(&name) && e.contains("2 NaN or infinite") && e.contains("index 3"),
+        "{e}"
+    );
+    assert!(e.contains("nan.ckpt"), "{e}");
+}

@@ -257,12 +257,16 @@ fn skip_element(path: &Path, bytes: &[u8], off: usize, el: &Element, be: bool) -
     Ok(o)
 }
 
-/// Reads a 3DGS PLY file.
+/// Largest PLY file read, bytes (16M Gaussians of SH degree 3, with room to spare).
+pub const MAX_PLY_BYTES: u64 = 4 << 30;
+
+/// Reads a 3DGS PLY file (a regular file of at most [`MAX_PLY_BYTES`]).
 pub fn read_ply(path: &Path) -> Result<GaussianCloud> {
-    let bytes = std::fs::read(path).map_err(|source| RenderError::Io {
-        path: path.to_path_buf(),
-        source,
-    })?;
+    let bytes =
+        common::files::read_regular(path, MAX_PLY_BYTES).map_err(|source| RenderError::Io {
+            path: path.to_path_buf(),
+            source,
+        })?;
     parse_ply(path, &bytes)
 }
 
@@ -377,6 +381,26 @@ pub fn parse_ply(path: &Path, bytes: &[u8]) -> Result<GaussianCloud> {
             .quats
             .push([v(cols[10]), v(cols[11]), v(cols[12]), v(cols[13])]);
     }
+    // A vertex holding any NaN or infinite number is refused, with the count and the first.
+    let bad_vertex = |i: usize| {
+        cloud.means[i]
+            .iter()
+            .chain(&cloud.log_scales[i])
+            .chain(&cloud.quats[i])
+            .chain(std::iter::once(&cloud.logit_opacities[i]))
+            .chain(&cloud.sh[i * k * 3..(i + 1) * k * 3])
+            .any(|x| !x.is_finite())
+    };
+    let per_vertex = (0..n).map(|i| if bad_vertex(i) { f32::NAN } else { 0.0 });
+    if let Some(nf) = common::files::non_finite(per_vertex) {
+        return Err(perr(
+            path,
+            format!(
+                "{} of {n} vertices hold NaN or infinite values (the first: vertex {})",
+                nf.count, nf.first
+            ),
+        ));
+    }
     Ok(cloud)
 }
 
@@ -427,4 +451,33 @@ pub fn ply_bytes(cloud: &GaussianCloud) -> Result<Vec<u8>> {
 pub fn write_ply(path: &Path, cloud: &GaussianCloud) -> Result<()> {
     let bytes = ply_bytes(cloud)?;
     crate::write_atomic(path, &bytes)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn non_finite_vertices_are_refused_with_the_count_and_the_first() {
+        let mut cloud = GaussianCloud::new(0);
+        for i in 0..5 {
+            cloud.means.push([i as f32, 0.0, 2.0]);
+            cloud.sh.extend([0.1, 0.2, 0.3]);
+            cloud.logit_opacities.push(0.0);
+            cloud.log_scales.push([-4.0; 3]);
+            cloud.quats.push([1.0, 0.0, 0.0, 0.0]);
+        }
+        cloud.means[2][1] = f32::NAN;
+        cloud.log_scales[4][0] = f32::INFINITY;
+        let bytes = ply_bytes(&cloud).unwrap();
+        let e = parse_ply(Path::new("bad.ply"), &bytes)
+            .unwrap_err()
+            .to_string();
+        assert!(
+            e.contains("2 of 5 vertices") && e.contains("vertex 2"),
+            "{e}"
+        );
+        let e = read_ply(Path::new("/dev/zero")).unwrap_err().to_string();
+        assert!(e.contains("not a regular file"), "{e}");
+    }
 }

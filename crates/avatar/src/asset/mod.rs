@@ -152,8 +152,11 @@ fn write(path: &Path, bytes: &[u8]) -> Result<()> {
     render::write_atomic(path, bytes).map_err(AvatarError::from)
 }
 
+/// Largest `.fwr` / `.fwg` read, bytes (4M Gaussians of SH degree 3 with their features).
+pub const MAX_ASSET_BYTES: u64 = 4 << 30;
+
 fn read(path: &Path) -> Result<Vec<u8>> {
-    std::fs::read(path).map_err(|e| AvatarError::io(path, e))
+    common::files::read_regular(path, MAX_ASSET_BYTES).map_err(|e| AvatarError::io(path, e))
 }
 
 fn base_header(format: &str, model: &BodyModel, shape: &ShapeJson) -> Header {

@@ -1,0 +1,89 @@
+//! Bounded reads of user-supplied files, and the one check for non-finite values in what they
+//! hold: a device (`/dev/zero`), a folder or a file larger than any valid input is refused
+//! before a byte is read, and NaN or infinite numbers are reported by count and first index.
+
+use std::io::Read;
+use std::path::Path;
+
+/// Reads the regular file at `path`, refusing anything else and files over `max_bytes`
+/// (`InvalidInput`, saying which). The read itself is bounded too, so a file that grows while it
+/// is read cannot exceed the bound.
+pub fn read_regular(path: &Path, max_bytes: u64) -> std::io::Result<Vec<u8>> {
+    let meta = std::fs::metadata(path)?;
+    if !meta.is_file() {
+        return Err(std::io::Error::new(
+            std::io::ErrorKind::InvalidInput,
+            "not a regular file",
+        ));
+    }
+    if meta.len() > max_bytes {
+        return Err(std::io::Error::new(
+            std::io::ErrorKind::InvalidInput,
+            format!("{} bytes, more than the {max_bytes} accepted", meta.len()),
+        ));
+    }
+    let mut bytes = Vec::with_capacity(meta.len() as usize);
+    std::fs::File::open(path)?
+        .take(max_bytes + 1)
+        .read_to_end(&mut bytes)?;
+    if bytes.len() as u64 > max_bytes {
+        return Err(std::io::Error::new(
+            std::io::ErrorKind::InvalidInput,
+            format!("grew beyond the {max_bytes} bytes accepted while being read"),
+        ));
+    }
+    Ok(bytes)
+}
+
+/// The non-finite values of a sequence: how many, and the index of the first.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct NonFinite {
+    /// Number of NaN or infinite values.
+    pub count: usize,
+    /// Index of the first.
+    pub first: usize,
+}
+
+/// The NaN or infinite values among `values`, `None` when all are finite.
+pub fn non_finite(values: impl IntoIterator<Item = f32>) -> Option<NonFinite> {
+    let mut found: Option<NonFinite> = None;
+    for (i, v) in values.into_iter().enumerate() {
+        if !v.is_finite() {
+            match &mut found {
+                Some(f) => f.count += 1,
+                None => found = Some(NonFinite { count: 1, first: i }),
+            }
+        }
+    }
+    found
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn non_finite_values_are_counted_from_the_first() {
+        assert_eq!(non_finite([1.0, 2.0]), None);
+        assert_eq!(
+            non_finite([1.0, f32::NAN, 3.0, f32::INFINITY]),
+            Some(NonFinite { count: 2, first: 1 })
+        );
+    }
+
+    #[cfg(unix)]
+    #[test]
+    fn devices_folders_and_big_files_are_refused_before_reading() {
+        let t = std::time::Instant::now();
+        let e = read_regular(Path::new("/dev/zero"), 1 << 20).unwrap_err();
+        assert_eq!(e.kind(), std::io::ErrorKind::InvalidInput);
+        assert!(t.elapsed().as_secs() < 1);
+        let dir = tempfile::tempdir().unwrap();
+        assert!(read_regular(dir.path(), 1 << 20).is_err());
+        let f = dir.path().join("big.bin");
+        std::fs::write(&f, vec![0u8; 2048]).unwrap();
+        let e = read_regular(&f, 1024).unwrap_err();
+        assert!(e.to_string().contains("2048 bytes"), "{e}");
+        assert_eq!(read_regular(&f, 4096).unwrap().len(), 2048);
+    }
+}
