@@ -71,6 +71,7 @@ impl Npz {
             return Ok(None);
         };
         let shape = npy.shape().to_vec();
+        let fortran = npy.order() == npyz::Order::Fortran;
         let elements = shape
             .iter()
             .try_fold(1u64, |a, &d| a.checked_mul(d))
@@ -133,6 +134,11 @@ impl Npz {
                 shape
             )));
         }
+        let data = if fortran {
+            fortran_to_row_major(&data, &shape)
+        } else {
+            data
+        };
         Ok(Some(Array { shape, data }))
     }
 
@@ -167,6 +173,35 @@ impl Npz {
         }
         Ok(a)
     }
+}
+
+/// Reorders `data`, stored column-major (`fortran_order: True`, the first index fastest), into
+/// row-major order for `shape`.
+pub fn fortran_to_row_major(data: &[f64], shape: &[u64]) -> Vec<f64> {
+    if shape.len() < 2 {
+        return data.to_vec();
+    }
+    let dims: Vec<usize> = shape.iter().map(|&d| d as usize).collect();
+    // Column-major strides: the first axis is contiguous.
+    let mut strides = vec![1usize; dims.len()];
+    for a in 1..dims.len() {
+        strides[a] = strides[a - 1] * dims[a - 1];
+    }
+    let mut out = Vec::with_capacity(data.len());
+    let mut idx = vec![0usize; dims.len()];
+    for _ in 0..data.len() {
+        let src: usize = idx.iter().zip(&strides).map(|(i, s)| i * s).sum();
+        out.push(data[src]);
+        // Advance the row-major multi-index (the last axis fastest).
+        for a in (0..dims.len()).rev() {
+            idx[a] += 1;
+            if idx[a] < dims[a] {
+                break;
+            }
+            idx[a] = 0;
+        }
+    }
+    out
 }
 
 /// Formats an expected shape, `None` as `N`.
