@@ -35,6 +35,28 @@ pub fn read_regular(path: &Path, max_bytes: u64) -> std::io::Result<Vec<u8>> {
     Ok(bytes)
 }
 
+/// `dir/name` for a name read from a dataset file, refused (with the reason) unless it stays
+/// inside `dir`: no absolute path, no `..`, and, when it exists, no link leading out.
+pub fn inside(dir: &Path, name: &str) -> Result<std::path::PathBuf, String> {
+    use std::path::Component;
+    let rel = Path::new(name);
+    if name.is_empty() || !rel.components().all(|c| matches!(c, Component::Normal(_))) {
+        return Err(format!(
+            "{name:?} is not a folder name inside the dataset (no absolute paths or '..')"
+        ));
+    }
+    let path = dir.join(rel);
+    if let (Ok(real), Ok(root)) = (path.canonicalize(), dir.canonicalize()) {
+        if !real.starts_with(&root) {
+            return Err(format!(
+                "{name:?} leads outside the dataset (to {})",
+                real.display()
+            ));
+        }
+    }
+    Ok(path)
+}
+
 /// The non-finite values of a sequence: how many, and the index of the first.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub struct NonFinite {
@@ -69,6 +91,24 @@ mod tests {
             non_finite([1.0, f32::NAN, 3.0, f32::INFINITY]),
             Some(NonFinite { count: 2, first: 1 })
         );
+    }
+
+    #[cfg(unix)]
+    #[test]
+    fn dataset_names_stay_inside_the_dataset() {
+        let dir = tempfile::tempdir().unwrap();
+        std::fs::create_dir(dir.path().join("a")).unwrap();
+        assert_eq!(inside(dir.path(), "a").unwrap(), dir.path().join("a"));
+        assert!(
+            inside(dir.path(), "a/b").is_ok(),
+            "nested names inside are fine"
+        );
+        for bad in ["/etc", "../x", "a/../../x", "", "."] {
+            assert!(inside(dir.path(), bad).is_err(), "{bad:?}");
+        }
+        std::os::unix::fs::symlink("/etc", dir.path().join("out")).unwrap();
+        let e = inside(dir.path(), "out").unwrap_err();
+        assert!(e.contains("outside"), "{e}");
     }
 
     #[cfg(unix)]

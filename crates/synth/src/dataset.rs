@@ -49,9 +49,11 @@ impl Dataset {
         })
     }
 
-    /// Opens subject `id`.
+    /// Opens subject `id` (a folder inside the dataset; names leading outside are refused).
     pub fn subject(&self, id: &str) -> Result<Subject> {
-        Subject::open(&self.root.join(id))
+        let dir = common::files::inside(&self.root, id)
+            .map_err(|m| SynthError::format(&self.root.join("dataset.json"), m))?;
+        Subject::open(&dir)
     }
 }
 

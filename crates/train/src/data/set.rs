@@ -119,7 +119,8 @@ fn real_ids(dir: &Path) -> crate::Result<Vec<String>> {
     if list.is_file() {
         let ids = read_id_list(&list)?;
         for id in &ids {
-            let v = dir.join(id).join(VIDEO_JSON);
+            let seq = common::files::inside(dir, id).map_err(|m| data_err(&list, m))?;
+            let v = seq.join(VIDEO_JSON);
             if !v.is_file() {
                 return Err(data_err(
                     &v,

@@ -76,7 +76,8 @@ pub(crate) fn open_synthetic(root: &Path) -> crate::Result<(Vec<Sequence>, Split
         .subjects
         .par_iter()
         .map(|id| {
-            let dir = root.join(id);
+            let dir = common::files::inside(root, id)
+                .map_err(|m| crate::data::check::data_err(root.join(DATASET_JSON), m))?;
             let s = Subject::open(&dir).map_err(|e| from_synth(e, &dir.join("subject.json")))?;
             let seq = sequence_of(id, s);
             seq.verify()?;
