@@ -175,8 +175,17 @@ fn bad_files_fail_clearly() {
     assert!(e.contains("face 10000000"), "{e}");
 }
 
-/// The avatar with a NaN written straight into its bytes (bypassing save-time validation).
+/// The avatar with a NaN written straight into its bytes (bypassing save-time validation),
+/// without its checksum (as a file from before checksums would be).
 fn raw_with_nan(a: &Avatar) -> Vec<u8> {
+    raw_edited(a, false, |b| {
+        b[8..12].copy_from_slice(&f32::NAN.to_le_bytes())
+    })
+}
+
+/// The avatar's bytes with `edit` applied to the data of `body.log_scales`, keeping or dropping
+/// the checksum.
+fn raw_edited(a: &Avatar, keep_checksum: bool, edit: impl Fn(&mut Vec<u8>)) -> Vec<u8> {
     let model = body::builtin::builtin().unwrap();
     let bytes = a.to_bytes(model).unwrap();
     let st = safetensors::SafeTensors::deserialize(&bytes).unwrap();
@@ -188,8 +197,14 @@ fn raw_with_nan(a: &Avatar) -> Vec<u8> {
         .collect();
     for t in &mut owned {
         if t.0 == "body.log_scales" {
-            t.3[8..12].copy_from_slice(&f32::NAN.to_le_bytes());
+            edit(&mut t.3);
         }
+    }
+    let mut meta = meta.metadata().clone().unwrap_or_default();
+    if !keep_checksum {
+        let mut h: serde_json::Value = serde_json::from_str(&meta["forwardrobe"]).unwrap();
+        h.as_object_mut().unwrap().remove("checksum");
+        meta.insert("forwardrobe".into(), h.to_string());
     }
     let views: Vec<(String, safetensors::tensor::TensorView)> = owned
         .iter()
@@ -200,7 +215,22 @@ fn raw_with_nan(a: &Avatar) -> Vec<u8> {
             )
         })
         .collect();
-    safetensors::serialize(views, meta.metadata()).unwrap()
+    safetensors::serialize(views, &Some(meta)).unwrap()
+}
+
+/// One flipped bit in tensor data is caught by the checksum, naming the file.
+#[test]
+fn a_flipped_byte_fails_the_checksum() {
+    let a = small_avatar();
+    let model = body::builtin::builtin().unwrap();
+    let same = raw_edited(&a, true, |_| {});
+    assert!(Avatar::from_bytes(std::path::Path::new("ok.fwr"), &same, model).is_ok());
+    let flipped = raw_edited(&a, true, |b| b[5] ^= 0x04);
+    let e = load_err(&flipped);
+    assert!(
+        e.contains("bad.fwr") && e.contains("checksum") && e.contains("corrupt"),
+        "{e}"
+    );
 }
 
 #[test]

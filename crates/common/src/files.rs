@@ -57,6 +57,40 @@ pub fn inside(dir: &Path, name: &str) -> Result<std::path::PathBuf, String> {
     Ok(path)
 }
 
+/// A checksum of named byte blocks (FNV-1a, 64 bit, over each name, its length and its bytes in
+/// the order given), as 16 hex digits: what `.fwr`, `.fwg` and `.ckpt` files store to catch a
+/// flipped byte. Not a defence against a deliberate forgery.
+pub fn checksum<'a>(blocks: impl IntoIterator<Item = (&'a str, &'a [u8])>) -> String {
+    let mut h: u64 = 0xcbf2_9ce4_8422_2325;
+    let mut eat = |bytes: &[u8]| {
+        for &b in bytes {
+            h ^= b as u64;
+            h = h.wrapping_mul(0x0100_0000_01b3);
+        }
+    };
+    for (name, bytes) in blocks {
+        eat(name.as_bytes());
+        eat(&(bytes.len() as u64).to_le_bytes());
+        eat(bytes);
+    }
+    format!("{h:016x}")
+}
+
+/// The checksum of every tensor of a safetensors file (sorted by name) and of `extra` blocks
+/// (the file's JSON header), as [`checksum`] computes it.
+pub fn tensors_checksum<'a>(
+    tensors: &'a [(String, &'a [u8])],
+    extra: impl IntoIterator<Item = (&'a str, &'a [u8])>,
+) -> String {
+    let mut sorted: Vec<&(String, &[u8])> = tensors.iter().collect();
+    sorted.sort_by(|a, b| a.0.cmp(&b.0));
+    checksum(
+        extra
+            .into_iter()
+            .chain(sorted.into_iter().map(|(n, b)| (n.as_str(), *b))),
+    )
+}
+
 /// The non-finite values of a sequence: how many, and the index of the first.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub struct NonFinite {
@@ -83,6 +117,24 @@ pub fn non_finite(values: impl IntoIterator<Item = f32>) -> Option<NonFinite> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn the_checksum_sees_one_flipped_bit_and_the_order_of_names() {
+        let a = [("x", &[1u8, 2, 3][..]), ("y", &[4u8][..])];
+        let mut flipped = *b"\x01\x02\x07";
+        let b = [("x", &flipped[..]), ("y", &[4u8][..])];
+        assert_ne!(checksum(a), checksum(b));
+        flipped[2] = 3;
+        assert_eq!(
+            checksum(a),
+            checksum([("x", &flipped[..]), ("y", &[4u8][..])])
+        );
+        // Moving a byte from one block to the next changes it too (lengths are hashed).
+        assert_ne!(
+            checksum([("x", &[1u8, 2][..]), ("y", &[3u8][..])]),
+            checksum([("x", &[1u8][..]), ("y", &[2u8, 3][..])])
+        );
+    }
 
     #[test]
     fn non_finite_values_are_counted_from_the_first() {

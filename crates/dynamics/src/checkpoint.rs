@@ -37,6 +37,10 @@ pub struct Header {
     pub fingerprint: String,
     /// Number of scalar parameters.
     pub num_params: usize,
+    /// Checksum of every tensor's data ([`common::files::tensors_checksum`]), verified on load;
+    /// checkpoints written before it existed (the shipped pair) have none and load unchecked.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub checksum: Option<String>,
 }
 
 /// FNV-1a 64 of the architecture fields and the tensor layout, as 16 hex digits.
@@ -92,6 +96,7 @@ pub fn to_bytes(
         config: cfg.clone(),
         fingerprint: fingerprint(cfg, &layout),
         num_params: tensors.values().map(|t| t.values.len()).sum(),
+        checksum: None,
     };
     let bytes: Vec<(String, Vec<usize>, Vec<u8>)> = tensors
         .iter()
@@ -113,6 +118,11 @@ pub fn to_bytes(
         .collect::<std::result::Result<Vec<_>, String>>()?;
     let mut meta = HashMap::new();
     meta.insert("format".to_string(), FORMAT.to_string());
+    let blocks: Vec<(String, &[u8])> = bytes.iter().map(|(k, _, b)| (k.clone(), &b[..])).collect();
+    let header = Header {
+        checksum: Some(common::files::tensors_checksum(&blocks, [])),
+        ..header
+    };
     meta.insert(
         "header".to_string(),
         serde_json::to_string(&header).map_err(|e| e.to_string())?,
@@ -189,12 +199,29 @@ pub fn read_bytes(bytes: &[u8], path: &Path) -> Result<(Header, NamedTensors)> {
             ),
         ));
     }
-    let header: Header = meta
+    let header_json = meta
         .get("header")
-        .ok_or_else(|| ck(path, "missing the JSON header"))
-        .and_then(|h| {
-            serde_json::from_str(h).map_err(|e| ck(path, format!("bad JSON header: {e}")))
+        .ok_or_else(|| ck(path, "missing the JSON header"))?;
+    let header: Header =
+        serde_json::from_str(header_json).map_err(|e| ck(path, format!("bad JSON header: {e}")))?;
+    if let Some(stored) = &header.checksum {
+        let st = SafeTensors::deserialize(bytes).map_err(|e| {
+            ck(
+                path,
+                format!("not a readable safetensors file (truncated?): {e}"),
+            )
         })?;
+        let views = st.tensors();
+        let blocks: Vec<(String, &[u8])> =
+            views.iter().map(|(k, v)| (k.clone(), v.data())).collect();
+        let sum = common::files::tensors_checksum(&blocks, []);
+        if &sum != stored {
+            return Err(ck(
+                path,
+                format!("checksum {sum} does not match the stored {stored}: the file is corrupt"),
+            ));
+        }
+    }
     if header.format_version != FORMAT_VERSION {
         return Err(ck(
             path,

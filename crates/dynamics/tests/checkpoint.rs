@@ -177,3 +177,22 @@ fn a_non_finite_weight_is_refused_by_name() {
     );
     assert!(e.contains("nan.ckpt"), "{e}");
 }
+
+/// A flipped bit in a saved checkpoint's tensor data fails its checksum, naming the file.
+#[test]
+fn a_flipped_byte_fails_the_checksum() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("flip.ckpt");
+    let cfg = DynamicsConfig::default();
+    Dynamics::new(&cfg, 2).unwrap().save(&path).unwrap();
+    let mut bytes = std::fs::read(&path).unwrap();
+    // The last byte is tensor data (safetensors puts the JSON header first).
+    let n = bytes.len();
+    bytes[n - 1] ^= 0x01;
+    std::fs::write(&path, &bytes).unwrap();
+    let e = checkpoint::read(&path).unwrap_err().to_string();
+    assert!(
+        e.contains("flip.ckpt") && e.contains("checksum") && e.contains("corrupt"),
+        "{e}"
+    );
+}

@@ -120,6 +120,10 @@ pub struct Header {
     pub camera: Option<serde_json::Value>,
     /// The layers.
     pub layers: Vec<LayerHeader>,
+    /// Checksum of every tensor's data ([`common::files::tensors_checksum`]), verified on load;
+    /// files written before it existed have none and load unchecked.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub checksum: Option<String>,
 }
 
 fn garment_layer(g: &GarmentAsset) -> LayerHeader {
@@ -142,8 +146,13 @@ fn encode(header: &Header, layers: &[(&str, &AvatarGaussians)]) -> Result<Vec<u8
             .map_err(|e| AvatarError::Invalid(format!("layer {name}: {e}")))?;
         tensors::layer_tensors(name, g, &mut t);
     }
+    let blocks: Vec<(String, &[u8])> = t.iter().map(|(k, v)| (k.clone(), &v.bytes[..])).collect();
+    let header = Header {
+        checksum: Some(common::files::tensors_checksum(&blocks, [])),
+        ..header.clone()
+    };
     let json =
-        serde_json::to_string(header).map_err(|e| AvatarError::Invalid(format!("header: {e}")))?;
+        serde_json::to_string(&header).map_err(|e| AvatarError::Invalid(format!("header: {e}")))?;
     let meta = HashMap::from([(HEADER_KEY.to_string(), json)]);
     tensors::serialize(&t, meta).map_err(AvatarError::Invalid)
 }
@@ -171,6 +180,7 @@ fn base_header(format: &str, model: &BodyModel, shape: &ShapeJson) -> Header {
         theta0: None,
         camera: None,
         layers: Vec::new(),
+        checksum: None,
     }
 }
 
@@ -196,6 +206,17 @@ fn open<'a>(
             ))
         })?;
     let h: Header = serde_json::from_str(json).map_err(|e| bad(format!("header JSON: {e}")))?;
+    if let Some(stored) = &h.checksum {
+        let views = st.tensors();
+        let blocks: Vec<(String, &[u8])> =
+            views.iter().map(|(k, v)| (k.clone(), v.data())).collect();
+        let sum = common::files::tensors_checksum(&blocks, []);
+        if &sum != stored {
+            return Err(bad(format!(
+                "checksum {sum} does not match the stored {stored}: the file is corrupt"
+            )));
+        }
+    }
     if h.format != format {
         return Err(bad(format!(
             "format is {:?}, expected {format:?}",
