@@ -320,13 +320,14 @@ fn analyse_parsed(
         Some(f) => segmenter.segment_in_frame(&photo, &parse.mask, &parts, f)?,
         None => segmenter.segment(&photo, &parse.mask, &parts)?,
     };
-    let garments_from_prior = garment_share(&segmentation, &parse.mask) < MIN_GARMENT_SHARE;
+    let share = garment_share(&segmentation, &parse.mask);
+    let garments_from_prior = share < MIN_GARMENT_SHARE;
     if garments_from_prior {
         warnings.push(format!(
             "the colour segmentation found almost no garment ({:.1} % of the person; a \
              greyscale or low-contrast photo, or clothes close to the background's colour): \
              the garments come from the body-part prior inside the person mask",
-            100.0 * garment_share(&segmentation, &parse.mask)
+            100.0 * share
         ));
         segmentation = match &frame {
             Some(f) => {
