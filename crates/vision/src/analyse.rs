@@ -253,6 +253,15 @@ fn top_over_lower(
     if (upper as f32) < MIN_TOP_SHARE * person as f32 {
         return None;
     }
+    upper_in_frame(photo, seg, frame)
+}
+
+/// [`describe_upper`] at the working resolution of `frame` when there is one.
+fn upper_in_frame(
+    photo: &RgbImage,
+    seg: &Segmentation,
+    frame: &Option<WorkingFrame>,
+) -> Option<GarmentDescription> {
     match frame {
         Some(f) => describe_upper(&f.shrink_rgb(photo), &f.shrink_labels(seg)),
         None => describe_upper(photo, seg),
@@ -388,11 +397,9 @@ fn analyse_parsed(
             "the lower garment is below the frame: not visible (the {} the rules saw is dropped)",
             garments[0].category
         ));
-        let top = match &frame {
-            Some(f) => describe_upper(&f.shrink_rgb(&photo), &f.shrink_labels(&segmentation)),
-            None => describe_upper(&photo, &segmentation),
-        };
-        garments = top.into_iter().collect();
+        garments = upper_in_frame(&photo, &segmentation, &frame)
+            .into_iter()
+            .collect();
     } else if crate::frame_cut::hem_cut_by_frame(&segmentation) {
         if let Some(main) = garments.first_mut().filter(|d| lower_slot(d)) {
             // Its hem lies below the photo: the length cannot be seen, and so neither can a
