@@ -19,6 +19,7 @@ mod cmd_render;
 mod cmd_synth;
 mod cmd_train;
 mod cmd_tryon;
+mod cmd_view;
 mod cmd_wardrobe;
 mod demo;
 
@@ -59,6 +60,13 @@ enum Command {
     Animate(cmd_animate::AnimateArgs),
     /// Write one posed frame of an avatar as a 3DGS PLY (for any 3DGS viewer).
     ExportPly(cmd_animate::ExportPlyArgs),
+    /// Look at an avatar in the browser: a local page with orbit, playback, layers, recolour,
+    /// try-on and downloads.
+    View(cmd_view::ViewArgs),
+    /// Write the browser viewer of an avatar and a motion as a static folder (no server needed).
+    ExportWeb(cmd_view::ExportWebArgs),
+    /// Write an avatar as glTF binary (skinned, animated), 3DGS PLY or SPZ.
+    Export(cmd_view::ExportArgs),
     /// Recolour an avatar's garment (keeps texture and shading).
     Recolor(cmd_recolor::RecolorArgs),
     /// Put a garment from another avatar or the wardrobe onto an avatar (3D virtual try-on).
@@ -111,6 +119,9 @@ fn dispatch(command: Command) -> Result<()> {
         Command::Reconstruct(a) => cmd_reconstruct::run(a),
         Command::Animate(a) => cmd_animate::run_animate(a),
         Command::ExportPly(a) => cmd_animate::run_export_ply(a),
+        Command::View(a) => cmd_view::run_view(a),
+        Command::ExportWeb(a) => cmd_view::run_export_web(a),
+        Command::Export(a) => cmd_view::run_export(a),
         Command::Recolor(a) => cmd_recolor::run(a),
         Command::Tryon(a) => cmd_tryon::run(a),
         Command::Wardrobe(c) => cmd_wardrobe::run(c),

@@ -200,6 +200,19 @@ impl<'m, 'd> Rig<'m, 'd> {
         Ok(())
     }
 
+    /// The canonical (Da-pose) cloud of frame `k` before skinning: the dynamic module's
+    /// residual and the composition applied ([`Animator::canonical_frame_into`]).
+    pub fn canonical_frame(&self, k: usize) -> Result<GaussianCloud> {
+        let k = k.min(self.poses.len().saturating_sub(1));
+        let residual = match &self.driver {
+            Some(d) => Some(d.residual(&self.poses, k, self.fps)?),
+            None => None,
+        };
+        let mut c = GaussianCloud::new(self.anim.canonical_cloud().sh_degree);
+        self.anim.canonical_frame_into(residual.as_ref(), &mut c)?;
+        Ok(c)
+    }
+
     /// The posed cloud of frame `k`.
     pub fn frame(&self, k: usize) -> Result<GaussianCloud> {
         let mut c = GaussianCloud::new(self.anim.canonical_cloud().sh_degree);

@@ -21,11 +21,15 @@ pub mod animate;
 pub mod continuity;
 pub mod edit;
 mod error;
+pub mod export;
 pub mod folder;
+pub mod gltf;
 pub mod images;
 pub mod layers;
 mod models;
 pub mod photo;
+pub mod spz;
+pub mod web;
 
 pub use error::{PipelineError, Result};
 pub use models::Models;

@@ -293,21 +293,7 @@ impl<'m> Animator<'m> {
     ) -> Result<FrameTimings> {
         let t0 = Instant::now();
         let n = self.len();
-        let ng = self.num_garment();
-        if let Some(r) = residual {
-            check_residual(r, ng, self.template.sh_k())?;
-        }
-        let mut canon = std::mem::take(&mut out.means);
-        canon.clear();
-        canon.extend_from_slice(&self.canon);
-        if let Some(r) = residual.filter(|r| !r.dx.is_empty()) {
-            for (m, d) in canon[self.n_body..].iter_mut().zip(&r.dx) {
-                for c in 0..3 {
-                    m[c] += d[c];
-                }
-            }
-            self.composition.apply(&r.dx, &mut canon[..self.n_body])?;
-        }
+        let canon = self.displaced_canonical(residual, std::mem::take(&mut out.means))?;
         let t1 = Instant::now();
         let transforms = self.body.transforms_to(pose)?;
         let mut means = vec![[0.0f32; 3]; n];
@@ -323,12 +309,7 @@ impl<'m> Animator<'m> {
             .enumerate()
             .with_min_len(2048)
             .for_each(|(i, (q, f))| {
-                let mut q0 = self.template.quats[i];
-                if i >= nb && !dq.is_empty() {
-                    let d = dq[i - nb];
-                    q0 = [q0[0] + d[0], q0[1] + d[1], q0[2] + d[2], q0[3] + d[3]];
-                }
-                let q0 = Quat::from_xyzw(q0[1], q0[2], q0[3], q0[0]).normalize();
+                let q0 = residual_quat(&self.template.quats[i], i, nb, dq);
                 let qq = (Quat::from_mat3(&orthonormal(f)) * q0).normalize();
                 *q = [qq.w, qq.x, qq.y, qq.z];
             });
@@ -342,6 +323,74 @@ impl<'m> Animator<'m> {
             assemble_ms: (t3 - t2).as_secs_f64() * 1e3,
         })
     }
+
+    /// The canonical (Da-pose) cloud of one frame before skinning: the garment residual and
+    /// the composition applied to the centres, the residual's rotation, scale, opacity and
+    /// colour refinements applied to the rest. Skinning it with [`Animator::skin`] and
+    /// [`Animator::joint_transforms`] gives [`Animator::frame`] (the rotation through the
+    /// orthonormalised blended frame), which is how an external skinning renderer (the
+    /// browser viewer) reproduces a frame.
+    pub fn canonical_frame_into(
+        &self,
+        residual: Option<&GarmentResidual>,
+        out: &mut GaussianCloud,
+    ) -> Result<()> {
+        out.means = self.displaced_canonical(residual, std::mem::take(&mut out.means))?;
+        let dq = residual.map(|r| r.d_rotation.as_slice()).unwrap_or(&[]);
+        let nb = self.n_body;
+        out.quats.clear();
+        if dq.is_empty() {
+            // No rotation residual: the template's (already unit) rotations, bit for bit.
+            out.quats.extend_from_slice(&self.template.quats);
+        } else {
+            out.quats
+                .extend(self.template.quats.iter().enumerate().map(|(i, q)| {
+                    let q = residual_quat(q, i, nb, dq);
+                    [q.w, q.x, q.y, q.z]
+                }));
+        }
+        copy_attributes(&self.template, out, nb, residual);
+        Ok(())
+    }
+
+    /// The per-joint transforms from the canonical body to `pose` (what LBS blends).
+    pub fn joint_transforms(&self, pose: &Pose) -> Result<Vec<body::kinematics::Rigid>> {
+        self.body.transforms_to(pose)
+    }
+
+    /// The canonical centres with the residual's displacements and the composition, written
+    /// into `canon` (its buffer reused).
+    fn displaced_canonical(
+        &self,
+        residual: Option<&GarmentResidual>,
+        mut canon: Vec<[f32; 3]>,
+    ) -> Result<Vec<[f32; 3]>> {
+        if let Some(r) = residual {
+            check_residual(r, self.num_garment(), self.template.sh_k())?;
+        }
+        canon.clear();
+        canon.extend_from_slice(&self.canon);
+        if let Some(r) = residual.filter(|r| !r.dx.is_empty()) {
+            for (m, d) in canon[self.n_body..].iter_mut().zip(&r.dx) {
+                for c in 0..3 {
+                    m[c] += d[c];
+                }
+            }
+            self.composition.apply(&r.dx, &mut canon[..self.n_body])?;
+        }
+        Ok(canon)
+    }
+}
+
+/// The canonical rotation of Gaussian `i` (wxyz) with the residual's `dq` added for garment
+/// Gaussians (index `nb` and on), normalised.
+fn residual_quat(q0: &[f32; 4], i: usize, nb: usize, dq: &[[f32; 4]]) -> Quat {
+    let mut q = *q0;
+    if i >= nb && !dq.is_empty() {
+        let d = dq[i - nb];
+        q = [q[0] + d[0], q[1] + d[1], q[2] + d[2], q[3] + d[3]];
+    }
+    Quat::from_xyzw(q[1], q[2], q[3], q[0]).normalize()
 }
 
 fn check_residual(r: &GarmentResidual, ng: usize, k: usize) -> Result<()> {
