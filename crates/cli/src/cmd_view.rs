@@ -9,6 +9,7 @@ use anyhow::{Context, Result};
 use avatar::Avatar;
 use pipeline::animate::{DriveOptions, DynamicsChoice};
 use pipeline::export::{export_file, ExportFormat, ExportOptions};
+use pipeline::gltf::SplatNames;
 use pipeline::Models;
 use viewer::bundle::{export_web, Bundle};
 use viewer::server::{serve, ServeOptions};
@@ -100,6 +101,10 @@ pub struct ExportArgs {
     /// Switch the Garment Dynamic Module off for --frame.
     #[arg(long)]
     pub no_dynamics: bool,
+    /// glb attribute names: `draft` (`_ROTATION`, ...; passes the Khronos glTF-Validator) or
+    /// `rc` (the release candidate's `KHR_gaussian_splatting:ROTATION`, ...).
+    #[arg(long, default_value = "draft", value_parser = ["draft", "rc"])]
+    pub gltf_names: String,
     /// Output file (its extension must match --format).
     #[arg(short, long)]
     pub output: PathBuf,
@@ -169,6 +174,11 @@ pub fn run_export(a: ExportArgs) -> Result<()> {
         format,
         drive,
         frame: a.frame,
+        gltf_names: if a.gltf_names == "rc" {
+            SplatNames::ReleaseCandidate
+        } else {
+            SplatNames::Draft
+        },
     };
     let models = Models::load()?;
     let av = Avatar::load(&a.avatar, models.body)

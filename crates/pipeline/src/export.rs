@@ -2,7 +2,7 @@
 //! a 3DGS PLY (INRIA layout) or SPZ ([`crate::spz`]) of the canonical avatar or of one frame.
 
 use crate::animate::{DriveOptions, Rig};
-use crate::gltf::{glb_bytes, GltfSkeleton};
+use crate::gltf::{glb_bytes, GltfSkeleton, SplatNames};
 use crate::web::WebAvatar;
 use crate::{Models, PipelineError, Result};
 use avatar::Avatar;
@@ -54,6 +54,8 @@ pub struct ExportOptions {
     pub drive: Option<DriveOptions>,
     /// For PLY and SPZ with a drive: the frame to write (`None`: the canonical avatar).
     pub frame: Option<usize>,
+    /// glb: the splat attribute names.
+    pub gltf_names: SplatNames,
 }
 
 /// The rig of `avatar` on the drive's motion, or on its photo pose alone.
@@ -117,6 +119,7 @@ pub fn export_bytes(models: &Models, avatar: &Avatar, opts: &ExportOptions) -> R
                         frames,
                         fps: rig.fps,
                         name,
+                        names: opts.gltf_names,
                     },
                 )
             }

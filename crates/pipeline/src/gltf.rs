@@ -20,6 +20,29 @@ const FLOAT: u32 = 5126;
 const UNSIGNED_BYTE: u32 = 5121;
 const ARRAY_BUFFER: u32 = 34962;
 
+/// Which attribute names the splat primitives use.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum SplatNames {
+    /// The extension's draft names, application-specific in core glTF (`_ROTATION`, `_SCALE`,
+    /// `_OPACITY`, `_SH_DEGREE_l_COEF_n`, plus `COLOR_0` = base colour and opacity): what the
+    /// Khronos glTF-Validator (2.0.0-dev.3.10) accepts with zero errors. The default.
+    #[default]
+    Draft,
+    /// The release candidate's namespaced names (`KHR_gaussian_splatting:ROTATION`, ...), which
+    /// newer loaders read and that validator reports as invalid attribute names.
+    ReleaseCandidate,
+}
+
+impl SplatNames {
+    /// The attribute name of `base` (ROTATION, SCALE, OPACITY, SH_DEGREE_l_COEF_n).
+    fn attribute(self, base: &str) -> String {
+        match self {
+            SplatNames::Draft => format!("_{base}"),
+            SplatNames::ReleaseCandidate => format!("KHR_gaussian_splatting:{base}"),
+        }
+    }
+}
+
 /// The skeleton and motion a glb animates with.
 pub struct GltfSkeleton<'a> {
     /// Rest joint positions of the avatar's shaped body (T-pose).
@@ -34,6 +57,8 @@ pub struct GltfSkeleton<'a> {
     pub fps: f32,
     /// Animation name.
     pub name: &'a str,
+    /// Attribute naming of the splat primitives.
+    pub names: SplatNames,
 }
 
 /// The binary chunk being built and the JSON arrays that index into it.
@@ -81,12 +106,16 @@ impl Builder {
         self.accessors.len() - 1
     }
 
-    /// An unsigned-byte VEC4 accessor (joint indices).
-    fn bytes4(&mut self, values: &[u8]) -> usize {
+    /// An unsigned-byte VEC4 accessor (joint indices, or normalised colours).
+    fn bytes4(&mut self, values: &[u8], normalized: bool) -> usize {
         let view = self.view(values, Some(ARRAY_BUFFER));
-        self.accessors.push(json!({
+        let mut a = json!({
             "bufferView": view, "componentType": UNSIGNED_BYTE, "count": values.len() / 4, "type": "VEC4",
-        }));
+        });
+        if normalized {
+            a["normalized"] = json!(true);
+        }
+        self.accessors.push(a);
         self.accessors.len() - 1
     }
 }
@@ -177,18 +206,35 @@ pub fn glb_bytes(web: &WebAvatar, skeleton: &GltfSkeleton) -> Result<Vec<u8>> {
         let k = c.sh_k();
         let mut attributes = serde_json::Map::new();
         attributes.insert("POSITION".into(), json!(b.floats(&pos, "VEC3", 3, true, Some(ARRAY_BUFFER))));
+        let names = skeleton.names;
         attributes.insert(
-            "KHR_gaussian_splatting:ROTATION".into(),
+            names.attribute("ROTATION"),
             json!(b.floats(&rot, "VEC4", 4, false, Some(ARRAY_BUFFER))),
         );
         attributes.insert(
-            "KHR_gaussian_splatting:SCALE".into(),
+            names.attribute("SCALE"),
             json!(b.floats(&scale, "VEC3", 3, false, Some(ARRAY_BUFFER))),
         );
         attributes.insert(
-            "KHR_gaussian_splatting:OPACITY".into(),
+            names.attribute("OPACITY"),
             json!(b.floats(&opacity, "SCALAR", 1, false, Some(ARRAY_BUFFER))),
         );
+        if names == SplatNames::Draft {
+            // The draft's COLOR_0: base colour (SH_C0 dc + 0.5) and opacity, as bytes.
+            let rgba: Vec<u8> = (0..n)
+                .flat_map(|i| {
+                    let dc = &c.sh[i * k * 3..i * k * 3 + 3];
+                    let u = |v: f32| (v.clamp(0.0, 1.0) * 255.0).round() as u8;
+                    [
+                        u(render::SH_C0 * dc[0] + 0.5),
+                        u(render::SH_C0 * dc[1] + 0.5),
+                        u(render::SH_C0 * dc[2] + 0.5),
+                        u(opacity[i]),
+                    ]
+                })
+                .collect();
+            attributes.insert("COLOR_0".into(), json!(b.bytes4(&rgba, true)));
+        }
         // SH coefficient kk of degree d sits at flat index d^2 + n.
         for kk in 0..k {
             let degree = (kk as f32).sqrt().floor() as usize;
@@ -200,14 +246,14 @@ pub fn glb_bytes(web: &WebAvatar, skeleton: &GltfSkeleton) -> Result<Vec<u8>> {
                 })
                 .collect();
             attributes.insert(
-                format!("KHR_gaussian_splatting:SH_DEGREE_{degree}_COEF_{coef}"),
+                names.attribute(&format!("SH_DEGREE_{degree}_COEF_{coef}")),
                 json!(b.floats(&vals, "VEC3", 3, false, Some(ARRAY_BUFFER))),
             );
         }
         let joints: Vec<u8> = l.joints.iter().flatten().copied().collect();
         let weights: Vec<f32> = l.weights.iter().flatten().copied().collect();
         debug_assert_eq!(joints.len(), n * INFLUENCES);
-        attributes.insert("JOINTS_0".into(), json!(b.bytes4(&joints)));
+        attributes.insert("JOINTS_0".into(), json!(b.bytes4(&joints, false)));
         attributes.insert(
             "WEIGHTS_0".into(),
             json!(b.floats(&weights, "VEC4", 4, false, Some(ARRAY_BUFFER))),

@@ -47,3 +47,38 @@ pub fn notice(line: &str) {
     let _ = writeln!(err, "{line}");
     let _ = err.flush();
 }
+
+/// The variable under which missing browser tools (Node, Chromium, the test's npm packages)
+/// fail the browser tests instead of skipping them (set by `.ci/run`, which installs them).
+pub const REQUIRE_BROWSER: &str = "FORWARDROBE_REQUIRE_BROWSER";
+
+/// The folder of the browser test driver (`crates/cli/tests/browser`, holding `run.mjs`)
+/// when Node, Chromium (`FORWARDROBE_CHROMIUM` or `/usr/bin/chromium`) and its npm packages
+/// are all there. Otherwise the test named `test` skips with a `SKIPPED` line, or panics under
+/// [`REQUIRE_BROWSER`].
+pub fn browser(test: &str) -> Option<PathBuf> {
+    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("../cli/tests/browser");
+    let chromium = std::env::var("FORWARDROBE_CHROMIUM").unwrap_or_else(|_| "/usr/bin/chromium".into());
+    let node_ok = std::process::Command::new("node")
+        .arg("--version")
+        .output()
+        .is_ok_and(|o| o.status.success());
+    let missing = if !node_ok {
+        Some("node is not on PATH".to_string())
+    } else if !Path::new(&chromium).exists() {
+        Some(format!("no Chromium at {chromium} (apt-get install chromium)"))
+    } else if !dir.join("node_modules/puppeteer-core").is_dir() {
+        Some(format!("no npm packages in {} (npm ci there)", dir.display()))
+    } else {
+        None
+    };
+    let Some(why) = missing else {
+        return Some(dir);
+    };
+    let msg = format!("SKIPPED {test}: the browser tests were not run: {why}");
+    if std::env::var(REQUIRE_BROWSER).is_ok_and(|v| !v.is_empty() && v != "0") {
+        panic!("{msg} (and {REQUIRE_BROWSER} is set)");
+    }
+    notice(&msg);
+    None
+}

@@ -22,7 +22,15 @@ let clockStart = performance.now();
 let clockFrame = 0;
 let renderer, scene, camera, controls, spark;
 const frameTimes = [];
-window.forwardrobe = { frame: () => frame, fps: () => measuredFps(), layers: () => layers.map((l) => l.info.name) };
+let editCount = 0;
+// For tests and scripts: the frame shown, the measured frame rate, the layers, finished edits.
+window.forwardrobe = {
+  frame: () => frame,
+  fps: () => measuredFps(),
+  layers: () => layers.filter((l) => l).map((l) => l.info.name),
+  garments: () => layers.filter((l) => l && l.info.kind === "garment").map((l) => l.info.name),
+  edits: () => editCount,
+};
 
 function fail(e) {
   console.error(e);
@@ -214,7 +222,7 @@ async function post(url, body, what) {
   try {
     const m = await busy(what, async () => (await fetchOk(url, { method: "POST", body })).json());
     await busy(what, () => refresh(m, what));
-    document.title = "ready";
+    editCount++;
   } catch (e) {
     ui("error").textContent = String(e.message || e);
   }
