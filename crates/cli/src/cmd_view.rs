@@ -23,8 +23,9 @@ pub struct WebDriveArgs {
     /// Frame rate the motion is sampled at (as `animate --fps`).
     #[arg(long, default_value_t = 30.0)]
     pub fps: f32,
-    /// At most this many frames of the motion go to the page.
-    #[arg(long, default_value_t = 300)]
+    /// At most this many frames of the motion go to the page (1..=600; with the dynamic
+    /// module a 40K avatar's frame is about 0.3 MB).
+    #[arg(long, default_value_t = 150)]
     pub frames: usize,
     /// Garment Dynamic Module checkpoint (default: the one shipped with the project).
     #[arg(long, conflicts_with = "no_dynamics")]

@@ -318,7 +318,8 @@ impl WebMotion {
 
     /// The motion file: `FWM1`, u32 frames, u32 joints, u32 layers, f32 fps; per layer u32
     /// count and that many u32 indices; then per frame `joints x 12` f32 (row-major 3x4) and,
-    /// per layer, `count x 14` f32 states ([`STATE_FLOATS`]).
+    /// per layer, `count x 14` IEEE half-precision states ([`STATE_FLOATS`]; canonical
+    /// centres within a metre of the origin keep about 0.5 mm), padded to 4 bytes.
     pub fn to_bytes(&self) -> Vec<u8> {
         let mut out = Vec::new();
         out.extend_from_slice(b"FWM1");
@@ -340,7 +341,10 @@ impl WebMotion {
                 }
             }
             for v in &self.states[k * per_frame..(k + 1) * per_frame] {
-                out.extend_from_slice(&v.to_le_bytes());
+                out.extend_from_slice(&half::f16::from_f32(*v).to_le_bytes());
+            }
+            if per_frame % 2 == 1 {
+                out.extend_from_slice(&[0, 0]);
             }
         }
         out

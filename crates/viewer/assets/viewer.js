@@ -75,9 +75,11 @@ function parseMotion(buf) {
     moved.push(new Uint32Array(buf, off, c));
     off += 4 * c;
   }
-  const frameFloats = joints * 12 + moved.reduce((a, m) => a + m.length, 0) * 14;
-  const data = new Float32Array(buf, off, frames * frameFloats);
-  return { frames, joints, fps, moved, frameFloats, data };
+  // Per frame: joints x 12 f32 bone rows, then the moved Gaussians' 14 states each as f16.
+  const states = moved.reduce((a, m) => a + m.length, 0) * 14;
+  const frameBytes = joints * 48 + states * 2 + (states % 2) * 2;
+  if (buf.byteLength !== off + frames * frameBytes) throw new Error("motion file: " + buf.byteLength + " bytes, the header says " + (off + frames * frameBytes));
+  return { frames, joints, fps, moved, states, frameBytes, buf, base: off, frame: new Float32Array(joints * 12 + states) };
 }
 
 async function loadLayer(info) {
@@ -104,9 +106,29 @@ const colour = new THREE.Color();
 
 // Poses every layer at frame k: the joint matrices into each skinning, then the canonical
 // state of every Gaussian the module or the composition moves.
+// IEEE half to float, by table.
+const HALF = (() => {
+  const t = new Float32Array(65536);
+  for (let h = 0; h < 65536; h++) {
+    const s = h & 0x8000 ? -1 : 1, e = (h >> 10) & 0x1f, f = h & 0x3ff;
+    t[h] = e === 0 ? s * f * 2 ** -24 : e === 31 ? (f ? NaN : s * Infinity) : s * (1 + f / 1024) * 2 ** (e - 15);
+  }
+  return t;
+})();
+
+// Frame k's bones and states as floats.
+function decodeFrame(m, k) {
+  const start = m.base + k * m.frameBytes;
+  const bones = m.joints * 12;
+  m.frame.set(new Float32Array(m.buf, start, bones));
+  const halfs = new Uint16Array(m.buf, start + bones * 4, m.states);
+  for (let i = 0; i < halfs.length; i++) m.frame[bones + i] = HALF[halfs[i]];
+  return m.frame;
+}
+
 function applyFrame(k) {
-  const m = motion, d = m.data;
-  const o = k * m.frameFloats;
+  const m = motion, d = decodeFrame(motion, k);
+  const o = 0;
   for (const L of layers) {
     if (!L) continue;
     for (let j = 0; j < m.joints; j++) {
@@ -157,12 +179,13 @@ function setCvCamera(cam, c, w, h) {
   cam.updateMatrixWorld(true);
 }
 
-// A camera of the manifest at a square size: the front camera scales with the image.
+// A camera of the manifest scaled to `size` pixels wide (the front camera is square; the
+// photo's keeps its aspect).
 function scaledCamera(name, size) {
   const c = manifest.cameras[name];
   if (!c) throw new Error("camera " + name + ": the avatar has none (have: front" + (manifest.cameras.input ? ", input" : "") + ")");
   const k = size / c.width;
-  return { fx: c.fx * k, fy: c.fy * k, cx: c.cx * k, cy: c.cy * k, viewmat: c.viewmat };
+  return { fx: c.fx * k, fy: c.fy * k, cx: c.cx * k, cy: c.cy * k, viewmat: c.viewmat, w: size, h: Math.round(c.height * k) };
 }
 
 function measuredFps() {
@@ -293,8 +316,9 @@ async function main() {
   manifest = null;
   await refresh(first);
   if (still) {
-    renderer.setSize(size, size, false);
-    setCvCamera(camera, scaledCamera(query.get("camera") || "front", size), size, size);
+    const cam = scaledCamera(query.get("camera") || "front", size);
+    renderer.setSize(cam.w, cam.h, false);
+    setCvCamera(camera, cam, cam.w, cam.h);
     const k = Number(query.get("frame") || 0);
     if (!(Number.isInteger(k) && k >= 0 && k < motion.frames)) throw new Error("frame=" + query.get("frame") + ": the motion has " + motion.frames + " frames");
     applyFrame(k);
