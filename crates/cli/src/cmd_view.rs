@@ -125,7 +125,10 @@ pub fn run_view(a: ViewArgs) -> Result<()> {
         gif_size: a.gif_size,
     };
     serve(models, opts, |addr| {
-        println!("serving {} at http://{addr}/ (Ctrl-C stops)", a.avatar.display());
+        println!(
+            "serving {} at http://{addr}/ (Ctrl-C stops)",
+            a.avatar.display()
+        );
     })?;
     println!("stopped");
     Ok(())
@@ -192,7 +195,8 @@ pub fn run_export(a: ExportArgs) -> Result<()> {
         av.body.len() + av.garments.iter().map(|g| g.gaussians.len()).sum::<usize>(),
         match (&opts.drive, opts.frame) {
             (Some(d), Some(k)) => format!(", motion {} frame {k}", d.motion),
-            (Some(d), None) if format == ExportFormat::Glb => format!(", animated with {}", d.motion),
+            (Some(d), None) if format == ExportFormat::Glb =>
+                format!(", animated with {}", d.motion),
             _ => String::new(),
         }
     );

@@ -46,22 +46,37 @@ fn node(driver: &Path, args: &[&str]) -> serde_json::Value {
     let text = String::from_utf8_lossy(&out.stdout);
     let line = text.lines().last().unwrap_or_default();
     let v: serde_json::Value = serde_json::from_str(line).unwrap_or_else(|e| {
-        panic!("run.mjs {args:?}: {e}\nstdout: {text}\nstderr: {}", String::from_utf8_lossy(&out.stderr))
+        panic!(
+            "run.mjs {args:?}: {e}\nstdout: {text}\nstderr: {}",
+            String::from_utf8_lossy(&out.stderr)
+        )
     });
     assert!(v.get("failure").is_none(), "run.mjs {args:?}: {v}");
     v
 }
 
 fn rgb(path: &Path) -> (u32, u32, Vec<f32>) {
-    let img = image::open(path).unwrap_or_else(|e| panic!("{}: {e}", path.display())).to_rgb8();
+    let img = image::open(path)
+        .unwrap_or_else(|e| panic!("{}: {e}", path.display()))
+        .to_rgb8();
     let (w, h) = img.dimensions();
-    (w, h, img.into_raw().iter().map(|&b| b as f32 / 255.0).collect())
+    (
+        w,
+        h,
+        img.into_raw().iter().map(|&b| b as f32 / 255.0).collect(),
+    )
 }
 
 fn psnr(a: &Path, b: &Path) -> f64 {
     let (wa, ha, pa) = rgb(a);
     let (wb, hb, pb) = rgb(b);
-    assert_eq!((wa, ha), (wb, hb), "{} and {} differ in size", a.display(), b.display());
+    assert_eq!(
+        (wa, ha),
+        (wb, hb),
+        "{} and {} differ in size",
+        a.display(),
+        b.display()
+    );
     common::metrics::psnr(&pa, &pb)
 }
 
@@ -75,10 +90,16 @@ fn still_frame_in_the_browser_matches_animate() {
     let web = dir.path().join("web");
     let frames = dir.path().join("frames");
     let a = av.to_str().unwrap();
-    run_ok(forwardrobe().args(["export-web", a, "--motion", "walk", "--frames", "30", "-o"]).arg(&web));
     run_ok(
         forwardrobe()
-            .args(["animate", a, "--motion", "walk", "--frames", "30", "--camera", "front"])
+            .args(["export-web", a, "--motion", "walk", "--frames", "30", "-o"])
+            .arg(&web),
+    );
+    run_ok(
+        forwardrobe()
+            .args([
+                "animate", a, "--motion", "walk", "--frames", "30", "--camera", "front",
+            ])
             .args(["--size", "256", "-o"])
             .arg(&frames),
     );
@@ -89,29 +110,45 @@ fn still_frame_in_the_browser_matches_animate() {
         let r = node(&driver, &["still", w, &q, "256", shot.to_str().unwrap()]);
         assert_eq!(r["title"], "ready", "{r}");
         let p = psnr(&frames.join(format!("frame_{k:05}.png")), &shot);
-        testkit::notice(&format!("still frame {k}: browser vs animate {p:.2} dB ({}ms to open)", r["openMs"]));
+        testkit::notice(&format!(
+            "still frame {k}: browser vs animate {p:.2} dB ({}ms to open)",
+            r["openMs"]
+        ));
         // Spark and the project's rasterizer differ in quantisation (16-bit centres, 8-bit
         // skin weights), in the top-4 skinning and in how blended skinning shapes a Gaussian.
         assert!(p >= 30.0, "frame {k}: {p:.2} dB < 30 dB");
     }
     // A frame past the motion is refused with a title saying so.
-    let r = node(&driver, &["still", w, "frame=999&still=1&size=64", "64", "/dev/null"]);
+    let r = node(
+        &driver,
+        &["still", w, "frame=999&still=1&size=64", "64", "/dev/null"],
+    );
     let t = r["title"].as_str().unwrap_or_default();
     assert!(t.starts_with("error:") && t.contains("frame=999"), "{r}");
 }
 
 #[test]
 fn glb_validates_and_loads_in_three_and_spz_renders_like_ply_in_spark() {
-    let Some(driver) = testkit::browser("glb_validates_and_loads_in_three_and_spz_renders_like_ply_in_spark") else {
+    let Some(driver) =
+        testkit::browser("glb_validates_and_loads_in_three_and_spz_renders_like_ply_in_spark")
+    else {
         return;
     };
     let dir = tempfile::tempdir().unwrap();
     let av = fixture(dir.path(), "a.fwr");
     let a = av.to_str().unwrap();
     let web = dir.path().join("web");
-    run_ok(forwardrobe().args(["export-web", a, "--motion", "walk", "--frames", "10", "-o"]).arg(&web));
+    run_ok(
+        forwardrobe()
+            .args(["export-web", a, "--motion", "walk", "--frames", "10", "-o"])
+            .arg(&web),
+    );
     let glb = web.join("a.glb");
-    run_ok(forwardrobe().args(["export", a, "--format", "glb", "--motion", "walk", "-o"]).arg(&glb));
+    run_ok(
+        forwardrobe()
+            .args(["export", a, "--format", "glb", "--motion", "walk", "-o"])
+            .arg(&glb),
+    );
     let report = node(&driver, &["validate", glb.to_str().unwrap()]);
     assert_eq!(report["errors"], 0, "{report}");
     assert_eq!(report["warnings"], 0, "{report}");
@@ -126,8 +163,16 @@ fn glb_validates_and_loads_in_three_and_spz_renders_like_ply_in_spark() {
     // SPZ and PLY of the canonical avatar, each alone in Spark, look alike.
     let ply = web.join("a.ply");
     let spz = web.join("a.spz");
-    run_ok(forwardrobe().args(["export", a, "--format", "ply", "-o"]).arg(&ply));
-    run_ok(forwardrobe().args(["export", a, "--format", "spz", "-o"]).arg(&spz));
+    run_ok(
+        forwardrobe()
+            .args(["export", a, "--format", "ply", "-o"])
+            .arg(&ply),
+    );
+    run_ok(
+        forwardrobe()
+            .args(["export", a, "--format", "spz", "-o"])
+            .arg(&spz),
+    );
     let (sp, ss) = (dir.path().join("ply.png"), dir.path().join("spz.png"));
     let w = web.to_str().unwrap();
     for (file, shot) in [("a.ply", &sp), ("a.spz", &ss)] {
@@ -164,7 +209,10 @@ fn http(addr: &str, method: &str, path: &str, body: &[u8]) -> (u16, Vec<u8>) {
     let head = String::from_utf8_lossy(&raw[..split]).to_string();
     let status = head.split_whitespace().nth(1).unwrap().parse().unwrap();
     let mut rest = raw[split + 4..].to_vec();
-    if head.to_ascii_lowercase().contains("transfer-encoding: chunked") {
+    if head
+        .to_ascii_lowercase()
+        .contains("transfer-encoding: chunked")
+    {
         rest = dechunk(&rest);
     }
     (status, rest)
@@ -217,11 +265,26 @@ fn view_server_page_controls_endpoints_and_shutdown() {
     let other = fixture(dir.path(), "b.fwr");
     run_ok(
         forwardrobe()
-            .args(["recolor", other.to_str().unwrap(), "--colour", "#30c040", "-o"])
+            .args([
+                "recolor",
+                other.to_str().unwrap(),
+                "--colour",
+                "#30c040",
+                "-o",
+            ])
             .arg(wardrobe.join("green.fwr")),
     );
     let mut child = forwardrobe()
-        .args(["view", av.to_str().unwrap(), "--motion", "walk", "--frames", "30", "--port", "0"])
+        .args([
+            "view",
+            av.to_str().unwrap(),
+            "--motion",
+            "walk",
+            "--frames",
+            "30",
+            "--port",
+            "0",
+        ])
         .arg("--wardrobe")
         .arg(&wardrobe)
         .stdout(Stdio::piped())
@@ -235,10 +298,18 @@ fn view_server_page_controls_endpoints_and_shutdown() {
         .find(|w| w.starts_with("http://"))
         .unwrap_or_else(|| panic!("no URL in {first:?}"))
         .to_string();
-    let addr = url.trim_start_matches("http://").trim_end_matches('/').to_string();
+    let addr = url
+        .trim_start_matches("http://")
+        .trim_end_matches('/')
+        .to_string();
 
     // The endpoints refuse bad requests with a JSON error and stay up.
-    let (s, b) = http(&addr, "POST", "/api/recolor", br##"{"layer":"nope","colour":"#zzz"}"##);
+    let (s, b) = http(
+        &addr,
+        "POST",
+        "/api/recolor",
+        br##"{"layer":"nope","colour":"#zzz"}"##,
+    );
     assert_eq!(s, 400, "{}", String::from_utf8_lossy(&b));
     let (s, b) = http(&addr, "POST", "/api/motion", br#"{"name":"moonwalk"}"#);
     assert_eq!(s, 400);
@@ -269,15 +340,24 @@ fn view_server_page_controls_endpoints_and_shutdown() {
     let r = node(&driver, &["session", &url, shots.to_str().unwrap()]);
     assert_eq!(r["title"], "ready", "{r}");
     let steps = &r["steps"];
-    testkit::notice(&format!("view session: {steps} (opened in {} ms)", r["openMs"]));
-    assert_ne!(steps["play"]["before"], steps["play"]["after"], "playback did not advance: {r}");
+    testkit::notice(&format!(
+        "view session: {steps} (opened in {} ms)",
+        r["openMs"]
+    ));
+    assert_ne!(
+        steps["play"]["before"], steps["play"]["after"],
+        "playback did not advance: {r}"
+    );
     let (_, _, base) = rgb(&shots.join("base.png"));
     let (_, _, hidden) = rgb(&shots.join("hidden.png"));
     let (_, _, recolored) = rgb(&shots.join("recolored.png"));
     let (_, _, tryon) = rgb(&shots.join("tryon.png"));
     let garment = diff(&base, &hidden);
     let count = garment.iter().filter(|&&m| m).count();
-    assert!(count > 500, "hiding the garment changed only {count} pixels");
+    assert!(
+        count > 500,
+        "hiding the garment changed only {count} pixels"
+    );
     let body_px: Vec<bool> = base
         .chunks(3)
         .zip(&garment)
@@ -285,16 +365,31 @@ fn view_server_page_controls_endpoints_and_shutdown() {
         .collect();
     // The recolour moves the garment toward blue and leaves the body as it was.
     let (g0, g1) = (mean_rgb(&base, &garment), mean_rgb(&recolored, &garment));
-    assert!(g1[2] - g1[0] > g0[2] - g0[0] + 0.1, "garment {g0:?} -> {g1:?} did not turn blue");
+    assert!(
+        g1[2] - g1[0] > g0[2] - g0[0] + 0.1,
+        "garment {g0:?} -> {g1:?} did not turn blue"
+    );
     let (b0, b1) = (mean_rgb(&base, &body_px), mean_rgb(&recolored, &body_px));
-    assert!((0..3).all(|c| (b0[c] - b1[c]).abs() < 0.03), "body {b0:?} -> {b1:?} changed");
+    assert!(
+        (0..3).all(|c| (b0[c] - b1[c]).abs() < 0.03),
+        "body {b0:?} -> {b1:?} changed"
+    );
     // The try-on dresses the avatar in the wardrobe's green garment.
     let g2 = mean_rgb(&tryon, &garment);
-    assert!(g2[1] - g2[2] > 0.1, "garment after try-on {g2:?} is not green");
+    assert!(
+        g2[1] - g2[2] > 0.1,
+        "garment after try-on {g2:?} is not green"
+    );
     assert_eq!(steps["recolor"]["error"], "", "{r}");
     assert_eq!(steps["tryon"]["error"], "", "{r}");
     assert_eq!(steps["badUpload"]["status"], 400, "{r}");
-    assert!(steps["badUpload"]["body"]["error"].as_str().unwrap_or_default().contains("bad.npz"), "{r}");
+    assert!(
+        steps["badUpload"]["body"]["error"]
+            .as_str()
+            .unwrap_or_default()
+            .contains("bad.npz"),
+        "{r}"
+    );
     assert_eq!(steps["alive"], 200, "{r}");
 
     // SIGTERM stops the server cleanly.

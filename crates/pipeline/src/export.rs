@@ -108,8 +108,16 @@ pub fn export_bytes(models: &Models, avatar: &Avatar, opts: &ExportOptions) -> R
                 let web = WebAvatar::from_rig(rig, avatar)?;
                 let body = &rig.anim.body;
                 let canonical_pose = Pose::da_pose();
-                let frames: &[body::Pose] = if opts.drive.is_some() { &rig.poses } else { &[] };
-                let name = opts.drive.as_ref().map(|d| d.motion.as_str()).unwrap_or("rest");
+                let frames: &[body::Pose] = if opts.drive.is_some() {
+                    &rig.poses
+                } else {
+                    &[]
+                };
+                let name = opts
+                    .drive
+                    .as_ref()
+                    .map(|d| d.motion.as_str())
+                    .unwrap_or("rest");
                 glb_bytes(
                     &web,
                     &GltfSkeleton {
@@ -128,7 +136,12 @@ pub fn export_bytes(models: &Models, avatar: &Avatar, opts: &ExportOptions) -> R
 }
 
 /// Exports `avatar` to `path` (written atomically; the extension must match the format).
-pub fn export_file(models: &Models, avatar: &Avatar, opts: &ExportOptions, path: &Path) -> Result<()> {
+pub fn export_file(
+    models: &Models,
+    avatar: &Avatar,
+    opts: &ExportOptions,
+    path: &Path,
+) -> Result<()> {
     let ext = path.extension().and_then(|e| e.to_str()).unwrap_or("");
     if !ext.eq_ignore_ascii_case(opts.format.extension()) {
         return Err(PipelineError::Invalid(format!(
@@ -138,8 +151,6 @@ pub fn export_file(models: &Models, avatar: &Avatar, opts: &ExportOptions, path:
         )));
     }
     let bytes = export_bytes(models, avatar, opts)?;
-    common::atomic::write_atomic(path, &bytes).map_err(|e| PipelineError::Invalid(format!(
-        "{}: {e}",
-        path.display()
-    )))
+    common::atomic::write_atomic(path, &bytes)
+        .map_err(|e| PipelineError::Invalid(format!("{}: {e}", path.display())))
 }

@@ -72,7 +72,7 @@ struct Builder {
 impl Builder {
     /// Appends `bytes` as a buffer view (4-byte aligned) and returns its index.
     fn view(&mut self, bytes: &[u8], target: Option<u32>) -> usize {
-        while self.bin.len() % 4 != 0 {
+        while !self.bin.len().is_multiple_of(4) {
             self.bin.push(0);
         }
         let mut v = json!({ "buffer": 0, "byteOffset": self.bin.len(), "byteLength": bytes.len() });
@@ -85,11 +85,19 @@ impl Builder {
     }
 
     /// A float accessor of `kind` (SCALAR, VEC3, ...) over `values`; `bounds` adds min/max.
-    fn floats(&mut self, values: &[f32], kind: &str, width: usize, bounds: bool, target: Option<u32>) -> usize {
+    fn floats(
+        &mut self,
+        values: &[f32],
+        kind: &str,
+        width: usize,
+        bounds: bool,
+        target: Option<u32>,
+    ) -> usize {
         let bytes: Vec<u8> = values.iter().flat_map(|v| v.to_le_bytes()).collect();
         let view = self.view(&bytes, target);
         let count = values.len() / width;
-        let mut a = json!({ "bufferView": view, "componentType": FLOAT, "count": count, "type": kind });
+        let mut a =
+            json!({ "bufferView": view, "componentType": FLOAT, "count": count, "type": kind });
         if bounds && count > 0 {
             let mut lo = vec![f32::INFINITY; width];
             let mut hi = vec![f32::NEG_INFINITY; width];
@@ -173,12 +181,12 @@ pub fn glb_bytes(web: &WebAvatar, skeleton: &GltfSkeleton) -> Result<Vec<u8>> {
             json!({ "name": JOINT_NAMES[j], "translation": t, "rotation": canon_rot[j] })
         })
         .collect();
-    for j in 0..NUM_JOINTS {
+    for (j, node) in nodes.iter_mut().enumerate() {
         let children: Vec<usize> = (0..NUM_JOINTS)
             .filter(|&c| JOINT_PARENTS[c] == j as i32)
             .collect();
         if !children.is_empty() {
-            nodes[j]["children"] = json!(children);
+            node["children"] = json!(children);
         }
     }
     let ibm: Vec<f32> = skeleton
@@ -202,10 +210,17 @@ pub fn glb_bytes(web: &WebAvatar, skeleton: &GltfSkeleton) -> Result<Vec<u8>> {
             })
             .collect();
         let scale: Vec<f32> = c.log_scales.iter().flatten().map(|s| s.exp()).collect();
-        let opacity: Vec<f32> = c.logit_opacities.iter().map(|&o| render::sigmoid(o)).collect();
+        let opacity: Vec<f32> = c
+            .logit_opacities
+            .iter()
+            .map(|&o| render::sigmoid(o))
+            .collect();
         let k = c.sh_k();
         let mut attributes = serde_json::Map::new();
-        attributes.insert("POSITION".into(), json!(b.floats(&pos, "VEC3", 3, true, Some(ARRAY_BUFFER))));
+        attributes.insert(
+            "POSITION".into(),
+            json!(b.floats(&pos, "VEC3", 3, true, Some(ARRAY_BUFFER))),
+        );
         let names = skeleton.names;
         attributes.insert(
             names.attribute("ROTATION"),
@@ -286,7 +301,7 @@ pub fn glb_bytes(web: &WebAvatar, skeleton: &GltfSkeleton) -> Result<Vec<u8>> {
     }
     doc["accessors"] = json!(b.accessors);
     doc["bufferViews"] = json!(b.views);
-    while b.bin.len() % 4 != 0 {
+    while !b.bin.len().is_multiple_of(4) {
         b.bin.push(0);
     }
     doc["buffers"] = json!([{ "byteLength": b.bin.len() }]);
@@ -296,7 +311,10 @@ pub fn glb_bytes(web: &WebAvatar, skeleton: &GltfSkeleton) -> Result<Vec<u8>> {
 /// The motion as one glTF animation: every joint's rotation and the root's translation.
 fn animation(b: &mut Builder, sk: &GltfSkeleton) -> Result<Value> {
     if !(sk.fps > 0.0 && sk.fps.is_finite()) {
-        return Err(PipelineError::Invalid(format!("glTF export: fps {} is not positive", sk.fps)));
+        return Err(PipelineError::Invalid(format!(
+            "glTF export: fps {} is not positive",
+            sk.fps
+        )));
     }
     let times: Vec<f32> = (0..sk.frames.len()).map(|k| k as f32 / sk.fps).collect();
     let input = b.floats(&times, "SCALAR", 1, true, None);
@@ -307,7 +325,9 @@ fn animation(b: &mut Builder, sk: &GltfSkeleton) -> Result<Value> {
         let vals: Vec<f32> = per_frame.iter().flat_map(|r| r[j]).collect();
         let out = b.floats(&vals, "VEC4", 4, false, None);
         samplers.push(json!({ "input": input, "output": out, "interpolation": "LINEAR" }));
-        channels.push(json!({ "sampler": samplers.len() - 1, "target": { "node": j, "path": "rotation" } }));
+        channels.push(
+            json!({ "sampler": samplers.len() - 1, "target": { "node": j, "path": "rotation" } }),
+        );
     }
     let root: Vec<f32> = sk
         .frames
@@ -316,14 +336,16 @@ fn animation(b: &mut Builder, sk: &GltfSkeleton) -> Result<Value> {
         .collect();
     let out = b.floats(&root, "VEC3", 3, false, None);
     samplers.push(json!({ "input": input, "output": out, "interpolation": "LINEAR" }));
-    channels.push(json!({ "sampler": samplers.len() - 1, "target": { "node": 0, "path": "translation" } }));
+    channels.push(
+        json!({ "sampler": samplers.len() - 1, "target": { "node": 0, "path": "translation" } }),
+    );
     Ok(json!({ "name": sk.name, "samplers": samplers, "channels": channels }))
 }
 
 /// The GLB container: 12-byte header, the JSON chunk (space-padded), the BIN chunk.
 fn container(doc: &Value, bin: &[u8]) -> Vec<u8> {
     let mut text = doc.to_string().into_bytes();
-    while text.len() % 4 != 0 {
+    while !text.len().is_multiple_of(4) {
         text.push(b' ');
     }
     let total = 12 + 8 + text.len() + 8 + bin.len();
@@ -354,7 +376,9 @@ pub fn parse_glb(bytes: &[u8]) -> Result<(Value, Vec<u8>)> {
     }
     let jlen = u32_at(12)? as usize;
     let json_end = 20 + jlen;
-    let text = bytes.get(20..json_end).ok_or_else(|| bad("truncated JSON chunk"))?;
+    let text = bytes
+        .get(20..json_end)
+        .ok_or_else(|| bad("truncated JSON chunk"))?;
     let doc: Value = serde_json::from_slice(text).map_err(|e| bad(&format!("JSON chunk: {e}")))?;
     let blen = u32_at(json_end)? as usize;
     let bin = bytes

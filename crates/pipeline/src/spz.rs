@@ -25,7 +25,11 @@ pub fn spz_bytes(cloud: &GaussianCloud) -> Result<Vec<u8>> {
     let k = cloud.sh_k();
     let scale = (1u32 << FRACTIONAL_BITS) as f32;
     let limit = (1i32 << 23) as f32 / scale;
-    if let Some(i) = cloud.means.iter().position(|m| m.iter().any(|v| v.abs() >= limit)) {
+    if let Some(i) = cloud
+        .means
+        .iter()
+        .position(|m| m.iter().any(|v| v.abs() >= limit))
+    {
         return Err(PipelineError::Invalid(format!(
             "SPZ export: Gaussian {i} lies beyond +-{limit} m, outside SPZ's fixed-point range"
         )));
@@ -85,8 +89,14 @@ mod tests {
     fn header_and_attribute_sizes() {
         let mut c = GaussianCloud::new(1);
         for i in 0..3 {
-            c.push([i as f32 * 0.5, -1.0, 2.0], [1.0, 0.0, 0.0, 0.0], [-3.0; 3], 0.0, &[0.1; 12])
-                .unwrap();
+            c.push(
+                [i as f32 * 0.5, -1.0, 2.0],
+                [1.0, 0.0, 0.0, 0.0],
+                [-3.0; 3],
+                0.0,
+                &[0.1; 12],
+            )
+            .unwrap();
         }
         let gz = spz_bytes(&c).unwrap();
         let mut raw = Vec::new();

@@ -264,7 +264,7 @@ impl WebMotion {
         name: &str,
         max_frames: usize,
     ) -> Result<WebMotion> {
-        let n = rig.num_frames().min(max_frames).min(MAX_WEB_FRAMES).max(1);
+        let n = rig.num_frames().min(max_frames).clamp(1, MAX_WEB_FRAMES);
         let template = rig.anim.canonical_cloud();
         let mut bones = Vec::with_capacity(n * NUM_JOINTS);
         let mut canon = Vec::with_capacity(n);
@@ -442,7 +442,11 @@ mod tests {
             [0.25, 0.25, 0.25, 0.25],
         ] {
             let q = quantise_weights(&w);
-            assert_eq!(q.iter().map(|&x| x as u32).sum::<u32>(), 255, "{w:?} -> {q:?}");
+            assert_eq!(
+                q.iter().map(|&x| x as u32).sum::<u32>(),
+                255,
+                "{w:?} -> {q:?}"
+            );
             for s in 0..INFLUENCES {
                 assert!((q[s] as f32 - w[s] * 255.0).abs() <= 1.0, "{w:?} -> {q:?}");
                 if w[s] == 0.0 {

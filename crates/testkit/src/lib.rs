@@ -58,7 +58,8 @@ pub const REQUIRE_BROWSER: &str = "FORWARDROBE_REQUIRE_BROWSER";
 /// [`REQUIRE_BROWSER`].
 pub fn browser(test: &str) -> Option<PathBuf> {
     let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("../cli/tests/browser");
-    let chromium = std::env::var("FORWARDROBE_CHROMIUM").unwrap_or_else(|_| "/usr/bin/chromium".into());
+    let chromium =
+        std::env::var("FORWARDROBE_CHROMIUM").unwrap_or_else(|_| "/usr/bin/chromium".into());
     let node_ok = std::process::Command::new("node")
         .arg("--version")
         .output()
@@ -66,9 +67,14 @@ pub fn browser(test: &str) -> Option<PathBuf> {
     let missing = if !node_ok {
         Some("node is not on PATH".to_string())
     } else if !Path::new(&chromium).exists() {
-        Some(format!("no Chromium at {chromium} (apt-get install chromium)"))
+        Some(format!(
+            "no Chromium at {chromium} (apt-get install chromium)"
+        ))
     } else if !dir.join("node_modules/puppeteer-core").is_dir() {
-        Some(format!("no npm packages in {} (npm ci there)", dir.display()))
+        Some(format!(
+            "no npm packages in {} (npm ci there)",
+            dir.display()
+        ))
     } else {
         None
     };

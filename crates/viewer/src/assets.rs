@@ -25,13 +25,31 @@ macro_rules! asset {
 pub const ASSETS: &[Asset] = &[
     asset!("index.html", "text/html; charset=utf-8"),
     asset!("viewer.js", "text/javascript; charset=utf-8"),
-    asset!("vendor/three.module.min.js", "text/javascript; charset=utf-8"),
+    asset!(
+        "vendor/three.module.min.js",
+        "text/javascript; charset=utf-8"
+    ),
     asset!("vendor/three.core.min.js", "text/javascript; charset=utf-8"),
-    asset!("vendor/spark.module.min.js", "text/javascript; charset=utf-8"),
-    asset!("vendor/addons/postprocessing/Pass.js", "text/javascript; charset=utf-8"),
-    asset!("vendor/addons/controls/OrbitControls.js", "text/javascript; charset=utf-8"),
-    asset!("vendor/addons/loaders/GLTFLoader.js", "text/javascript; charset=utf-8"),
-    asset!("vendor/addons/utils/BufferGeometryUtils.js", "text/javascript; charset=utf-8"),
+    asset!(
+        "vendor/spark.module.min.js",
+        "text/javascript; charset=utf-8"
+    ),
+    asset!(
+        "vendor/addons/postprocessing/Pass.js",
+        "text/javascript; charset=utf-8"
+    ),
+    asset!(
+        "vendor/addons/controls/OrbitControls.js",
+        "text/javascript; charset=utf-8"
+    ),
+    asset!(
+        "vendor/addons/loaders/GLTFLoader.js",
+        "text/javascript; charset=utf-8"
+    ),
+    asset!(
+        "vendor/addons/utils/BufferGeometryUtils.js",
+        "text/javascript; charset=utf-8"
+    ),
     asset!("vendor/LICENSE.three", "text/plain; charset=utf-8"),
     asset!("vendor/LICENSE.spark", "text/plain; charset=utf-8"),
 ];

@@ -88,7 +88,10 @@ pub fn export_web(bundle: &Bundle, out: &Path) -> Result<()> {
                 out.display()
             )));
         }
-        let empty = std::fs::read_dir(out).map_err(|e| io(out, e))?.next().is_none();
+        let empty = std::fs::read_dir(out)
+            .map_err(|e| io(out, e))?
+            .next()
+            .is_none();
         let earlier = out.join("manifest.json").is_file() && out.join("index.html").is_file();
         if !empty && !earlier {
             return Err(ViewerError::Invalid(format!(

@@ -184,9 +184,9 @@ impl Worker {
                     None if body::motion::ProceduralKind::from_name(&name).is_some() => name,
                     None => {
                         return Err(bad(format!(
-                            "motion {name:?}: not a procedural motion or an uploaded file (have {:?})",
-                            self.motions()
-                        )))
+                        "motion {name:?}: not a procedural motion or an uploaded file (have {:?})",
+                        self.motions()
+                    )))
                     }
                 };
                 let old = std::mem::replace(&mut self.drive.motion, spec);
@@ -223,7 +223,8 @@ impl Worker {
             Job::Recolor(layer, colour) => {
                 let rgb = parse_hex_colour(&colour).map_err(bad)?;
                 let before = self.avatar.clone();
-                recolor_avatar(&mut self.avatar, Some(&layer), Recolor::Target(rgb)).map_err(bad)?;
+                recolor_avatar(&mut self.avatar, Some(&layer), Recolor::Target(rgb))
+                    .map_err(bad)?;
                 publish(self, true).inspect_err(|_| self.avatar = before.clone())
             }
             Job::TryOn(name) => {
@@ -236,8 +237,14 @@ impl Worker {
                 let dir = self.opts.wardrobe.clone().unwrap_or_default();
                 let (g, shape) = pipeline::edit::load_garment(&self.models, &dir.join(&name), None)
                     .map_err(bad)?;
-                let (out, _) = try_on(self.models.body, &self.avatar, &g, &shape, &TryOnOptions::default())
-                    .map_err(bad)?;
+                let (out, _) = try_on(
+                    self.models.body,
+                    &self.avatar,
+                    &g,
+                    &shape,
+                    &TryOnOptions::default(),
+                )
+                .map_err(bad)?;
                 let before = std::mem::replace(&mut self.avatar, out);
                 publish(self, true).inspect_err(|_| self.avatar = before.clone())
             }
@@ -246,9 +253,13 @@ impl Worker {
                 Ok((bytes, "application/octet-stream"))
             }
             Job::FramePly(k) => {
-                let cloud = pipeline::animate::posed_frame(&self.models, &self.avatar, &self.drive, k)
-                    .map_err(bad)?;
-                Ok((render::ply::ply_bytes(&cloud).map_err(bad)?, "application/octet-stream"))
+                let cloud =
+                    pipeline::animate::posed_frame(&self.models, &self.avatar, &self.drive, k)
+                        .map_err(bad)?;
+                Ok((
+                    render::ply::ply_bytes(&cloud).map_err(bad)?,
+                    "application/octet-stream",
+                ))
             }
             Job::Gif => {
                 let film = FilmOptions {
@@ -257,8 +268,14 @@ impl Worker {
                     frames: Some(self.opts.max_frames),
                     ..FilmOptions::default()
                 };
-                let a = pipeline::animate::animate(&self.models, &self.avatar, &self.drive, &film, &|_, _| {})
-                    .map_err(bad)?;
+                let a = pipeline::animate::animate(
+                    &self.models,
+                    &self.avatar,
+                    &self.drive,
+                    &film,
+                    &|_, _| {},
+                )
+                .map_err(bad)?;
                 let bytes = avatar::animate::output::encode_gif(
                     &a.frames,
                     a.width as u16,
@@ -273,7 +290,10 @@ impl Worker {
 }
 
 fn internal() -> Failure {
-    Failure(StatusCode::INTERNAL_SERVER_ERROR, "the viewer's state is poisoned".into())
+    Failure(
+        StatusCode::INTERNAL_SERVER_ERROR,
+        "the viewer's state is poisoned".into(),
+    )
 }
 
 async fn queue(shared: &Shared, job: Job) -> Response {
@@ -302,13 +322,21 @@ fn json_field(body: &Bytes, key: &str) -> std::result::Result<String, Failure> {
 }
 
 async fn page(State(s): State<Arc<Shared>>, path: Option<UrlPath<String>>) -> Response {
-    let path = path.map(|UrlPath(p)| p).unwrap_or_else(|| "index.html".into());
+    let path = path
+        .map(|UrlPath(p)| p)
+        .unwrap_or_else(|| "index.html".into());
     if path == "manifest.json" {
         let m = match s.bundle.read() {
             Ok(b) => b.manifest.to_string(),
             Err(_) => return internal().into_response(),
         };
-        return ([(header::CONTENT_TYPE, "application/json"), (header::CACHE_CONTROL, "no-store")], m)
+        return (
+            [
+                (header::CONTENT_TYPE, "application/json"),
+                (header::CACHE_CONTROL, "no-store"),
+            ],
+            m,
+        )
             .into_response();
     }
     if let Some(a) = assets::find(&path) {
@@ -319,7 +347,11 @@ async fn page(State(s): State<Arc<Shared>>, path: Option<UrlPath<String>>) -> Re
         Err(_) => return internal().into_response(),
     };
     match bytes {
-        Some(b) => ([(header::CONTENT_TYPE, "application/octet-stream")], Body::from(b)).into_response(),
+        Some(b) => (
+            [(header::CONTENT_TYPE, "application/octet-stream")],
+            Body::from(b),
+        )
+            .into_response(),
         None => Failure(StatusCode::NOT_FOUND, format!("/{path}: no such file")).into_response(),
     }
 }
