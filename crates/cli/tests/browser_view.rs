@@ -333,6 +333,19 @@ fn view_server_page_controls_endpoints_and_shutdown() {
     let (s, b) = http(&addr, "GET", "/api/download/frame.ply?frame=3", b"");
     assert_eq!(s, 200);
     assert!(b.starts_with(b"ply\n"));
+    let (s, b) = http(&addr, "GET", "/api/download/animation.gif", b"");
+    assert_eq!(s, 200);
+    assert_eq!(avatar::animate::output::gif_frame_count(&b).unwrap(), 30);
+    // An uploaded motion file becomes the page's motion and joins the list.
+    let npz = dir.path().join("spin.npz");
+    run_ok(forwardrobe().args(["motion", "convert", "twirl"]).arg(&npz));
+    let (s, b) = http(&addr, "POST", "/api/upload?name=spin.npz", &std::fs::read(&npz).unwrap());
+    assert_eq!(s, 200, "{}", String::from_utf8_lossy(&b));
+    let m: serde_json::Value = serde_json::from_slice(&b).unwrap();
+    assert_eq!(m["motion"]["name"], "spin");
+    assert!(m["motions"].as_array().unwrap().iter().any(|n| n == "spin"));
+    let (s, b) = http(&addr, "POST", "/api/motion", br#"{"name":"walk"}"#);
+    assert_eq!(s, 200, "{}", String::from_utf8_lossy(&b));
 
     // The page: playback, a layer hidden, a recolour, a try-on and a bad upload.
     let shots = dir.path().join("shots");
