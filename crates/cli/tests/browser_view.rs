@@ -339,7 +339,12 @@ fn view_server_page_controls_endpoints_and_shutdown() {
     // An uploaded motion file becomes the page's motion and joins the list.
     let npz = dir.path().join("spin.npz");
     run_ok(forwardrobe().args(["motion", "convert", "twirl"]).arg(&npz));
-    let (s, b) = http(&addr, "POST", "/api/upload?name=spin.npz", &std::fs::read(&npz).unwrap());
+    let (s, b) = http(
+        &addr,
+        "POST",
+        "/api/upload?name=spin.npz",
+        &std::fs::read(&npz).unwrap(),
+    );
     assert_eq!(s, 200, "{}", String::from_utf8_lossy(&b));
     let m: serde_json::Value = serde_json::from_slice(&b).unwrap();
     assert_eq!(m["motion"]["name"], "spin");
