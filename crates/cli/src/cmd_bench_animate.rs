@@ -48,6 +48,7 @@ fn median(v: &mut [f64]) -> f64 {
 
 /// Runs the benchmark.
 pub fn run(a: BenchAnimateArgs) -> Result<()> {
+    avatar::check_gaussian_count(a.gaussians, "--gaussians")?;
     let model = body::builtin::builtin().context("loading the built-in body")?;
     let t = Instant::now();
     let av = match &a.avatar {

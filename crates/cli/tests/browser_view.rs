@@ -26,6 +26,10 @@ fn run_ok(cmd: &mut Command) -> String {
     String::from_utf8_lossy(&out.stdout).to_string()
 }
 
+/// One browser test at a time: software WebGL on 2 cores is slow enough without three
+/// Chromiums competing.
+static ONE_AT_A_TIME: std::sync::Mutex<()> = std::sync::Mutex::new(());
+
 /// A 6000-Gaussian skirt avatar (the animation fixture) saved in `dir`.
 fn fixture(dir: &Path, name: &str) -> PathBuf {
     let model = body::builtin::builtin().unwrap();
@@ -85,6 +89,7 @@ fn still_frame_in_the_browser_matches_animate() {
     let Some(driver) = testkit::browser("still_frame_in_the_browser_matches_animate") else {
         return;
     };
+    let _one = ONE_AT_A_TIME.lock().unwrap_or_else(|e| e.into_inner());
     let dir = tempfile::tempdir().unwrap();
     let av = fixture(dir.path(), "a.fwr");
     let web = dir.path().join("web");
@@ -134,6 +139,7 @@ fn glb_validates_and_loads_in_three_and_spz_renders_like_ply_in_spark() {
     else {
         return;
     };
+    let _one = ONE_AT_A_TIME.lock().unwrap_or_else(|e| e.into_inner());
     let dir = tempfile::tempdir().unwrap();
     let av = fixture(dir.path(), "a.fwr");
     let a = av.to_str().unwrap();
@@ -258,6 +264,7 @@ fn view_server_page_controls_endpoints_and_shutdown() {
     let Some(driver) = testkit::browser("view_server_page_controls_endpoints_and_shutdown") else {
         return;
     };
+    let _one = ONE_AT_A_TIME.lock().unwrap_or_else(|e| e.into_inner());
     let dir = tempfile::tempdir().unwrap();
     let av = fixture(dir.path(), "a.fwr");
     let wardrobe = dir.path().join("wardrobe");

@@ -108,6 +108,19 @@ impl PhotoAvatar<'_> {
     }
 }
 
+/// A photo path must name a regular file.
+fn check_photo_path(path: &Path) -> Result<()> {
+    let why = match std::fs::metadata(path) {
+        Ok(m) if m.is_file() => return Ok(()),
+        Ok(_) => "not a regular file",
+        Err(_) => "no such file",
+    };
+    Err(PipelineError::Invalid(format!("{}: {why}", path.display())))
+}
+
+/// Most photometric refinement steps (`--refine`).
+pub const MAX_REFINE: usize = 10_000;
+
 /// Runs the photo front end on the photo at `path`.
 pub fn analyse(
     models: &Models,
@@ -116,12 +129,7 @@ pub fn analyse(
     progress: &dyn Fn(&str),
 ) -> Result<PhotoAnalysis> {
     opts.analyse.validate()?;
-    if !path.is_file() {
-        return Err(PipelineError::Invalid(format!(
-            "{}: no such file",
-            path.display()
-        )));
-    }
+    check_photo_path(path)?;
     let describer = opts.describer.describer()?;
     analyse_observed(models, path, opts, describer.as_ref(), progress)
 }
@@ -206,6 +214,12 @@ impl ReconstructOptions {
         } else {
             avatar::check_gaussian_count(self.gaussians, "--gaussians")?;
         }
+        if self.refine > MAX_REFINE {
+            return Err(PipelineError::Invalid(format!(
+                "--refine is {}; expected 0..={MAX_REFINE}",
+                self.refine
+            )));
+        }
         Ok(())
     }
 }
@@ -254,12 +268,7 @@ pub fn reconstruct_photo<'m>(
         }
         None => None,
     };
-    if !path.is_file() {
-        return Err(PipelineError::Invalid(format!(
-            "{}: no such file",
-            path.display()
-        )));
-    }
+    check_photo_path(path)?;
     let analysis = analyse_observed(models, path, &opts.photo, describer.as_ref(), progress)?;
     if let Some((imp, false)) = import.as_mut() {
         imp.pose = analysis.fit.pose.clone();

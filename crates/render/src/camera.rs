@@ -193,9 +193,17 @@ impl Camera {
 
     /// Reads a camera JSON file.
     pub fn load(path: &Path) -> Result<Camera> {
-        let s = std::fs::read_to_string(path).map_err(|source| RenderError::Io {
+        // One camera is a few hundred bytes; 1 MB bounds a hostile input (`/dev/zero`).
+        let io = |source| RenderError::Io {
             path: path.to_path_buf(),
             source,
+        };
+        let bytes = common::files::read_regular(path, 1 << 20).map_err(io)?;
+        let s = String::from_utf8(bytes).map_err(|_| {
+            io(std::io::Error::new(
+                std::io::ErrorKind::InvalidData,
+                "not UTF-8 text",
+            ))
         })?;
         Camera::from_json_str(&s, path)
     }

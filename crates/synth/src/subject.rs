@@ -28,6 +28,45 @@ pub struct MakeOptions {
     pub ramp: usize,
 }
 
+/// Most frames a subject records (two minutes at 30 fps).
+pub const MAX_FRAMES: usize = 3600;
+/// Largest image size.
+pub const MAX_SIZE: u32 = 4096;
+/// Most XPBD substeps per frame.
+pub const MAX_SUBSTEPS: usize = 256;
+
+/// `value` of option `name` within `lo..=hi`, or an error stating the range.
+pub fn check_range<T: PartialOrd + std::fmt::Display>(
+    name: &str,
+    value: T,
+    lo: T,
+    hi: T,
+) -> Result<()> {
+    if value < lo || value > hi {
+        return Err(SynthError::Invalid(format!(
+            "{name} is {value}; expected {lo}..={hi}"
+        )));
+    }
+    Ok(())
+}
+
+impl MakeOptions {
+    /// Refuses values out of their ranges (frames 1..=3600, size 16..=4096, substeps 1..=256,
+    /// fps in (0, 240]) before any allocation.
+    pub fn validate(&self) -> Result<()> {
+        check_range("--frames", self.frames, 1, MAX_FRAMES)?;
+        check_range("--size", self.size, 16, MAX_SIZE)?;
+        check_range("--substeps", self.sim.substeps, 1, MAX_SUBSTEPS)?;
+        if !(self.sim.fps > 0.0 && self.sim.fps <= 240.0) {
+            return Err(SynthError::Invalid(format!(
+                "fps is {}; expected a frame rate in (0, 240]",
+                self.sim.fps
+            )));
+        }
+        Ok(())
+    }
+}
+
 impl Default for MakeOptions {
     fn default() -> Self {
         MakeOptions {
@@ -129,17 +168,7 @@ pub fn generate_subject(
     mut sink: impl FnMut(FrameImages) -> Result<()>,
     tick: &(dyn Fn() + Sync),
 ) -> Result<Subject> {
-    if opts.frames == 0 {
-        return Err(SynthError::Invalid(
-            "frames must be at least 1, got 0".into(),
-        ));
-    }
-    if opts.size < 16 {
-        return Err(SynthError::Invalid(format!(
-            "size must be at least 16 pixels, got {}",
-            opts.size
-        )));
-    }
+    opts.validate()?;
     spec.validate()?;
     let body = SubjectBody::new(spec.macro_sliders())?;
     let motion = load_spec_motion(spec, opts.sim.fps)?.for_body(body.shaped.joints[0]);

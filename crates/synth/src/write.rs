@@ -11,6 +11,11 @@ use crate::spec::SubjectSpec;
 use crate::subject::{generate_subject, load_spec_motion, FrameImages, MakeOptions, Subject};
 use std::path::{Path, PathBuf};
 
+/// Most subjects in one set.
+pub const MAX_SUBJECTS: usize = 100_000;
+/// Most cameras per subject.
+pub const MAX_VIEWS: usize = 64;
+
 /// Options of a dataset.
 #[derive(Debug, Clone)]
 pub struct DatasetOptions {
@@ -193,21 +198,9 @@ pub fn write_dataset(
     out: &Path,
     tick: &(dyn Fn() + Sync),
 ) -> Result<DatasetSummary> {
-    if opts.subjects == 0 {
-        return Err(SynthError::Invalid(
-            "--subjects must be at least 1, got 0".into(),
-        ));
-    }
-    if opts.make.frames == 0 {
-        return Err(SynthError::Invalid(
-            "--frames must be at least 1, got 0".into(),
-        ));
-    }
-    if opts.views == 0 {
-        return Err(SynthError::Invalid(
-            "--views must be at least 1, got 0".into(),
-        ));
-    }
+    crate::subject::check_range("--subjects", opts.subjects, 1, MAX_SUBJECTS)?;
+    crate::subject::check_range("--views", opts.views, 1, MAX_VIEWS)?;
+    opts.make.validate()?;
     check_output(out)?;
     let specs = dataset_specs(opts);
     // Fail early on a motion that does not load, before any work.

@@ -23,6 +23,7 @@ let clockFrame = 0;
 let renderer, scene, camera, controls, spark;
 const frameTimes = [];
 let editCount = 0;
+let dirtyAt = 0; // when Spark last asked for a redraw (a sort or an upload finished)
 // For tests and scripts: the frame shown, the measured frame rate, the layers, finished edits.
 window.forwardrobe = {
   frame: () => frame,
@@ -30,6 +31,7 @@ window.forwardrobe = {
   layers: () => layers.filter((l) => l).map((l) => l.info.name),
   garments: () => layers.filter((l) => l && l.info.kind === "garment").map((l) => l.info.name),
   edits: () => editCount,
+  quietMs: () => performance.now() - dirtyAt,
 };
 
 function fail(e) {
@@ -310,7 +312,10 @@ async function main() {
   const bg = manifest.background;
   renderer.setClearColor(new THREE.Color(bg[0], bg[1], bg[2]), 1);
   scene = new THREE.Scene();
-  spark = new SparkRenderer({ renderer, ...manifest.spark, covSplats: query.get("skin") !== "dq", accumExtSplats: true });
+  spark = new SparkRenderer({
+    renderer, ...manifest.spark, covSplats: query.get("skin") !== "dq", accumExtSplats: true,
+    onDirty: () => { dirtyAt = performance.now(); },
+  });
   scene.add(spark);
   camera = new THREE.PerspectiveCamera(40, 1, 0.01, 100);
   manifest = null;
@@ -322,10 +327,14 @@ async function main() {
     const k = Number(query.get("frame") || 0);
     if (!(Number.isInteger(k) && k >= 0 && k < motion.frames)) throw new Error("frame=" + query.get("frame") + ": the motion has " + motion.frames + " frames");
     applyFrame(k);
-    // Let the sort worker catch up: render until several frames have gone by.
-    for (let i = 0; i < 12; i++) {
+    // Render until Spark stops asking for redraws (its sort worker has caught up with this
+    // frame): at least 6 renders, then 400 ms without a request; at most 60 s.
+    const start = performance.now();
+    for (let i = 0; ; i++) {
       renderer.render(scene, camera);
-      await new Promise((r) => setTimeout(r, 60));
+      await new Promise((r) => setTimeout(r, 50));
+      const quiet = performance.now() - Math.max(dirtyAt, start) > 400;
+      if ((i >= 6 && quiet) || performance.now() - start > 60000) break;
     }
     renderer.render(scene, camera);
     window.forwardrobe.loadMs = performance.now() - t0;

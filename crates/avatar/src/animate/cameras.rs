@@ -57,7 +57,11 @@ impl CameraPath {
 
     /// Cameras from a JSON file: one DESIGN.md camera object, or an array of them (per frame).
     pub fn from_file(path: &Path) -> Result<CameraPath> {
-        let text = std::fs::read_to_string(path).map_err(|e| AvatarError::io(path, e))?;
+        // A camera file is a few hundred bytes a camera: 64 MB holds any real path.
+        let bytes =
+            common::files::read_regular(path, 64 << 20).map_err(|e| AvatarError::io(path, e))?;
+        let text = String::from_utf8(bytes)
+            .map_err(|_| AvatarError::format(path, "camera JSON: not UTF-8 text".to_string()))?;
         let v: serde_json::Value = serde_json::from_str(&text)
             .map_err(|e| AvatarError::format(path, format!("camera JSON: {e}")))?;
         let one = |v: &serde_json::Value| {
@@ -69,9 +73,21 @@ impl CameraPath {
                 path,
                 "an empty array of cameras".to_string(),
             )),
-            serde_json::Value::Array(a) => Ok(CameraPath::PerFrame(
-                a.iter().map(one).collect::<Result<Vec<_>>>()?,
-            )),
+            serde_json::Value::Array(a) => {
+                let cams = a.iter().map(one).collect::<Result<Vec<_>>>()?;
+                let (w, h) = (cams[0].width, cams[0].height);
+                if let Some(k) = cams.iter().position(|c| (c.width, c.height) != (w, h)) {
+                    return Err(AvatarError::format(
+                        path,
+                        format!(
+                            "camera {k} is {}x{}, camera 0 {w}x{h}: the frames of one animation \
+                             share one image size",
+                            cams[k].width, cams[k].height
+                        ),
+                    ));
+                }
+                Ok(CameraPath::PerFrame(cams))
+            }
             _ => Ok(CameraPath::Fixed(one(&v)?)),
         }
     }

@@ -89,7 +89,8 @@ try {
   const renderer = new THREE.WebGLRenderer({ canvas: document.getElementById("c"), antialias: false, preserveDrawingBuffer: true });
   renderer.setPixelRatio(1); renderer.setSize(S, S, false); renderer.setClearColor(0xffffff, 1);
   const scene = new THREE.Scene();
-  scene.add(new SparkRenderer({ renderer, ...m.spark }));
+  let dirtyAt = 0;
+  scene.add(new SparkRenderer({ renderer, ...m.spark, onDirty: () => { dirtyAt = performance.now(); } }));
   const cam = new THREE.PerspectiveCamera();
   const fx = c.fx * k, fy = c.fy * k, cx = c.cx * k, cy = c.cy * k, n = 0.01, f = 100;
   cam.projectionMatrix.set(2*fx/S, 0, 1-2*cx/S, 0, 0, 2*fy/S, 2*cy/S-1, 0, 0, 0, -(f+n)/(f-n), -2*f*n/(f-n), 0, 0, -1, 0);
@@ -100,7 +101,12 @@ try {
   const mesh = new SplatMesh({ url: "${file}" });
   await mesh.initialized;
   scene.add(mesh);
-  for (let i = 0; i < 12; i++) { renderer.render(scene, cam); await new Promise((r) => setTimeout(r, 60)); }
+  const start = performance.now();
+  for (let i = 0; ; i++) {
+    renderer.render(scene, cam);
+    await new Promise((r) => setTimeout(r, 50));
+    if ((i >= 6 && performance.now() - Math.max(dirtyAt, start) > 400) || performance.now() - start > 60000) break;
+  }
   renderer.render(scene, cam);
   document.title = "ready";
 } catch (e) { document.title = "error: " + e.message; }
@@ -134,7 +140,10 @@ async function session(url, out) {
   }
   // Software WebGL draws a 40K avatar at a few frames a second, and a change shows after the
   // sort worker's next pass: give it several frames.
-  const settle = () => new Promise((r) => setTimeout(r, 3000));
+  const settle = async () => {
+    await new Promise((r) => setTimeout(r, 1500));
+    await page.waitForFunction(() => window.forwardrobe.quietMs() > 800, { timeout: 60000, polling: 100 });
+  };
   const shot = (name) => page.screenshot({ path: path.join(out, name + ".png") });
   const edits = () => page.evaluate(() => window.forwardrobe.edits());
   const waitEdit = async (before) => page.waitForFunction((b) => window.forwardrobe.edits() > b, { timeout: 180000 }, before);

@@ -53,11 +53,13 @@ impl TrainOptions {
 
     /// [`TrainOptions::with_overrides`] with the JSON read from `path`.
     pub fn with_overrides_file(&self, path: &std::path::Path) -> Result<TrainOptions> {
-        let text = std::fs::read_to_string(path).map_err(|source| TrainError::Io {
-            path: path.to_path_buf(),
-            source,
-        })?;
-        let v: Value = serde_json::from_str(&text).map_err(|e| TrainError::Data {
+        // An options file is a few hundred bytes; 1 MB bounds a hostile one (`/dev/zero`).
+        let bytes =
+            common::files::read_regular(path, 1 << 20).map_err(|source| TrainError::Io {
+                path: path.to_path_buf(),
+                source,
+            })?;
+        let v: Value = serde_json::from_slice(&bytes).map_err(|e| TrainError::Data {
             path: path.to_path_buf(),
             msg: format!("not valid JSON: {e}"),
         })?;
