@@ -23,7 +23,6 @@ let clockFrame = 0;
 let renderer, scene, camera, controls, spark;
 const frameTimes = [];
 let editCount = 0;
-let dirtyAt = 0; // when Spark last asked for a redraw (a sort or an upload finished)
 // For tests and scripts: the frame shown, the measured frame rate, the layers, finished edits.
 window.forwardrobe = {
   frame: () => frame,
@@ -31,8 +30,41 @@ window.forwardrobe = {
   layers: () => layers.filter((l) => l).map((l) => l.info.name),
   garments: () => layers.filter((l) => l && l.info.kind === "garment").map((l) => l.info.name),
   edits: () => editCount,
-  quietMs: () => performance.now() - dirtyAt,
+  settle: (before, quiet) => settle(before, quiet),
+  sum: () => pictureSum(),
 };
+
+// A checksum of the drawn picture (the canvas keeps its drawing buffer).
+function pictureSum() {
+  const gl = renderer.getContext();
+  const w = gl.drawingBufferWidth, h = gl.drawingBufferHeight;
+  const px = new Uint8Array(w * h * 4);
+  gl.readPixels(0, 0, w, h, gl.RGBA, gl.UNSIGNED_BYTE, px);
+  let sum = 0;
+  for (let j = 0; j < px.length; j += 7) sum = (sum * 31 + px[j]) >>> 0;
+  return sum;
+}
+
+// Resolves once the picture has stopped changing (`quiet` equal checks 100 ms apart, 3 unless
+// given; at most 60 s):
+// Spark's sort worker and texture uploads have caught up with the last change. With `before`
+// (a `pictureSum` taken before a change was asked for), it first waits for the picture to
+// differ from it, since Spark shows a change only after its next sort pass.
+async function settle(before, quiet = 3) {
+  const start = performance.now();
+  if (before !== undefined) {
+    while (pictureSum() === before && performance.now() - start < 60000) {
+      await new Promise((r) => setTimeout(r, 100));
+    }
+  }
+  let last = -1, same = 0;
+  while (same < quiet && performance.now() - start < 60000) {
+    await new Promise((r) => setTimeout(r, 100));
+    const sum = pictureSum();
+    same = sum === last ? same + 1 : 0;
+    last = sum;
+  }
+}
 
 function fail(e) {
   console.error(e);
@@ -314,7 +346,6 @@ async function main() {
   scene = new THREE.Scene();
   spark = new SparkRenderer({
     renderer, ...manifest.spark, covSplats: query.get("skin") !== "dq", accumExtSplats: true,
-    onDirty: () => { dirtyAt = performance.now(); },
   });
   scene.add(spark);
   camera = new THREE.PerspectiveCamera(40, 1, 0.01, 100);
@@ -327,14 +358,17 @@ async function main() {
     const k = Number(query.get("frame") || 0);
     if (!(Number.isInteger(k) && k >= 0 && k < motion.frames)) throw new Error("frame=" + query.get("frame") + ": the motion has " + motion.frames + " frames");
     applyFrame(k);
-    // Render until Spark stops asking for redraws (its sort worker has caught up with this
-    // frame): at least 6 renders, then 400 ms without a request; at most 60 s.
+    // Render until the picture stops changing (Spark's sort worker has caught up with this
+    // frame): at least 6 renders, then 3 identical pictures in a row; at most 60 s.
     const start = performance.now();
+    let last = -1, same = 0;
     for (let i = 0; ; i++) {
       renderer.render(scene, camera);
+      const sum = pictureSum();
+      same = sum === last ? same + 1 : 0;
+      last = sum;
+      if ((i >= 6 && same >= 3) || performance.now() - start > 60000) break;
       await new Promise((r) => setTimeout(r, 50));
-      const quiet = performance.now() - Math.max(dirtyAt, start) > 400;
-      if ((i >= 6 && quiet) || performance.now() - start > 60000) break;
     }
     renderer.render(scene, camera);
     window.forwardrobe.loadMs = performance.now() - t0;

@@ -89,8 +89,7 @@ try {
   const renderer = new THREE.WebGLRenderer({ canvas: document.getElementById("c"), antialias: false, preserveDrawingBuffer: true });
   renderer.setPixelRatio(1); renderer.setSize(S, S, false); renderer.setClearColor(0xffffff, 1);
   const scene = new THREE.Scene();
-  let dirtyAt = 0;
-  scene.add(new SparkRenderer({ renderer, ...m.spark, onDirty: () => { dirtyAt = performance.now(); } }));
+  scene.add(new SparkRenderer({ renderer, ...m.spark }));
   const cam = new THREE.PerspectiveCamera();
   const fx = c.fx * k, fy = c.fy * k, cx = c.cx * k, cy = c.cy * k, n = 0.01, f = 100;
   cam.projectionMatrix.set(2*fx/S, 0, 1-2*cx/S, 0, 0, 2*fy/S, 2*cy/S-1, 0, 0, 0, -(f+n)/(f-n), -2*f*n/(f-n), 0, 0, -1, 0);
@@ -101,11 +100,17 @@ try {
   const mesh = new SplatMesh({ url: "${file}" });
   await mesh.initialized;
   scene.add(mesh);
-  const start = performance.now();
+  const gl = renderer.getContext(), px = new Uint8Array(S * S * 4), start = performance.now();
+  let last = -1, same = 0;
   for (let i = 0; ; i++) {
     renderer.render(scene, cam);
+    gl.readPixels(0, 0, S, S, gl.RGBA, gl.UNSIGNED_BYTE, px);
+    let sum = 0;
+    for (let j = 0; j < px.length; j += 7) sum = (sum * 31 + px[j]) >>> 0;
+    same = sum === last ? same + 1 : 0;
+    last = sum;
+    if ((i >= 6 && same >= 3) || performance.now() - start > 60000) break;
     await new Promise((r) => setTimeout(r, 50));
-    if ((i >= 6 && performance.now() - Math.max(dirtyAt, start) > 400) || performance.now() - start > 60000) break;
   }
   renderer.render(scene, cam);
   document.title = "ready";
@@ -140,10 +145,10 @@ async function session(url, out) {
   }
   // Software WebGL draws a 40K avatar at a few frames a second, and a change shows after the
   // sort worker's next pass: give it several frames.
-  const settle = async () => {
-    await new Promise((r) => setTimeout(r, 1500));
-    await page.waitForFunction(() => window.forwardrobe.quietMs() > 800, { timeout: 60000, polling: 100 });
-  };
+  // Spark shows a change after its next sort pass, and software WebGL draws a few frames a
+  // second: give each change 4 s. (Waiting for the picture to hold still does not work while
+  // the page's render loop runs: its checksum keeps moving.)
+  const settle = () => new Promise((r) => setTimeout(r, 4000));
   const shot = (name) => page.screenshot({ path: path.join(out, name + ".png") });
   const edits = () => page.evaluate(() => window.forwardrobe.edits());
   const waitEdit = async (before) => page.waitForFunction((b) => window.forwardrobe.edits() > b, { timeout: 180000 }, before);
@@ -164,6 +169,7 @@ async function session(url, out) {
   await settle();
   await shot("hidden");
   await page.evaluate((g) => document.getElementById("layer-" + g).click(), garment);
+  await settle();
   // Recolour the garment.
   let e = await edits();
   await page.evaluate(() => { const c = document.getElementById("colour"); c.value = "#1f4fd0"; });
