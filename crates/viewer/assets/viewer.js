@@ -350,7 +350,7 @@ async function main() {
   scene.add(spark);
   camera = new THREE.PerspectiveCamera(40, 1, 0.01, 100);
   manifest = null;
-  await refresh(first);
+  await busy("loading " + first.gaussians + " Gaussians", () => refresh(first));
   if (still) {
     const cam = scaledCamera(query.get("camera") || "front", size);
     renderer.setSize(cam.w, cam.h, false);
