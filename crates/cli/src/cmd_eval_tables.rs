@@ -107,8 +107,12 @@ pub fn run(a: TablesArgs) -> Result<()> {
     let Some(data) = &a.data else {
         bail!("eval needs --data DIR (or the subcommand `continuity`)");
     };
-    if a.frames == 0 || a.canvas < 32 || a.gaussians == 0 {
-        bail!("need --frames >= 1, --canvas >= 32 and --gaussians >= 1");
+    if a.frames == 0 || a.gaussians == 0 {
+        bail!("need --frames >= 1 and --gaussians >= 1");
+    }
+    // The canvas is a square image per frame and per method: 4096 px is 200 MB of f32 RGB.
+    if !(32..=4096).contains(&a.canvas) {
+        bail!("--canvas is {}; expected 32..=4096", a.canvas);
     }
     avatar::check_gaussian_count(a.gaussians, "--gaussians")?;
     let t0 = Instant::now();

@@ -57,12 +57,7 @@ const RESUME_FLAGS: [&str; 5] = [
 
 /// Runs `train`.
 pub fn run(a: TrainArgs) -> Result<()> {
-    if a.train.iterations == 0 {
-        bail!("--iterations must be at least 1");
-    }
-    if a.train.batch == 0 {
-        bail!("--batch must be at least 1");
-    }
+    a.train.validate()?;
     avatar::check_gaussian_count(a.train.gaussians, "--gaussians")?;
     if a.resume {
         let ignored: Vec<&str> = a
@@ -87,7 +82,7 @@ pub fn run(a: TrainArgs) -> Result<()> {
     }
     if let Some(p) = &a.options {
         // Checked before the (slow) dataset validation and avatar reconstruction.
-        TrainOptions::default().with_overrides_file(p)?;
+        a.train.with_overrides_file(p)?.validate()?;
     }
     let model = body::builtin::builtin().context("loading the built-in body")?;
     let set = TrainSet::open(&a.data)?;

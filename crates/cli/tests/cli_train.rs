@@ -104,7 +104,7 @@ fn train_and_eval_reject_missing_or_unknown_datasets() {
     );
     fails_naming(
         &["train", "--data", e, "-o", c, "--batch", "0"],
-        "--batch must be at least 1",
+        "--batch is 0; expected 1..=1024",
     );
 }
 

@@ -288,6 +288,26 @@ impl Corpus {
         std::fs::create_dir_all(d.join("escape")).unwrap();
         std::fs::write(d.join("escape/sequences.json"), r#"["/etc", "../x"]"#).unwrap();
         std::fs::write(d.join("a_file"), b"x").unwrap();
+        // A one-subject synthetic set (2 frames, 32 px) for the training and evaluation cases.
+        let status = Command::new(bin())
+            .args([
+                "synth",
+                "--subjects",
+                "1",
+                "--frames",
+                "2",
+                "--size",
+                "32",
+                "--views",
+                "1",
+                "-o",
+            ])
+            .arg(d.join("tiny"))
+            .stdout(Stdio::null())
+            .stderr(Stdio::null())
+            .status()
+            .unwrap();
+        assert!(status.success(), "synth of the tiny set failed");
         c
     }
 }
@@ -720,6 +740,55 @@ fn hostile_inputs_and_options_end_in_clear_errors() {
                 &out("u.ckpt"),
             ],
             "not a regular file",
+        ),
+        // Training and evaluation ranges, checked before the set is prepared.
+        case(
+            &[
+                "train",
+                "--data",
+                &p("tiny"),
+                "--batch",
+                "4000000000",
+                "-o",
+                &out("b.ckpt"),
+            ],
+            "--batch",
+        ),
+        case(
+            &[
+                "train",
+                "--data",
+                &p("tiny"),
+                "--iterations",
+                big,
+                "-o",
+                &out("i.ckpt"),
+            ],
+            "--iterations",
+        ),
+        case(
+            &[
+                "train",
+                "--data",
+                &p("tiny"),
+                "--lr",
+                "inf",
+                "-o",
+                &out("l.ckpt"),
+            ],
+            "--lr",
+        ),
+        case(
+            &[
+                "eval",
+                "--data",
+                &p("tiny"),
+                "--split",
+                "all",
+                "--canvas",
+                "100000",
+            ],
+            "--canvas",
         ),
         // Outputs: not a regular file, or a file where a folder must go.
         case(

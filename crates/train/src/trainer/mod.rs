@@ -100,6 +100,37 @@ fn chamfer_off() -> ChamferParams {
     }
 }
 
+/// Most training iterations one run may ask for.
+pub const MAX_ITERATIONS: usize = 10_000_000;
+/// Largest batch (samples a step).
+pub const MAX_BATCH: usize = 1024;
+
+impl TrainOptions {
+    /// Refuses values out of their stated ranges before any data is read: iterations
+    /// 1..=10,000,000, batch 1..=1024, a finite positive learning rate.
+    pub fn validate(&self) -> Result<()> {
+        if !(1..=MAX_ITERATIONS).contains(&self.iterations) {
+            return Err(TrainError::Invalid(format!(
+                "--iterations is {}; expected 1..={MAX_ITERATIONS}",
+                self.iterations
+            )));
+        }
+        if !(1..=MAX_BATCH).contains(&self.batch) {
+            return Err(TrainError::Invalid(format!(
+                "--batch is {}; expected 1..={MAX_BATCH}",
+                self.batch
+            )));
+        }
+        if !(self.lr.is_finite() && self.lr > 0.0) {
+            return Err(TrainError::Invalid(format!(
+                "--lr is {}; expected a finite rate above 0",
+                self.lr
+            )));
+        }
+        Ok(())
+    }
+}
+
 impl Default for TrainOptions {
     /// The weights the shipped checkpoint was trained with, chosen on held-out sets (see
     /// BENCHMARKS.md, "Dynamic module"): a full-image L1 of 10 (at 0.5 the garment terms, which
@@ -197,17 +228,7 @@ impl<'m> Trainer<'m> {
         progress: &dyn Fn(&str),
     ) -> Result<Trainer<'m>> {
         config.validate()?;
-        let lr = options.lr;
-        if !(lr.is_finite() && lr > 0.0) {
-            return Err(TrainError::Invalid(format!(
-                "training options: need lr > 0, got lr {lr}"
-            )));
-        }
-        if options.batch == 0 {
-            return Err(TrainError::Invalid(
-                "training options: need batch >= 1, got 0".into(),
-            ));
-        }
+        options.validate()?;
         let device = Device::flex().autodiff();
         let net = GarmentDynamics::new(&config, options.seed, &device)?;
         Self::with_module(model, set, config, options, net, progress)
