@@ -76,19 +76,24 @@ pub fn checksum<'a>(blocks: impl IntoIterator<Item = (&'a str, &'a [u8])>) -> St
     format!("{h:016x}")
 }
 
-/// The checksum of every tensor of a safetensors file (sorted by name) and of `extra` blocks
-/// (the file's JSON header), as [`checksum`] computes it.
-pub fn tensors_checksum<'a>(
-    tensors: &'a [(String, &'a [u8])],
-    extra: impl IntoIterator<Item = (&'a str, &'a [u8])>,
-) -> String {
+/// The checksum of every tensor of a safetensors file (sorted by name), as [`checksum`]
+/// computes it.
+pub fn tensors_checksum(tensors: &[(String, &[u8])]) -> String {
     let mut sorted: Vec<&(String, &[u8])> = tensors.iter().collect();
     sorted.sort_by(|a, b| a.0.cmp(&b.0));
-    checksum(
-        extra
-            .into_iter()
-            .chain(sorted.into_iter().map(|(n, b)| (n.as_str(), *b))),
-    )
+    checksum(sorted.into_iter().map(|(n, b)| (n.as_str(), *b)))
+}
+
+/// Checks the `stored` checksum against [`tensors_checksum`] of `tensors`; the error says both.
+pub fn verify_tensors_checksum(tensors: &[(String, &[u8])], stored: &str) -> Result<(), String> {
+    let sum = tensors_checksum(tensors);
+    if sum == stored {
+        Ok(())
+    } else {
+        Err(format!(
+            "checksum {sum} does not match the stored {stored}: the file is corrupt"
+        ))
+    }
 }
 
 /// The non-finite values of a sequence: how many, and the index of the first.

@@ -120,7 +120,7 @@ pub fn to_bytes(
     meta.insert("format".to_string(), FORMAT.to_string());
     let blocks: Vec<(String, &[u8])> = bytes.iter().map(|(k, _, b)| (k.clone(), &b[..])).collect();
     let header = Header {
-        checksum: Some(common::files::tensors_checksum(&blocks, [])),
+        checksum: Some(common::files::tensors_checksum(&blocks)),
         ..header
     };
     meta.insert(
@@ -214,13 +214,7 @@ pub fn read_bytes(bytes: &[u8], path: &Path) -> Result<(Header, NamedTensors)> {
         let views = st.tensors();
         let blocks: Vec<(String, &[u8])> =
             views.iter().map(|(k, v)| (k.clone(), v.data())).collect();
-        let sum = common::files::tensors_checksum(&blocks, []);
-        if &sum != stored {
-            return Err(ck(
-                path,
-                format!("checksum {sum} does not match the stored {stored}: the file is corrupt"),
-            ));
-        }
+        common::files::verify_tensors_checksum(&blocks, stored).map_err(|m| ck(path, m))?;
     }
     if header.format_version != FORMAT_VERSION {
         return Err(ck(

@@ -148,7 +148,7 @@ fn encode(header: &Header, layers: &[(&str, &AvatarGaussians)]) -> Result<Vec<u8
     }
     let blocks: Vec<(String, &[u8])> = t.iter().map(|(k, v)| (k.clone(), &v.bytes[..])).collect();
     let header = Header {
-        checksum: Some(common::files::tensors_checksum(&blocks, [])),
+        checksum: Some(common::files::tensors_checksum(&blocks)),
         ..header.clone()
     };
     let json =
@@ -210,12 +210,7 @@ fn open<'a>(
         let views = st.tensors();
         let blocks: Vec<(String, &[u8])> =
             views.iter().map(|(k, v)| (k.clone(), v.data())).collect();
-        let sum = common::files::tensors_checksum(&blocks, []);
-        if &sum != stored {
-            return Err(bad(format!(
-                "checksum {sum} does not match the stored {stored}: the file is corrupt"
-            )));
-        }
+        common::files::verify_tensors_checksum(&blocks, stored).map_err(bad)?;
     }
     if h.format != format {
         return Err(bad(format!(
