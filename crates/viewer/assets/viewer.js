@@ -121,10 +121,11 @@ async function loadLayer(info) {
     fetchOk(info.ply + bust()).then((r) => r.arrayBuffer()),
     fetchOk(info.skin + bust()).then((r) => r.arrayBuffer()),
   ]);
-  const dq = query.get("skin") === "dq";
-  const mesh = new SplatMesh({ fileBytes: new Uint8Array(ply), fileName: info.ply, covSplats: !dq, extSplats: true });
+  // Linear-blend skinning needs covariance splats (Spark's dual-quaternion mode measured
+  // 27.9 dB against the CPU frame where linear blend gives 29.2 dB; BENCHMARKS).
+  const mesh = new SplatMesh({ fileBytes: new Uint8Array(ply), fileName: info.ply, covSplats: true, extSplats: true });
   await mesh.initialized;
-  const sk = new SplatSkinning({ mesh, numSplats: info.count, numBones: manifest.joints, mode: dq ? "dual_quaternion" : "linear_blend" });
+  const sk = new SplatSkinning({ mesh, numSplats: info.count, numBones: manifest.joints, mode: "linear_blend" });
   const packed = new Uint16Array(skin);
   if (packed.length !== info.count * 4) throw new Error(info.skin + ": " + packed.length / 4 + " rows for " + info.count + " Gaussians");
   sk.skinData.set(packed);
@@ -162,23 +163,17 @@ function decodeFrame(m, k) {
 
 function applyFrame(k) {
   const m = motion, d = decodeFrame(motion, k);
-  const o = 0;
   for (const L of layers) {
     if (!L) continue;
     for (let j = 0; j < m.joints; j++) {
-      const b = o + j * 12;
+      const b = j * 12;
       boneMatrix.set(d[b], d[b + 1], d[b + 2], d[b + 3], d[b + 4], d[b + 5], d[b + 6], d[b + 7],
         d[b + 8], d[b + 9], d[b + 10], d[b + 11], 0, 0, 0, 1);
-      if (query.get("skin") === "dq") {
-        boneMatrix.decompose(centre, rotation, scales);
-        L.sk.setBoneQuatPos(j, rotation, centre);
-      } else {
-        L.sk.setBoneMatrix(j, boneMatrix);
-      }
+      L.sk.setBoneMatrix(j, boneMatrix);
     }
     L.sk.updateBones();
   }
-  let s = o + m.joints * 12;
+  let s = m.joints * 12;
   m.moved.forEach((idx, li) => {
     const L = layers[li];
     if (!idx.length) return;
@@ -345,7 +340,7 @@ async function main() {
   renderer.setClearColor(new THREE.Color(bg[0], bg[1], bg[2]), 1);
   scene = new THREE.Scene();
   spark = new SparkRenderer({
-    renderer, ...manifest.spark, covSplats: query.get("skin") !== "dq", accumExtSplats: true,
+    renderer, ...manifest.spark, covSplats: true, accumExtSplats: true,
   });
   scene.add(spark);
   camera = new THREE.PerspectiveCamera(40, 1, 0.01, 100);
