@@ -83,40 +83,10 @@ struct Worker {
     title: String,
     drive: DriveOptions,
     uploads: HashMap<String, PathBuf>,
-    upload_dir: tempfile_dir::Dir,
+    /// A private folder for uploaded motions, removed with the server.
+    upload_dir: tempfile::TempDir,
     layers_tag: u64,
     version: u64,
-}
-
-/// A private folder for uploaded motions, removed with the server.
-mod tempfile_dir {
-    use std::path::{Path, PathBuf};
-
-    /// A folder deleted on drop.
-    pub struct Dir(PathBuf);
-
-    impl Dir {
-        /// A fresh folder under the system temp folder.
-        pub fn new() -> std::io::Result<Dir> {
-            let p = std::env::temp_dir().join(format!("forwardrobe-view-{}", std::process::id()));
-            if p.exists() {
-                std::fs::remove_dir_all(&p)?;
-            }
-            std::fs::create_dir_all(&p)?;
-            Ok(Dir(p))
-        }
-
-        /// Its path.
-        pub fn path(&self) -> &Path {
-            &self.0
-        }
-    }
-
-    impl Drop for Dir {
-        fn drop(&mut self) {
-            std::fs::remove_dir_all(&self.0).ok();
-        }
-    }
 }
 
 impl Worker {
@@ -439,10 +409,13 @@ pub fn serve(models: Models, opts: ServeOptions, ready: impl FnOnce(SocketAddr))
         .file_name()
         .map(|n| n.to_string_lossy().to_string())
         .unwrap_or_default();
-    let upload_dir = tempfile_dir::Dir::new().map_err(|e| ViewerError::Io {
-        path: std::env::temp_dir(),
-        source: e,
-    })?;
+    let upload_dir = tempfile::Builder::new()
+        .prefix("forwardrobe-view-")
+        .tempdir()
+        .map_err(|e| ViewerError::Io {
+            path: std::env::temp_dir(),
+            source: e,
+        })?;
     let mut worker = Worker {
         drive: opts.drive.clone(),
         models,
@@ -478,26 +451,18 @@ pub fn serve(models: Models, opts: ServeOptions, ready: impl FnOnce(SocketAddr))
             .with_graceful_shutdown(stop_signal())
             .await
     });
-    // The worker runs here, on the calling thread (it owns the models), until the server ends.
+    // The worker runs here, on the calling thread (it owns the models), until the server ends
+    // and drops the job sender, which ends `recv`.
     let handle = shared.clone();
-    let done = std::sync::Arc::new(std::sync::atomic::AtomicBool::new(false));
-    let done_flag = done.clone();
     let waiter = std::thread::spawn(move || {
         let r = runtime.block_on(server);
-        done_flag.store(true, std::sync::atomic::Ordering::SeqCst);
-        // Dropping the sender ends the worker loop.
-        drop(handle.jobs.lock().map(|mut s| *s = mpsc::channel().0));
+        if let Ok(mut s) = handle.jobs.lock() {
+            *s = mpsc::channel().0;
+        }
         r
     });
-    while !done.load(std::sync::atomic::Ordering::SeqCst) {
-        match rx.recv_timeout(std::time::Duration::from_millis(200)) {
-            Ok((job, reply)) => {
-                let r = worker.run(job, &shared);
-                let _ = reply.send(r);
-            }
-            Err(mpsc::RecvTimeoutError::Timeout) => continue,
-            Err(mpsc::RecvTimeoutError::Disconnected) => break,
-        }
+    while let Ok((job, reply)) = rx.recv() {
+        let _ = reply.send(worker.run(job, &shared));
     }
     match waiter.join() {
         Ok(Ok(Ok(()))) => Ok(()),
