@@ -80,10 +80,13 @@ pub fn run(a: TrainArgs) -> Result<()> {
             a.output.display()
         );
     }
-    if let Some(p) = &a.options {
-        // Checked before the (slow) dataset validation and avatar reconstruction.
-        a.train.with_overrides_file(p)?.validate()?;
-    }
+    // The options file is read and checked before the (slow) dataset validation and avatar
+    // reconstruction.
+    let opts = match &a.options {
+        Some(p) => a.train.with_overrides_file(p)?,
+        None => a.train.clone(),
+    };
+    opts.validate()?;
     let model = body::builtin::builtin().context("loading the built-in body")?;
     let set = TrainSet::open(&a.data)?;
     let progress = |m: &str| eprintln!("{m}");
@@ -102,11 +105,7 @@ pub fn run(a: TrainArgs) -> Result<()> {
                 bail!("{}: the output folder does not exist", dir.display());
             }
         }
-        let opts = a.train.clone();
-        let mut opts = match &a.options {
-            Some(p) => opts.with_overrides_file(p)?,
-            None => opts,
-        };
+        let mut opts = opts;
         let mut config = DynamicsConfig::default();
         if a.no_shading {
             config.g_min = 1.0;
