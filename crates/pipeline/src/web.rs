@@ -7,7 +7,7 @@
 //! The byte layouts (little-endian) are stated on [`WebAvatar::skin_bytes`] and
 //! [`WebMotion::to_bytes`]; `manifest.json` ([`manifest`]) names the files.
 
-use crate::animate::{framing, Rig};
+use crate::animate::{camera_path, framing, CameraSpec, Rig};
 use crate::{PipelineError, Result};
 use avatar::Avatar;
 use body::joints::NUM_JOINTS;
@@ -160,13 +160,10 @@ impl WebAvatar {
             })
             .collect();
         let first = anim.frame(&rig.poses[0], None)?;
-        let (centre, height) = framing(&first);
-        let size = [CAMERA_BASE_SIZE; 2];
-        let front_camera = match avatar::animate::cameras::CameraPath::front(centre, height, size)?
-        {
-            avatar::animate::CameraPath::Fixed(c) => c,
-            _ => unreachable!("a front camera path is fixed"),
-        };
+        // The camera `animate --camera front` films with, from the same first frame.
+        let (centre, _) = framing(&first);
+        let front_camera =
+            camera_path(Some(&CameraSpec::Front), CAMERA_BASE_SIZE, anim, &first)?.camera(0, 1)?;
         Ok(WebAvatar {
             layers,
             front_camera,
