@@ -15,7 +15,7 @@ use crate::backbone::projective::{ProjectiveBackbone, ProjectiveDetails};
 use crate::backbone::refine::RefineOptions;
 use crate::backbone::{StaticAvatar, StaticBackbone, StaticInput};
 use crate::canonical::{CanonicalBody, ShapeJson};
-use crate::error::Result;
+use crate::error::{AvatarError, Result};
 use crate::label::{
     compute_cues, smooth_membership, split, Cues, GarmentClassifier, LabelInput, SmoothOptions,
     ViewCue, ETA_G,
@@ -175,6 +175,13 @@ pub fn reconstruct_with<'m>(
         },
     )?;
     timings.push(("static avatar".to_string(), t.elapsed().as_secs_f64()));
+    if !sa.visible.iter().any(|&v| v) {
+        return Err(AvatarError::Invalid(format!(
+            "none of the {} Gaussians of the posed body is in view of the camera (is the person \
+             behind it or outside the picture?)",
+            sa.visible.len()
+        )));
+    }
     for (k, v) in &sa.timings {
         timings.push((format!("  {k}"), *v));
     }

@@ -165,10 +165,14 @@ impl Npz {
                 ),
             ));
         }
-        if a.data.iter().any(|x| !x.is_finite()) {
+        // f64 values past f32's range are as unusable as NaN once converted.
+        if let Some(bad) = common::files::non_finite(a.data.iter().map(|&x| x as f32)) {
             return Err(BodyError::format(
                 &self.path,
-                format!("key '{key}' contains NaN or Inf"),
+                format!(
+                    "key '{key}' holds {} NaN or infinite values (the first at flat index {})",
+                    bad.count, bad.first
+                ),
             ));
         }
         Ok(a)

@@ -41,12 +41,41 @@ fn to_blend_shapes(data: &[f64], v: usize, k: usize, keep: usize) -> BlendShapes
     }
 }
 
+/// How far a vertex's skinning weights may sum from 1: SMPL-X stores them normalised in
+/// float64, and a file rounded to float32 or to 6 printed digits still sums within 1e-5.
+const WEIGHT_SUM_TOLERANCE: f64 = 1e-3;
+
+/// Refuses skinning weights that are negative or whose rows do not sum to 1 (all-zero rows put
+/// their vertex at the origin in every pose), with the count and the first vertex.
+fn check_weight_rows(dense: &[f64]) -> Result<(), String> {
+    let mut bad = 0usize;
+    let mut first: Option<(usize, f64)> = None;
+    for (v, row) in dense.chunks_exact(NUM_JOINTS).enumerate() {
+        let sum: f64 = row.iter().sum();
+        if (sum - 1.0).abs() > WEIGHT_SUM_TOLERANCE || row.iter().any(|&w| w < 0.0) {
+            bad += 1;
+            first.get_or_insert((v, sum));
+        }
+    }
+    match first {
+        None => Ok(()),
+        Some((v, sum)) => Err(format!(
+            "key 'weights': {bad} of {} vertices have skinning weights that are negative or do not \
+             sum to 1 (the first is vertex {v}, sum {sum})",
+            dense.len() / NUM_JOINTS
+        )),
+    }
+}
+
 /// Loads an SMPL-X `.npz` model file.
 pub fn load_smplx(path: &Path) -> Result<BodyModel, BodyError> {
     let mut npz = Npz::open(path)?;
     let fmt = |m: String| BodyError::format(path, m);
     let vt = npz.require("v_template", &[None, Some(3)])?;
     let v = vt.shape[0] as usize;
+    if v == 0 {
+        return Err(fmt("key 'v_template': the model has no vertices".into()));
+    }
     let vu = Some(v as u64);
     let j = Some(NUM_JOINTS as u64);
     let f = npz.require("f", &[None, Some(3)])?;
@@ -88,6 +117,7 @@ pub fn load_smplx(path: &Path) -> Result<BodyModel, BodyError> {
         }
         faces.push([tri[0] as u32, tri[1] as u32, tri[2] as u32]);
     }
+    check_weight_rows(&w.data).map_err(fmt)?;
     let weights32: Vec<f32> = w.data.iter().map(|&x| x as f32).collect();
     let skin = SkinWeights::from_dense(&weights32, NUM_JOINTS, 0.0);
     let columns = sd.shape[2] as usize;

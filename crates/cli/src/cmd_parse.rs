@@ -30,9 +30,9 @@ pub struct ParseArgs {
     /// Prior vertical field of view of the photo's camera in degrees.
     #[arg(long, default_value_t = 50.0)]
     pub fov: f64,
-    /// Go on (with a warning) when the photo seems to hold more than one person.
-    #[arg(long)]
-    pub allow_multiple: bool,
+    /// Which person to use when the photo holds several, by size: 0 is the largest.
+    #[arg(long, default_value_t = 0)]
+    pub person: usize,
     /// Also write debug pictures (part map, segmentation labels) here.
     #[arg(long)]
     pub debug_dir: Option<PathBuf>,
@@ -59,7 +59,7 @@ pub fn run(a: ParseArgs) -> Result<()> {
     let opts = PhotoOptions {
         analyse: AnalyseOptions {
             fov_deg: a.fov,
-            allow_multiple: a.allow_multiple,
+            person: a.person,
         },
         describer: describer_choice(
             a.garment.as_deref(),

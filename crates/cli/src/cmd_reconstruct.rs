@@ -52,9 +52,9 @@ pub struct ReconstructArgs {
     /// The pose the imported PLY was made in (LHM-style SMPL-X JSON); default: the photo's fit.
     #[arg(long, requires = "import_ply")]
     pub import_pose: Option<PathBuf>,
-    /// Go on (with a warning) when the photo seems to hold more than one person.
-    #[arg(long)]
-    pub allow_multiple: bool,
+    /// Which person to use when the photo holds several, by size: 0 is the largest.
+    #[arg(long, default_value_t = 0)]
+    pub person: usize,
 }
 
 impl ReconstructArgs {
@@ -64,7 +64,7 @@ impl ReconstructArgs {
             photo: PhotoOptions {
                 analyse: AnalyseOptions {
                     fov_deg: self.fov,
-                    allow_multiple: self.allow_multiple,
+                    person: self.person,
                 },
                 describer: crate::cmd_parse::describer_choice(self.garment.as_deref(), None, None),
                 stage_pictures: self.debug_dir.clone(),

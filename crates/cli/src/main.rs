@@ -1,6 +1,6 @@
 //! `forwardrobe`: one photo to a garment-aware animatable 3D Gaussian avatar.
 
-use anyhow::Result;
+use anyhow::{Context, Result};
 use clap::{CommandFactory, FromArgMatches, Parser, Subcommand};
 
 mod cmd_animate;
@@ -91,6 +91,16 @@ fn main() -> Result<()> {
         command.find_subcommand("train"),
     ) {
         a.given = flags_on_command_line(c, m);
+    }
+    // The viewer's server handles its own stop signals; every other command removes its open
+    // staging folders on Ctrl-C or SIGTERM and exits as interrupted.
+    if !matches!(cli.command, Command::View(_)) {
+        ctrlc::set_handler(|| {
+            let n = common::staging::remove_live();
+            eprintln!("interrupted: removed {n} unfinished output folder(s)");
+            std::process::exit(130);
+        })
+        .context("installing the interrupt handler")?;
     }
     dispatch(cli.command)
 }

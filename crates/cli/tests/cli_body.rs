@@ -99,7 +99,7 @@ fn demo_writes_its_outputs() {
             "--gaussians",
             "5000",
             "--size",
-            "128",
+            "320",
             "--frames",
             "6",
         ])
@@ -143,13 +143,13 @@ fn demo_writes_its_outputs() {
     let img = image::open(dir.path().join("walk_008.png"))
         .unwrap()
         .to_rgb8();
-    assert_eq!(img.dimensions(), (128, 128));
+    assert_eq!(img.dimensions(), (320, 320));
     // The body covers part of the white background: some pixels are clearly not white.
     let coloured = img
         .pixels()
         .filter(|p| p.0.iter().any(|&c| c < 200))
         .count();
-    assert!(coloured > 500 && coloured < 128 * 128 / 2, "{coloured}");
+    assert!(coloured > 500 && coloured < 320 * 320 / 2, "{coloured}");
     // The built-in skirt photo reconstructs into an avatar with a body layer and a garment
     // asset, and the file validates on load.
     let model = body::builtin::builtin().unwrap();

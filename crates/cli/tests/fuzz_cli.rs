@@ -5,6 +5,7 @@
 //! every command. Each case must end with a non-zero exit and an error of its class (a phrase
 //! that names the option or the problem), within its time limit: no panic, no abort, no hang.
 //! A few cases check behaviour that must succeed (a symlink output is written through).
+//! `FORWARDROBE_FUZZ_VERBOSE=1` prints each case with the last line of its message.
 
 use std::path::Path;
 use std::process::{Command, Stdio};
@@ -61,6 +62,10 @@ fn run(c: &Case) -> Outcome {
     child.stderr.take().unwrap().read_to_string(&mut err).ok();
     child.stdout.take().unwrap().read_to_string(&mut out).ok();
     let text = format!("{out}{err}");
+    if std::env::var_os("FORWARDROBE_FUZZ_VERBOSE").is_some() {
+        let last = text.trim().lines().last().unwrap_or("").trim();
+        println!("{:?}\n    -> {last}", &c.args[..c.args.len().min(3)]);
+    }
     if text.contains("panicked at") {
         return Outcome::Failed(format!("PANIC: {}", text.trim()));
     }
@@ -178,8 +183,8 @@ fn npz(path: &Path, members: &[(&str, Vec<u8>)]) {
         out.extend_from_slice(data);
         central.extend_from_slice(b"PK\x01\x02\x14\x00");
         common(&mut central);
-        central.extend_from_slice(&[0; 8]);
-        central.extend_from_slice(&[0; 4]);
+        // Comment length, disk number, internal and external attributes.
+        central.extend_from_slice(&[0; 10]);
         central.extend_from_slice(&off.to_le_bytes());
         central.extend_from_slice(name.as_bytes());
     }
@@ -193,6 +198,57 @@ fn npz(path: &Path, members: &[(&str, Vec<u8>)]) {
     out.extend_from_slice(&cd_off.to_le_bytes());
     out.extend_from_slice(&[0, 0]);
     std::fs::write(path, out).unwrap();
+}
+
+/// A complete SMPL-X `.npz` of `v` vertices: every joint regressed from vertex 0, every vertex
+/// skinned to the pelvis with weight `weight`, no blend shapes.
+fn smplx_model(path: &Path, v: usize, weight: f64) {
+    let j = body::joints::NUM_JOINTS;
+    let mut kintree = vec![0.0; 2 * j];
+    for (k, &p) in body::joints::JOINT_PARENTS.iter().enumerate() {
+        kintree[k] = p as f64;
+        kintree[j + k] = k as f64;
+    }
+    let mut regressor = vec![0.0; j * v];
+    let mut weights = vec![0.0; v * j];
+    for k in 0..j {
+        if v > 0 {
+            regressor[k * v] = 1.0;
+        }
+    }
+    for vi in 0..v {
+        weights[vi * j] = weight;
+    }
+    let faces: Vec<f64> = if v >= 3 { vec![0.0, 1.0, 2.0] } else { vec![] };
+    let template: Vec<f64> = (0..v * 3).map(|i| i as f64 * 0.1).collect();
+    npz(
+        path,
+        &[
+            ("v_template", npy(&[v, 3], &template)),
+            ("f", npy(&[faces.len() / 3, 3], &faces)),
+            ("J_regressor", npy(&[j, v], &regressor)),
+            ("weights", npy(&[v, j], &weights)),
+            ("shapedirs", npy(&[v, 3, 10], &vec![0.0; v * 30])),
+            (
+                "posedirs",
+                npy(&[v, 3, (j - 1) * 9], &vec![0.0; v * 3 * (j - 1) * 9]),
+            ),
+            ("kintree_table", npy(&[2, j], &kintree)),
+        ],
+    );
+}
+
+fn copy_tree(from: &Path, to: &Path) {
+    std::fs::create_dir_all(to).unwrap();
+    for e in std::fs::read_dir(from).unwrap() {
+        let e = e.unwrap();
+        let target = to.join(e.file_name());
+        if e.file_type().unwrap().is_dir() {
+            copy_tree(&e.path(), &target);
+        } else {
+            std::fs::copy(e.path(), target).unwrap();
+        }
+    }
 }
 
 struct Corpus {
@@ -235,6 +291,20 @@ impl Corpus {
         let model = body::builtin::builtin().unwrap();
         let av = avatar::animate::fixture::skirt_avatar(model, 3000, true).unwrap();
         av.save(&d.join("a.fwr"), model).unwrap();
+        // An avatar whose height slider is 50 (MakeHuman's range is [0, 1]), and one whose
+        // garment layer holds no Gaussians.
+        let mut tall = av.clone();
+        tall.shape = avatar::canonical::ShapeJson::Macro {
+            sliders: body::MacroSliders {
+                height: 50.0,
+                ..Default::default()
+            },
+        };
+        tall.save(&d.join("slider50.fwr"), model).unwrap();
+        let mut bare = av.clone();
+        bare.garments[0].gaussians = bare.garments[0].gaussians.select(&[]);
+        bare.garments[0].continuity = None;
+        bare.save(&d.join("empty_garment.fwr"), model).unwrap();
         let good = std::fs::read(d.join("a.fwr")).unwrap();
         std::fs::write(d.join("truncated.fwr"), &good[..good.len() / 2]).unwrap();
         let mut flipped = good.clone();
@@ -265,18 +335,9 @@ impl Corpus {
                 ("mocap_framerate", npy(&[], &[1e-9])),
             ],
         );
-        // An SMPL-X model with no vertices.
-        npz(
-            &d.join("empty_model.npz"),
-            &[
-                ("v_template", npy(&[0, 3], &[])),
-                ("f", npy(&[0, 3], &[])),
-                ("J_regressor", npy(&[55, 0], &[])),
-                ("weights", npy(&[0, 55], &[])),
-                ("shapedirs", npy(&[0, 3, 10], &[])),
-                ("kintree_table", npy(&[2, 55], &[0.0; 110])),
-            ],
-        );
+        // SMPL-X models: one with no vertices, one whose skinning weights are all zero.
+        smplx_model(&d.join("empty_model.npz"), 0, 1.0);
+        smplx_model(&d.join("zero_weights.npz"), 3, 0.0);
         // A checkpoint with one NaN in its tensor data.
         let shipped =
             Path::new(env!("CARGO_MANIFEST_DIR")).join("../dynamics/assets/garment_dynamics.ckpt");
@@ -308,6 +369,14 @@ impl Corpus {
             .status()
             .unwrap();
         assert!(status.success(), "synth of the tiny set failed");
+        // The same set with its camera turned around: the person is behind it.
+        copy_tree(&d.join("tiny"), &d.join("behind"));
+        let cam_path = d.join("behind/subject_0000/cameras/view_0.json");
+        let mut cam: serde_json::Value =
+            serde_json::from_str(&std::fs::read_to_string(&cam_path).unwrap()).unwrap();
+        let z = cam["viewmat"][2][3].as_f64().unwrap();
+        cam["viewmat"][2][3] = serde_json::json!(-z);
+        std::fs::write(&cam_path, cam.to_string()).unwrap();
         c
     }
 }
@@ -385,6 +454,25 @@ fn hostile_inputs_and_options_end_in_clear_errors() {
             &["demo", "--eval-size", "0", "--out", &out("demo2")],
             "--eval-size",
         ),
+        case(
+            &[
+                "demo",
+                "--input",
+                &p("text.png"),
+                "--eval-subjects",
+                "0",
+                "--gaussians",
+                "2000",
+                "--size",
+                "320",
+                "--frames",
+                "2",
+                "--out",
+                &out("demo3"),
+            ],
+            "text.png",
+        ),
+        case(&["demo", "--out", &p("escape")], "holds no earlier demo"),
         case(&["motion", "info", "walk", "--fps", "1e9"], "fps"),
         case(
             &[
@@ -532,6 +620,27 @@ fn hostile_inputs_and_options_end_in_clear_errors() {
             "--frame 100000",
         ),
         case(
+            &[
+                "animate",
+                &p("slider50.fwr"),
+                "--motion",
+                "walk",
+                "-o",
+                &out("s.gif"),
+            ],
+            "height = 50",
+        ),
+        case(
+            &[
+                "wardrobe",
+                "add",
+                "--dir",
+                &out("wardrobe"),
+                &p("empty_garment.fwr"),
+            ],
+            "no gaussians",
+        ),
+        case(
             &["recolor", &a, "--colour", "#zz", "-o", &out("r.fwr")],
             "colour",
         ),
@@ -656,11 +765,11 @@ fn hostile_inputs_and_options_end_in_clear_errors() {
                 "-o",
                 &out("h.gif"),
             ],
-            "huge_frames.npz",
+            "refused before reading",
         ),
         case(
             &["motion", "info", &p("huge_frames.npz")],
-            "huge_frames.npz",
+            "refused before reading",
         ),
         case(
             &[
@@ -714,9 +823,24 @@ fn hostile_inputs_and_options_end_in_clear_errors() {
         ),
         case(
             &["body", "info", "--model", &p("empty_model.npz")],
-            "empty_model.npz",
+            "no vertices",
         ),
         case(&["body", "info", "--model", "/dev/zero"], "/dev/zero"),
+        case(
+            &[
+                "body",
+                "export-obj",
+                "--model",
+                &p("empty_model.npz"),
+                "-o",
+                &out("e.obj"),
+            ],
+            "no vertices",
+        ),
+        case(
+            &["body", "info", "--model", &p("zero_weights.npz")],
+            "do not sum to 1",
+        ),
         case(
             &[
                 "train",
@@ -777,6 +901,18 @@ fn hostile_inputs_and_options_end_in_clear_errors() {
                 &out("l.ckpt"),
             ],
             "--lr",
+        ),
+        case(
+            &[
+                "train",
+                "--data",
+                &p("behind"),
+                "--iterations",
+                "1",
+                "-o",
+                &out("behind.ckpt"),
+            ],
+            "behind",
         ),
         case(
             &[
@@ -844,6 +980,14 @@ fn hostile_inputs_and_options_end_in_clear_errors() {
             failures.push(format!("  {:?}\n    {why}", cases[*i].args));
         }
     }
+    // A failed demo leaves no files, not even a staging folder.
+    let leftovers: Vec<String> = std::fs::read_dir(c.dir.path())
+        .unwrap()
+        .flatten()
+        .map(|e| e.file_name().to_string_lossy().to_string())
+        .filter(|n| n.contains("demo3") || n.contains(".partial-"))
+        .collect();
+    assert!(leftovers.is_empty(), "a failed run left {leftovers:?}");
     // A failed debug-dir run leaves no avatar behind.
     assert!(
         !Path::new(&out("x.fwr")).exists(),
@@ -885,4 +1029,65 @@ fn a_symlink_output_is_written_through() {
         .file_type()
         .is_symlink());
     assert!(std::fs::read(&target).unwrap().starts_with(b"ply\n"));
+}
+
+#[test]
+fn an_interrupted_synth_leaves_no_staging_folder_and_a_killed_ones_is_swept() {
+    let d = tempfile::tempdir().unwrap();
+    let staging = |d: &Path| -> Vec<String> {
+        std::fs::read_dir(d)
+            .unwrap()
+            .flatten()
+            .map(|e| e.file_name().to_string_lossy().to_string())
+            .filter(|n| n.contains(".partial-"))
+            .collect()
+    };
+    // A folder a killed run left behind (a PID beyond Linux's 2^22 limit runs no process).
+    std::fs::create_dir(d.path().join(".set.partial-4294967294")).unwrap();
+    let child = Command::new(bin())
+        .args([
+            "synth",
+            "--subjects",
+            "3",
+            "--frames",
+            "40",
+            "--size",
+            "128",
+            "-o",
+        ])
+        .arg(d.path().join("set"))
+        .env("RUST_BACKTRACE", "0")
+        .stdout(Stdio::null())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    let own = format!(".set.partial-{}", child.id());
+    let t0 = Instant::now();
+    while !staging(d.path()).contains(&own) {
+        assert!(
+            t0.elapsed() < Duration::from_secs(20),
+            "no staging folder appeared"
+        );
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    assert_eq!(
+        staging(d.path()),
+        vec![own],
+        "the stale folder was not swept"
+    );
+    let killed = Command::new("kill")
+        .args(["-TERM", &child.id().to_string()])
+        .status()
+        .unwrap();
+    assert!(killed.success());
+    let out = child.wait_with_output().unwrap();
+    assert_eq!(
+        out.status.code(),
+        Some(130),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    assert!(String::from_utf8_lossy(&out.stderr).contains("interrupted"));
+    assert!(staging(d.path()).is_empty(), "{:?}", staging(d.path()));
+    assert!(!d.path().join("set").exists());
 }

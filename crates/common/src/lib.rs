@@ -11,6 +11,7 @@ pub mod files;
 pub mod grid;
 pub mod metrics;
 pub mod rng;
+pub mod staging;
 
 pub use atomic::write_atomic;
 pub use rng::SplitMix64;

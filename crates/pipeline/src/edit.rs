@@ -32,6 +32,23 @@ pub fn load_garment(
     path: &Path,
     layer: Option<&str>,
 ) -> Result<(GarmentAsset, ShapeJson)> {
+    let (g, shape) = find_garment(models, path, layer)?;
+    if g.gaussians.is_empty() {
+        return Err(PipelineError::Invalid(format!(
+            "{}: garment layer {:?} has no Gaussians, so there is nothing to wear",
+            path.display(),
+            g.name
+        )));
+    }
+    Ok((g, shape))
+}
+
+/// The garment layer `layer` of the garment or avatar file at `path`, empty or not.
+fn find_garment(
+    models: &Models,
+    path: &Path,
+    layer: Option<&str>,
+) -> Result<(GarmentAsset, ShapeJson)> {
     if !path.is_file() {
         return Err(PipelineError::Invalid(format!(
             "{}: no such file",

@@ -1,6 +1,6 @@
-//! Writes a dataset: every subject's frames, metadata and records into a
-//! temporary folder beside the target, renamed into place at the end, so a
-//! failed run leaves nothing half-written.
+//! Writes a dataset: every subject's frames, metadata and records into a staging folder beside
+//! the target ([`common::staging`]), moved into place at the end, so a failed or interrupted
+//! run leaves nothing half-written.
 
 use crate::binio::{points_bytes, sim_bytes, PointRecords};
 use crate::error::{Result, SynthError};
@@ -158,14 +158,6 @@ pub fn write_subject_meta(dir: &Path, id: &str, s: &Subject, opts: &MakeOptions)
     )
 }
 
-/// The temporary folder beside `out`.
-fn temp_beside(out: &Path) -> PathBuf {
-    let name = out
-        .file_name()
-        .map_or("synth".into(), |n| n.to_string_lossy().to_string());
-    out.with_file_name(format!(".{name}.partial-{}", std::process::id()))
-}
-
 /// Checks that `out` can receive a dataset: absent or an empty folder, parent creatable.
 pub fn check_output(out: &Path) -> Result<()> {
     if out.exists() {
@@ -207,32 +199,20 @@ pub fn write_dataset(
     for s in &specs {
         load_spec_motion(s, opts.make.sim.fps)?;
     }
-    if let Some(parent) = out.parent().filter(|p| !p.as_os_str().is_empty()) {
-        mkdir(parent)?;
-    }
-    let tmp = temp_beside(out);
-    let _ = std::fs::remove_dir_all(&tmp);
-    mkdir(&tmp)?;
-    let result = write_into(opts, &specs, &tmp, tick);
-    match result {
-        Ok(subjects) => {
-            if out.exists() {
-                std::fs::remove_dir(out).map_err(|e| SynthError::io(out, e))?;
-            }
-            std::fs::rename(&tmp, out).map_err(|e| {
-                let _ = std::fs::remove_dir_all(&tmp);
-                SynthError::io(out, format!("cannot move the finished set into place: {e}"))
-            })?;
-            Ok(DatasetSummary {
-                root: out.to_path_buf(),
-                subjects,
-            })
-        }
-        Err(e) => {
-            let _ = std::fs::remove_dir_all(&tmp);
-            Err(e)
-        }
-    }
+    let staged = common::staging::StagedDir::beside(out).map_err(|e| {
+        SynthError::io(
+            out,
+            format!("cannot create a staging folder beside it: {e}"),
+        )
+    })?;
+    let subjects = write_into(opts, &specs, staged.path(), tick)?;
+    staged.commit(false).map_err(|e| {
+        SynthError::io(out, format!("cannot move the finished set into place: {e}"))
+    })?;
+    Ok(DatasetSummary {
+        root: out.to_path_buf(),
+        subjects,
+    })
 }
 
 fn write_into(

@@ -11,7 +11,7 @@ use pipeline::web::{
 use pipeline::Models;
 use serde_json::Value;
 use std::collections::BTreeMap;
-use std::path::{Path, PathBuf};
+use std::path::Path;
 
 /// The page's data files by name, and the manifest naming them.
 #[derive(Clone, Debug)]
@@ -100,27 +100,13 @@ pub fn export_web(bundle: &Bundle, out: &Path) -> Result<()> {
             )));
         }
     }
-    let parent = match out.parent() {
-        Some(p) if !p.as_os_str().is_empty() => p.to_path_buf(),
-        _ => PathBuf::from("."),
-    };
-    std::fs::create_dir_all(&parent).map_err(|e| io(&parent, e))?;
-    let leaf = out
-        .file_name()
-        .map(|n| n.to_string_lossy().to_string())
-        .unwrap_or_else(|| "web".into());
-    let tmp = parent.join(format!(".{leaf}.partial-{}", std::process::id()));
-    let res = fill(bundle, &tmp).and_then(|()| swap_in(&tmp, out, &parent, &leaf));
-    if res.is_err() {
-        std::fs::remove_dir_all(&tmp).ok();
-    }
-    res
+    let staged = common::staging::StagedDir::beside(out).map_err(|e| io(out, e))?;
+    fill(bundle, staged.path())?;
+    staged.commit(true).map_err(|e| io(out, e))?;
+    Ok(())
 }
 
 fn fill(bundle: &Bundle, dir: &Path) -> Result<()> {
-    if dir.exists() {
-        std::fs::remove_dir_all(dir).map_err(|e| io(dir, e))?;
-    }
     let write = |rel: &str, bytes: &[u8]| -> Result<()> {
         let p = dir.join(rel);
         if let Some(d) = p.parent() {
@@ -137,17 +123,4 @@ fn fill(bundle: &Bundle, dir: &Path) -> Result<()> {
     let text = serde_json::to_string_pretty(&bundle.manifest)
         .map_err(|e| ViewerError::Invalid(format!("manifest: {e}")))?;
     write("manifest.json", text.as_bytes())
-}
-
-fn swap_in(tmp: &Path, out: &Path, parent: &Path, leaf: &str) -> Result<()> {
-    if !out.exists() {
-        return std::fs::rename(tmp, out).map_err(|e| io(out, e));
-    }
-    let old = parent.join(format!(".{leaf}.old-{}", std::process::id()));
-    std::fs::rename(out, &old).map_err(|e| io(out, e))?;
-    if let Err(e) = std::fs::rename(tmp, out) {
-        std::fs::rename(&old, out).ok();
-        return Err(io(out, e));
-    }
-    std::fs::remove_dir_all(&old).map_err(|e| io(&old, e))
 }

@@ -20,8 +20,8 @@ use std::time::Instant;
 pub struct AnalyseOptions {
     /// Prior vertical field of view of the photo's camera in degrees.
     pub fov_deg: f64,
-    /// Go on (with a warning) when the photo seems to hold more than one person.
-    pub allow_multiple: bool,
+    /// Which person to parse when the photo holds several, by size: 0 is the largest.
+    pub person: usize,
 }
 
 /// The field-of-view priors accepted, degrees: telephoto to ultra-wide.
@@ -46,7 +46,7 @@ impl Default for AnalyseOptions {
     fn default() -> Self {
         AnalyseOptions {
             fov_deg: Priors::default().fov_deg,
-            allow_multiple: false,
+            person: 0,
         }
     }
 }
@@ -204,7 +204,7 @@ fn timed_parse(
 
 fn parse_options(opts: &AnalyseOptions) -> ParseOptions {
     ParseOptions {
-        refuse_multiple: !opts.allow_multiple,
+        person: opts.person,
         ..Default::default()
     }
 }

@@ -23,9 +23,6 @@ pub enum VisionError {
     /// No person was found in the photo.
     #[error("no person found: {0}")]
     NoPerson(String),
-    /// More than one person seems to be in the photo.
-    #[error("more than one person: {0}")]
-    MultiplePeople(String),
     /// The ONNX model failed to load or run.
     #[error("pose model: {0}")]
     Model(String),

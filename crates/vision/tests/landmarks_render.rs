@@ -171,19 +171,53 @@ fn empty_scene_has_no_person() {
 }
 
 #[test]
-fn two_people_are_refused() {
-    let r = render_person(&standing(), 480, 720, 900.0);
+fn of_two_people_the_larger_is_parsed_and_person_1_is_the_other() {
+    // A near person on the left and a smaller, farther one on the right.
+    let near = render_person(&standing(), 480, 720, 900.0);
+    let mut far_pose = standing();
+    far_pose.translation[2] -= 1.5;
+    let far = render_person(&far_pose, 480, 720, 900.0);
     let mut img = RgbImage::from_pixel(960, 720, Rgb([150, 155, 160]));
-    image::imageops::overlay(&mut img, &r.img, 0, 0);
-    image::imageops::overlay(&mut img, &r.img, 480, 0);
-    match parse_person(&img, &ParseOptions::default()) {
-        Err(VisionError::MultiplePeople(m)) => eprintln!("{m}"),
-        Err(e) => panic!("expected MultiplePeople, got {e}"),
-        Ok(p) => panic!(
-            "expected MultiplePeople, got a parse with warnings {:?}",
-            p.warnings
-        ),
-    }
+    image::imageops::overlay(&mut img, &near.img, 0, 0);
+    image::imageops::overlay(&mut img, &far.img, 480, 0);
+    let centre_x = |p: &vision::landmarks::PersonParse| {
+        let hips = [p.landmarks[23].x, p.landmarks[24].x];
+        (hips[0] + hips[1]) / 2.0
+    };
+    let largest = parse_person(&img, &ParseOptions::default()).unwrap();
+    eprintln!("warnings {:?}", largest.warnings);
+    assert_eq!(largest.people, 2, "{:?}", largest.warnings);
+    assert!(
+        centre_x(&largest) < 480.0,
+        "the larger person is on the left"
+    );
+    assert!(largest.warnings.iter().any(|w| w.contains("2 people")));
+    let other = parse_person(
+        &img,
+        &ParseOptions {
+            person: 1,
+            ..Default::default()
+        },
+    )
+    .unwrap();
+    assert!(centre_x(&other) > 480.0, "person 1 is the one on the right");
+    let e = parse_person(
+        &img,
+        &ParseOptions {
+            person: 2,
+            ..Default::default()
+        },
+    )
+    .unwrap_err()
+    .to_string();
+    assert!(e.contains("--person 2") && e.contains("2 people"), "{e}");
+}
+
+#[test]
+fn one_person_is_one_person() {
+    let r = render_person(&standing(), 480, 720, 900.0);
+    let p = parse_person(&r.img, &ParseOptions::default()).unwrap();
+    assert_eq!(p.people, 1, "{:?}", p.warnings);
 }
 
 #[test]

@@ -177,6 +177,38 @@ pub struct MacroSliders {
     pub proportions: f32,
 }
 
+impl MacroSliders {
+    /// The sliders by name, in declaration order.
+    pub fn named(&self) -> [(&'static str, f32); 6] {
+        [
+            ("gender", self.gender),
+            ("age", self.age),
+            ("muscle", self.muscle),
+            ("weight", self.weight),
+            ("height", self.height),
+            ("proportions", self.proportions),
+        ]
+    }
+
+    /// Refuses a slider outside MakeHuman's `[0, 1]`, naming it.
+    pub fn validate(&self) -> Result<(), BodyError> {
+        match self
+            .named()
+            .into_iter()
+            .find(|(_, v)| !(0.0..=1.0).contains(v))
+        {
+            Some((name, v)) => Err(BodyError::Invalid(format!(
+                "shape slider {name} = {v} is outside [0, 1]"
+            ))),
+            None => Ok(()),
+        }
+    }
+}
+
+/// The largest SMPL-X shape or expression coefficient accepted: the coefficients are in
+/// standard deviations of the training bodies, and beyond 10 the mesh folds through itself.
+pub const MAX_BETA: f32 = 10.0;
+
 impl Default for MacroSliders {
     fn default() -> Self {
         MacroSliders {
@@ -292,12 +324,25 @@ impl BodyModel {
                         expression.len()
                     )));
                 }
+                if let Some((k, b)) = betas
+                    .iter()
+                    .chain(expression)
+                    .enumerate()
+                    .find(|(_, b)| !(-MAX_BETA..=MAX_BETA).contains(*b))
+                {
+                    return Err(BodyError::Invalid(format!(
+                        "shape coefficient {k} = {b} is outside [-{MAX_BETA}, {MAX_BETA}]"
+                    )));
+                }
                 let mut c = vec![0.0; num_betas + num_expression];
                 c[..betas.len()].copy_from_slice(betas);
                 c[*num_betas..num_betas + expression.len()].copy_from_slice(expression);
                 Ok(c)
             }
-            (ShapeKind::Macro(m), ShapeParams::Macro(s)) => Ok(m.coefficients(s)),
+            (ShapeKind::Macro(m), ShapeParams::Macro(s)) => {
+                s.validate()?;
+                Ok(m.coefficients(s))
+            }
             (ShapeKind::Macro(_), ShapeParams::Betas { .. }) => Err(BodyError::Invalid(
                 "the built-in body takes macro sliders, not SMPL-X betas".into(),
             )),

@@ -30,6 +30,10 @@ use report::{Animation, Person, Report, Step};
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
+/// The smallest `--size`: the built-in person, three quarters of the picture's height, is
+/// then taller than the photo front end's minimum.
+const MIN_SIZE: u32 = 320;
+
 /// Arguments of `demo`.
 #[derive(clap::Args)]
 pub struct DemoArgs {
@@ -440,8 +444,12 @@ fn tryon_step(
 /// Runs the demo.
 pub fn run(args: DemoArgs) -> Result<()> {
     let t0 = Instant::now();
-    if args.gaussians == 0 || args.frames == 0 || args.size < 32 {
-        bail!("need --gaussians >= 1, --frames >= 1 and --size >= 32");
+    if args.gaussians == 0 || args.frames == 0 || !(MIN_SIZE..=4096).contains(&args.size) {
+        bail!(
+            "need --gaussians >= 1, --frames >= 1 and --size in {MIN_SIZE}..=4096 (the built-in \
+             person fills three quarters of the picture and must be at least {} pixels tall)",
+            vision::landmarks::MIN_PERSON_HEIGHT_PX
+        );
     }
     avatar::check_gaussian_count(args.gaussians, "--gaussians")?;
     if args.eval_subjects > 0 {
@@ -454,16 +462,68 @@ pub fn run(args: DemoArgs) -> Result<()> {
         if !p.is_file() {
             bail!("--input {}: no such file", p.display());
         }
+        // Decoded once up front, so a photo that cannot be read fails before any work.
+        vision::landmarks::image_io::load_rgb(p)
+            .with_context(|| format!("--input {}", p.display()))?;
     }
     if args.eval_subjects > 0 {
         eval_settings(&args).validate()?;
     }
-    std::fs::create_dir_all(&args.out)
-        .with_context(|| format!("creating {}", args.out.display()))?;
-    let a = &args;
+    check_output(&args.out)?;
+    // Everything is written into a staging folder beside --out and moved into place at the
+    // end, so a failed or interrupted demo leaves no files behind (and an earlier demo intact).
+    let staged = common::staging::StagedDir::beside(&args.out)
+        .with_context(|| format!("creating a staging folder beside {}", args.out.display()))?;
+    let final_out = args.out.clone();
+    let mut args = args;
+    args.out = staged.path().to_path_buf();
+    let (total, eval_failure) = run_staged(&args, t0)?;
+    staged
+        .commit(true)
+        .with_context(|| format!("moving the demo into {}", final_out.display()))?;
+    println!(
+        "demo finished in {total:.1} s; report: {}",
+        final_out.join("index.html").display()
+    );
+    if let Some(e) = eval_failure {
+        bail!("continuity evaluation failed: {e}");
+    }
+    Ok(())
+}
+
+/// The marker of a demo's report, so an earlier demo folder can be told from other folders.
+const REPORT_TITLE: &str = "<title>forwardrobe demo</title>";
+
+/// Refuses an output that is not absent, an empty folder, or an earlier demo (replaced whole).
+fn check_output(out: &Path) -> Result<()> {
+    if !out.exists() {
+        return Ok(());
+    }
+    if !out.is_dir() {
+        bail!("--out {}: exists and is not a folder", out.display());
+    }
+    let empty = std::fs::read_dir(out)
+        .with_context(|| format!("reading {}", out.display()))?
+        .next()
+        .is_none();
+    let earlier = std::fs::read_to_string(out.join("index.html"))
+        .is_ok_and(|html| html.contains(REPORT_TITLE));
+    if !empty && !earlier {
+        bail!(
+            "--out {}: the folder is not empty and holds no earlier demo; give a new folder",
+            out.display()
+        );
+    }
+    Ok(())
+}
+
+/// Runs every step into `args.out` (the staging folder); returns the total time and the
+/// continuity evaluation's failure, if it failed (the report is complete either way).
+fn run_staged(args: &DemoArgs, t0: Instant) -> Result<(f64, Option<String>)> {
+    let a = args;
     let models = Models::load()?;
     let mut steps = Vec::new();
-    std::thread::scope(|scope| -> Result<()> {
+    std::thread::scope(|scope| -> Result<(f64, Option<String>)> {
         // The evaluation is mostly single-threaded and independent: it runs beside everything
         // else, and a thread waits for it so its own duration is known.
         let eval = (a.eval_subjects > 0).then(|| {
@@ -693,10 +753,6 @@ pub fn run(args: DemoArgs) -> Result<()> {
         let index = a.out.join("index.html");
         render::write_atomic(&index, report::html(&rep).as_bytes())
             .with_context(|| format!("writing {}", index.display()))?;
-        println!("demo finished in {total:.1} s; report: {}", index.display());
-        if let Some(Err(e)) = eval_result {
-            bail!("continuity evaluation failed: {e}");
-        }
-        Ok(())
+        Ok((total, eval_result.and_then(|r| r.err())))
     })
 }

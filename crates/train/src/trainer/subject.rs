@@ -111,6 +111,13 @@ impl<'m> PreparedSubject<'m> {
                 seq.id
             )));
         }
+        if avatar.garments.iter().all(|g| g.gaussians.is_empty()) {
+            return Err(TrainError::Invalid(format!(
+                "{}: the reconstructed avatar's garment layers hold no Gaussians, so there is \
+                 nothing for the dynamic module to learn",
+                seq.id
+            )));
+        }
         let animator = Animator::new(model, &avatar, opts)?;
         let features = AssetFeatures::from_animator(&animator)?;
         let semantic = SemanticCode::from_description(&seq.description);

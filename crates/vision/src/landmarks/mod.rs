@@ -17,7 +17,7 @@ pub mod roi;
 pub mod sample;
 
 pub use names::{LANDMARK_NAMES, NUM_LANDMARKS};
-pub use parse::{parse_file, parse_person, ParseOptions};
+pub use parse::{parse_file, parse_person, ParseOptions, MAX_PEOPLE, MIN_PERSON_HEIGHT_PX};
 pub use roi::{Roi, CROP};
 
 /// One landmark in photo pixels.
@@ -53,6 +53,8 @@ pub struct PersonParse {
     pub mask: Vec<f32>,
     /// Pose presence probability of the second pass.
     pub presence: f32,
+    /// People found in the photo (this parse is of one of them).
+    pub people: usize,
     /// The ROI of the first (letterbox) pass.
     pub first_roi: Roi,
     /// The ROI of the second pass (the one the results come from).
