@@ -75,6 +75,26 @@ impl Projector {
         std::array::from_fn(|i| r[i][0] * d[0] + r[i][1] * d[1] + r[i][2] * d[2])
     }
 
+    /// The world point at view depth `depth` on the ray through image point (x, y).
+    pub fn unproject(&self, x: f32, y: f32, depth: f32) -> [f32; 3] {
+        let c = [
+            (x - self.cx) / self.fx * depth - self.t[0],
+            (y - self.cy) / self.fy * depth - self.t[1],
+            depth - self.t[2],
+        ];
+        let r = &self.r;
+        std::array::from_fn(|i| r[0][i] * c[0] + r[1][i] * c[1] + r[2][i] * c[2])
+    }
+
+    /// The rotation from camera axes to world axes (`R^T`): its columns are the camera's axes.
+    pub fn camera_to_world(&self) -> glam::Mat3 {
+        glam::Mat3::from_cols(
+            glam::Vec3::from(self.r[0]),
+            glam::Vec3::from(self.r[1]),
+            glam::Vec3::from(self.r[2]),
+        )
+    }
+
     /// Principal point x.
     pub fn cx(&self) -> f32 {
         self.cx

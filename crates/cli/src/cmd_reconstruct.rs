@@ -45,6 +45,10 @@ pub struct ReconstructArgs {
     /// Steps of photometric refinement against the photo (differentiable rasterizer; 0: none).
     #[arg(long, default_value_t = 0)]
     pub refine: usize,
+    /// Share of the Gaussians in the pixel-aligned front: one Gaussian per cell of the photo's
+    /// person pixels, placed on the cell's ray (0: none; not with --import-ply).
+    #[arg(long, default_value_t = 0.5, conflicts_with = "import_ply")]
+    pub front_share: f32,
     /// Static backbone from a 3DGS PLY made elsewhere (e.g. LHM's export) instead of the
     /// projective one; anchored at the nearest body surface point.
     #[arg(long)]
@@ -72,6 +76,7 @@ impl ReconstructArgs {
             gaussians: self.gaussians,
             seed: self.seed,
             refine: self.refine,
+            front_share: self.front_share,
             labeller: match (&self.label_weights, self.rule_labels) {
                 (Some(p), _) => Labeller::Weights(p.clone()),
                 (None, true) => Labeller::Rules,

@@ -63,6 +63,9 @@ pub struct ReconstructOptions {
     pub seed: u64,
     /// Steps of photometric refinement against the photo (0: none).
     pub refine: usize,
+    /// Share of the Gaussians in the pixel-aligned front (`avatar::backbone::front`), in
+    /// `0..=MAX_FRONT_SHARE`; 0: every Gaussian sampled on the body surface.
+    pub front_share: f32,
     /// The garment labeller.
     pub labeller: Labeller,
     /// An imported static backbone instead of the projective one.
@@ -76,6 +79,7 @@ impl Default for ReconstructOptions {
             gaussians: 40_000,
             seed: 0x5eed,
             refine: 0,
+            front_share: 0.5,
             labeller: Labeller::Shipped,
             import: None,
         }
@@ -120,6 +124,10 @@ fn check_photo_path(path: &Path) -> Result<()> {
 
 /// Most photometric refinement steps (`--refine`).
 pub const MAX_REFINE: usize = 10_000;
+
+/// The largest `--front-share`: the surface samples keep at least a tenth of the Gaussians, as
+/// they are the avatar's sides and back.
+pub const MAX_FRONT_SHARE: f32 = 0.9;
 
 /// Runs the photo front end on the photo at `path`.
 pub fn analyse(
@@ -213,6 +221,12 @@ impl ReconstructOptions {
             }
         } else {
             avatar::check_gaussian_count(self.gaussians, "--gaussians")?;
+        }
+        if !(0.0..=MAX_FRONT_SHARE).contains(&self.front_share) {
+            return Err(PipelineError::Invalid(format!(
+                "--front-share is {}; expected 0..={MAX_FRONT_SHARE}",
+                self.front_share
+            )));
         }
         if self.refine > MAX_REFINE {
             return Err(PipelineError::Invalid(format!(
@@ -347,6 +361,7 @@ fn reconstruct_analysed<'m>(
                 steps: opts.refine,
                 ..Default::default()
             },
+            front_share: opts.front_share,
             ..Default::default()
         },
     };

@@ -191,8 +191,10 @@ fn a_server_that_never_replies_times_out() {
     // margin over the 200 ms checked, and stays below the server's hang, so a client that
     // waited the hang out fails.
     let took = t.elapsed();
+    // The socket's read timeout is kept by the kernel's timer, which may fire up to a tick
+    // (4 ms at 250 Hz; 10 ms allowed) before the deadline measured here.
     assert!(
-        took >= HANG_TIMEOUT,
+        took + Duration::from_millis(10) >= HANG_TIMEOUT,
         "returned before the timeout: {took:?}"
     );
     assert!(took < 10 * HANG_TIMEOUT, "took {took:?}");

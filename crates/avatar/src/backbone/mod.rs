@@ -3,6 +3,7 @@
 //! elsewhere (e.g. LHM) with the pose and shape it was made in.
 
 pub mod colour;
+pub mod front;
 pub mod hull;
 pub mod import;
 pub mod projective;

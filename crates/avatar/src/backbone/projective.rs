@@ -33,6 +33,10 @@ pub struct ProjectiveOptions {
     pub scale_factor: f32,
     /// Photometric refinement after the colouring (`--refine N`; 0 steps: none).
     pub refine: super::refine::RefineOptions,
+    /// Share of the Gaussians that form the pixel-aligned front ([`super::front`]); the rest
+    /// are sampled on the body surface all round. 0 (the default, which the synthetic
+    /// training and evaluation sets use): no front; the photo pipeline asks for 0.5.
+    pub front_share: f32,
 }
 
 impl Default for ProjectiveOptions {
@@ -44,6 +48,7 @@ impl Default for ProjectiveOptions {
             opacity: 0.97,
             scale_factor: 0.85,
             refine: Default::default(),
+            front_share: 0.0,
         }
     }
 }
@@ -98,6 +103,20 @@ impl ProjectiveBackbone {
     ) -> Result<(StaticAvatar, ProjectiveDetails)> {
         check_input(input)?;
         let o = &self.opts;
+        // The mask's border cleaned of background, for everything the photo colours.
+        let photo = rgb_to_f32(input.photo);
+        let (pw, ph) = (input.photo.width() as usize, input.photo.height() as usize);
+        let band = (BORDER_BAND
+            * person_height_px(
+                &input
+                    .person_mask
+                    .iter()
+                    .map(|&m| m >= 0.5)
+                    .collect::<Vec<_>>(),
+                pw,
+            ))
+        .max(2.0);
+        let cleaned = super::front::clean_border(&photo, input.person_mask, pw, ph, band);
         let model = body.model;
         let mut timings = Vec::new();
         let mut lap = {
@@ -107,9 +126,23 @@ impl ProjectiveBackbone {
                 t = Instant::now();
             }
         };
-        let mut g = sample_canonical(body, &o.sample)?;
+        let front_count = if o.front_share > 0.0 {
+            let share = o.front_share.clamp(0.0, 0.95);
+            ((o.sample.count as f32 * share) as usize)
+                .min(super::front::core_pixels(&cleaned))
+                .min(o.sample.count.saturating_sub(1))
+        } else {
+            0
+        };
+        let mut g = sample_canonical(
+            body,
+            &SampleOptions {
+                count: o.sample.count - front_count,
+                ..o.sample.clone()
+            },
+        )?;
         let vgroups = vertex_groups(model);
-        let groups = gaussian_groups(&g, model, &vgroups);
+        let mut groups = gaussian_groups(&g, model, &vgroups);
         let face_group: Vec<u8> = model.faces.iter().map(|f| vgroups[f[0] as usize]).collect();
         lap("sample", &mut timings);
 
@@ -119,8 +152,8 @@ impl ProjectiveBackbone {
         lap("pose + z-buffer", &mut timings);
 
         let proj = Projector::new(input.camera);
-        let person: Vec<bool> = input.person_mask.iter().map(|&m| m >= 0.5).collect();
-        let canon_normals: Vec<[f32; 3]> = (0..g.len())
+        let person: Vec<bool> = cleaned.iter().map(|&m| m >= 0.5).collect();
+        let mut canon_normals: Vec<[f32; 3]> = (0..g.len())
             .into_par_iter()
             .with_min_len(2048)
             .map(|i| body.normal(&g.anchor(i)))
@@ -187,7 +220,6 @@ impl ProjectiveBackbone {
         .unwrap_or_default();
         let mut vis = visible(&raster, &uvz);
         super::visibility::occluded_by_avatar(&mut vis, &uvz, &depth, proj.width, proj.height);
-        let photo = rgb_to_f32(input.photo);
         let (colours, sources) = colour_gaussians(&ColourInput {
             photo: &photo,
             width: proj.width,
@@ -204,7 +236,91 @@ impl ProjectiveBackbone {
         for (i, c) in colours.iter().enumerate() {
             g.set_base_colour(i, *c);
         }
+        let mut sources = sources;
         lap("visibility + colour", &mut timings);
+        let mut front_count = front_count;
+        if front_count > 0 {
+            // Carve what the photo shows empty (the front takes the carved Gaussians' share),
+            // and sink the surface the photo sees face-on below the front: there the front
+            // reproduces the photo, and the samples stay as its backing for the other views.
+            let (posed_now, rots) = g.posed_cloud(body, &transforms)?;
+            let eye = Vec3::from(input.camera.centre());
+            let faces_camera = |i: usize| {
+                let n = rots[i] * Vec3::from(canon_normals[i]);
+                let to_eye = (eye - Vec3::from(posed_now.means[i])).normalize_or_zero();
+                n.dot(to_eye) > FACE_ON_COS
+            };
+            for i in 0..g.len() {
+                if sources[i] == ColourSource::Seen && faces_camera(i) {
+                    let n = canon_normals[i];
+                    for (d, nc) in g.offsets[i].iter_mut().zip(n) {
+                        *d -= nc * SINK_M;
+                    }
+                    offset_len[i] -= SINK_M;
+                }
+            }
+            let keep = super::front::uncontradicted(&uvz, &cleaned, &proj);
+            front_count += g.len() - keep.len();
+            g = g.select(&keep);
+            offset_len = pick(&offset_len, &keep);
+            canon_normals = pick(&canon_normals, &keep);
+            groups = pick(&groups, &keep);
+            sources = pick(&sources, &keep);
+            // The samples shrink only so far: they are the avatar's sides and back.
+            super::front::keep_inside_silhouette(
+                &mut g,
+                &pick(&uvz, &keep),
+                &cleaned,
+                &proj,
+                2.0,
+                |_| 0.6,
+            );
+        }
+        if front_count > 0 {
+            let mut front = super::front::build_front(
+                body,
+                &super::front::FrontInput {
+                    photo: &photo,
+                    person: &cleaned,
+                    depth: &depth,
+                    raster: &raster,
+                    proj: &proj,
+                    transforms: &transforms,
+                    max_offset: o.silhouette.max_offset,
+                    max_offset_above_chest: o.silhouette.max_rim_offset,
+                },
+                front_count,
+                g.sh_degree,
+            )?;
+            let (front_posed, _) = front.posed_cloud(body, &transforms)?;
+            let front_uvz = project_all(&proj, &front_posed.means);
+            super::front::keep_inside_silhouette(
+                &mut front,
+                &front_uvz,
+                &cleaned,
+                &proj,
+                1.0,
+                |_| 0.1,
+            );
+            let normals: Vec<[f32; 3]> = (0..front.len())
+                .map(|i| body.normal(&front.anchor(i)))
+                .collect();
+            offset_len.extend(
+                front
+                    .offsets
+                    .iter()
+                    .zip(&normals)
+                    .map(|(d, n)| d[0] * n[0] + d[1] * n[1] + d[2] * n[2]),
+            );
+            canon_normals.extend(normals);
+            groups.extend(gaussian_groups(&front, model, &vgroups));
+            sources.extend(std::iter::repeat_n(ColourSource::Seen, front.len()));
+            g.extend(&front)?;
+            lap(
+                &format!("pixel-aligned front ({})", front.len()),
+                &mut timings,
+            );
+        }
         if o.refine.steps > 0 {
             let rep = super::refine::refine(body, &mut g, input, &o.refine)?;
             let first = rep.psnr.first().copied().unwrap_or(f32::NAN);
@@ -242,6 +358,23 @@ impl StaticBackbone for ProjectiveBackbone {
         Ok(self.build_detailed(body, input)?.0)
     }
 }
+
+/// A surface sample the photo sees with its normal within this cosine of the view ray lies
+/// under the pixel-aligned front (which reproduces it pixel for pixel) and is sunk [`SINK_M`]
+/// below it, so it backs the front in the other views without showing through in the photo's.
+const FACE_ON_COS: f32 = 0.5;
+
+/// How far (metres, along the normal) a face-on sample sinks below the front.
+const SINK_M: f32 = 0.006;
+
+/// The entries of `v` at `keep`, in that order.
+fn pick<T: Copy>(v: &[T], keep: &[usize]) -> Vec<T> {
+    keep.iter().map(|&i| v[i]).collect()
+}
+
+/// Width of the mask border checked for background ([`super::front::clean_border`]), as a
+/// share of the person's height in pixels: about 6 px on a 1000 px person.
+const BORDER_BAND: f32 = 0.006;
 
 /// Rows between the first and the last person pixel.
 pub fn person_height_px(person: &[bool], w: usize) -> f32 {

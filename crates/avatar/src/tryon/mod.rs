@@ -329,7 +329,10 @@ fn without_residue(
         g.append(LayerData::of(dst, &r.gaussians));
     }
     let b = LayerData::of(dst, body);
-    let found = residue::find_residue(&b.look(), &g.look(), skin, opts);
+    let mut found = residue::find_residue(&b.look(), &g.look(), skin, opts);
+    // One Gaussian found by two of the cues is replaced once.
+    found.sort_unstable();
+    found.dedup();
     if found.is_empty() {
         return Ok((body.clone(), 0));
     }
