@@ -362,6 +362,7 @@ fn reconstruct_analysed<'m>(
                 ..Default::default()
             },
             front_share: opts.front_share,
+            regional_back: true,
             ..Default::default()
         },
     };

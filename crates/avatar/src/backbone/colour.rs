@@ -32,6 +32,45 @@ pub struct ColourInput<'a> {
     pub canon: &'a [[f32; 3]],
     /// Offset length per Gaussian (hull Gaussians of a loose garment copy the front).
     pub offset_len: &'a [f32],
+    /// Hidden Gaussians take the median colour of the nearest seen Gaussians of their region
+    /// ([`REGIONAL_NEIGHBOURS`] within [`REGIONAL_RADIUS_M`]) instead of the photo at their
+    /// image position, so a print, a face or a button line in front is not copied onto the back.
+    pub regional_back: bool,
+}
+
+/// Seen neighbours whose median colours a hidden Gaussian with [`ColourInput::regional_back`].
+pub const REGIONAL_NEIGHBOURS: usize = 24;
+
+/// How far (metres, canonical) those neighbours are looked for.
+pub const REGIONAL_RADIUS_M: f32 = 0.25;
+
+/// The per-channel median of the photo colours of the seen Gaussians of `i`'s group nearest to
+/// it (see [`ColourInput::regional_back`]); `None` when there are none within reach.
+fn regional_colour(
+    inp: &ColourInput,
+    grid: &PointGrid,
+    seen: &[bool],
+    i: usize,
+    sample: &dyn Fn(usize) -> [f32; 3],
+) -> Option<[f32; 3]> {
+    let g = inp.group[i];
+    let mut near: Vec<(f32, usize)> = Vec::new();
+    grid.for_near_radius(inp.canon[i], REGIONAL_RADIUS_M, |j| {
+        if seen[j] && inp.group[j] == g {
+            near.push((common::grid::dist2(inp.canon[j], inp.canon[i]), j));
+        }
+    });
+    if near.is_empty() {
+        return None;
+    }
+    near.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
+    near.truncate(REGIONAL_NEIGHBOURS);
+    let cols: Vec<[f32; 3]> = near.iter().map(|&(_, j)| sample(j)).collect();
+    Some(std::array::from_fn(|c| {
+        let mut v: Vec<f32> = cols.iter().map(|col| col[c]).collect();
+        v.sort_by(f32::total_cmp);
+        v[v.len() / 2]
+    }))
 }
 
 /// How a Gaussian got its colour.
@@ -79,12 +118,20 @@ pub fn colour_gaussians(inp: &ColourInput) -> (Vec<[f32; 3]>, Vec<ColourSource>)
         bilinear3(inp.photo, inp.width, inp.height, x, y)
     };
     let grid = PointGrid::new(inp.canon, 0.04, |i| seen[i]);
+    let coarse = inp
+        .regional_back
+        .then(|| PointGrid::new(inp.canon, REGIONAL_RADIUS_M / 3.0, |i| seen[i]));
     (0..n)
         .into_par_iter()
         .with_min_len(1024)
         .map(|i| {
             if seen[i] {
                 return (sample(i), ColourSource::Seen);
+            }
+            if let Some(coarse) = &coarse {
+                if let Some(c) = regional_colour(inp, coarse, &seen, i, &sample) {
+                    return (c, ColourSource::Nearest);
+                }
             }
             if let Some(px) =
                 in_person(inp, inp.uvz[i]).filter(|_| deep_in_person(inp, inp.uvz[i], BORDER_PX))

@@ -37,6 +37,10 @@ pub struct ProjectiveOptions {
     /// are sampled on the body surface all round. 0 (the default, which the synthetic
     /// training and evaluation sets use): no front; the photo pipeline asks for 0.5.
     pub front_share: f32,
+    /// Hidden Gaussians coloured from their region's seen neighbours
+    /// ([`super::colour::ColourInput::regional_back`]); off by default (the synthetic sets),
+    /// on in the photo pipeline.
+    pub regional_back: bool,
 }
 
 impl Default for ProjectiveOptions {
@@ -49,6 +53,7 @@ impl Default for ProjectiveOptions {
             scale_factor: 0.85,
             refine: Default::default(),
             front_share: 0.0,
+            regional_back: false,
         }
     }
 }
@@ -232,6 +237,7 @@ impl ProjectiveBackbone {
             group: &groups,
             canon: &canon,
             offset_len: &offset_len,
+            regional_back: o.regional_back,
         });
         for (i, c) in colours.iter().enumerate() {
             g.set_base_colour(i, *c);
