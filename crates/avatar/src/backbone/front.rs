@@ -292,38 +292,67 @@ pub fn uncontradicted(uvz: &[[f32; 3]], person: &[f32], proj: &Projector) -> Vec
         .collect()
 }
 
+/// The distance from each pixel to the outside of a person mask, for
+/// [`keep_inside_silhouette`] (computed once per mask).
+pub struct MaskRoom {
+    outside: Vec<bool>,
+    near: Vec<usize>,
+    width: usize,
+    height: usize,
+}
+
+impl MaskRoom {
+    /// The room of the mask `person` (`mask >= 0.5` is inside), `width` x `height`.
+    pub fn new(person: &[f32], width: usize, height: usize) -> MaskRoom {
+        let outside: Vec<bool> = person.iter().map(|&m| m < 0.5).collect();
+        let near = nearest_marked(&outside, width, height);
+        MaskRoom {
+            outside,
+            near,
+            width,
+            height,
+        }
+    }
+
+    /// Pixels from image point (x, y) to the nearest outside pixel's centre: 0 outside the
+    /// mask, `None` off the image or when the mask has no outside.
+    fn at(&self, x: f32, y: f32) -> Option<f32> {
+        let w = self.width;
+        if !(x >= 0.0 && y >= 0.0 && (x as usize) < w && (y as usize) < self.height) {
+            return None;
+        }
+        let i = y as usize * w + x as usize;
+        match self.near[i] {
+            usize::MAX => None,
+            _ if self.outside[i] => Some(0.0),
+            o => Some(
+                ((x - (o % w) as f32 - 0.5).powi(2) + (y - (o / w) as f32 - 0.5).powi(2)).sqrt(),
+            ),
+        }
+    }
+}
+
 /// Shrinks the tangential scales of `g` (posed to the photo's view, centres at `uvz`) so that
 /// each Gaussian's footprint in the photo (`sigmas` standard deviations) stays inside the
-/// person mask `person`: the surface samples along a silhouette are centimetres wide and would
-/// otherwise spill over the background around the whole person. Gaussian `i` keeps at least
-/// `min_share(i)` of its scale. Returns how many shrank.
+/// person mask of `room`: the surface samples along a silhouette are centimetres wide and
+/// would otherwise spill over the background around the whole person. Each Gaussian keeps at
+/// least `min_share` of its scale. Returns how many shrank.
 pub fn keep_inside_silhouette(
     g: &mut AvatarGaussians,
     uvz: &[[f32; 3]],
-    person: &[f32],
-    proj: &Projector,
+    room: &MaskRoom,
+    focal: f32,
     sigmas: f32,
-    min_share: impl Fn(usize) -> f32,
+    min_share: f32,
 ) -> usize {
-    let (w, h) = (proj.width, proj.height);
-    let outside: Vec<bool> = person.iter().map(|&m| m < 0.5).collect();
-    let near = nearest_marked(&outside, w, h);
-    let focal = proj.focal();
     let mut shrunk = 0;
-    for (gi, (s, p)) in g.log_scales.iter_mut().zip(uvz).enumerate() {
-        let [x, y, z] = *p;
-        if !(x >= 0.0 && y >= 0.0 && (x as usize) < w && (y as usize) < h && z > 0.0) {
+    for (s, &[x, y, z]) in g.log_scales.iter_mut().zip(uvz) {
+        let Some(room) = room.at(x, y).filter(|_| z > 0.0) else {
             continue;
-        }
-        let i = y as usize * w + x as usize;
-        let room = match near[i] {
-            usize::MAX => continue,
-            _ if outside[i] => 0.0,
-            o => ((x - (o % w) as f32 - 0.5).powi(2) + (y - (o / w) as f32 - 0.5).powi(2)).sqrt(),
         };
         let sigma_px = s[0].max(s[1]).exp() * focal / z;
         if sigmas * sigma_px > room {
-            let k = (room / (sigmas * sigma_px)).max(min_share(gi)).ln();
+            let k = (room / (sigmas * sigma_px)).max(min_share).ln();
             s[0] += k;
             s[1] += k;
             shrunk += 1;
@@ -498,10 +527,9 @@ fn front_cells(
         } else {
             inp.max_offset
         };
-        if !(offset.length() <= cap) {
-            continue;
+        if offset.length() <= cap {
+            kept.push(k);
         }
-        kept.push(k);
         // Facing the camera in the photo's pose; the posing rotates canonical by `rot`.
         let rot = orthonormal(&frames[k]);
         let q = Quat::from_mat3(&(rot.transpose() * to_world)).normalize();
@@ -520,20 +548,7 @@ fn front_cells(
         }
         g.sh.extend_from_slice(&sh);
     }
-    // The skinning rows of the cells left out go too.
-    let mut skin = body::SkinWeights {
-        offsets: vec![0],
-        joints: Vec::new(),
-        weights: Vec::new(),
-    };
-    for &k in &kept {
-        let (a, b) = (g.skin.offsets[k] as usize, g.skin.offsets[k + 1] as usize);
-        skin.joints.extend_from_slice(&g.skin.joints[a..b]);
-        skin.weights.extend_from_slice(&g.skin.weights[a..b]);
-        skin.offsets.push(skin.joints.len() as u32);
-    }
-    g.skin = skin;
-    Ok(g)
+    Ok(g.select(&kept))
 }
 
 #[cfg(test)]

@@ -210,7 +210,7 @@ impl ProjectiveBackbone {
         let op = render::logit(o.opacity.clamp(0.01, 0.999));
         g.logit_opacities.iter_mut().for_each(|x| *x = op);
         lap("scales", &mut timings);
-        let (posed, _) = g.posed_cloud(body, &transforms)?;
+        let (posed, rots) = g.posed_cloud(body, &transforms)?;
         let uvz = project_all(&proj, &posed.means);
         let depth = render::render(
             &posed,
@@ -245,15 +245,16 @@ impl ProjectiveBackbone {
         let mut sources = sources;
         lap("visibility + colour", &mut timings);
         let mut front_count = front_count;
-        if front_count > 0 {
+        let room = (front_count > 0)
+            .then(|| super::front::MaskRoom::new(&cleaned, proj.width, proj.height));
+        if let Some(room) = &room {
             // Carve what the photo shows empty (the front takes the carved Gaussians' share),
             // and sink the surface the photo sees face-on below the front: there the front
             // reproduces the photo, and the samples stay as its backing for the other views.
-            let (posed_now, rots) = g.posed_cloud(body, &transforms)?;
             let eye = Vec3::from(input.camera.centre());
             let faces_camera = |i: usize| {
                 let n = rots[i] * Vec3::from(canon_normals[i]);
-                let to_eye = (eye - Vec3::from(posed_now.means[i])).normalize_or_zero();
+                let to_eye = (eye - Vec3::from(posed.means[i])).normalize_or_zero();
                 n.dot(to_eye) > FACE_ON_COS
             };
             for i in 0..g.len() {
@@ -276,13 +277,13 @@ impl ProjectiveBackbone {
             super::front::keep_inside_silhouette(
                 &mut g,
                 &pick(&uvz, &keep),
-                &cleaned,
-                &proj,
+                room,
+                proj.focal(),
                 2.0,
-                |_| 0.6,
+                0.6,
             );
         }
-        if front_count > 0 {
+        if let Some(room) = &room {
             let mut front = super::front::build_front(
                 body,
                 &super::front::FrontInput {
@@ -303,10 +304,10 @@ impl ProjectiveBackbone {
             super::front::keep_inside_silhouette(
                 &mut front,
                 &front_uvz,
-                &cleaned,
-                &proj,
+                room,
+                proj.focal(),
                 1.0,
-                |_| 0.1,
+                0.1,
             );
             let normals: Vec<[f32; 3]> = (0..front.len())
                 .map(|i| body.normal(&front.anchor(i)))

@@ -252,14 +252,14 @@ fn detect_in_windows(
 const MIN_PERSON_SHARE: f32 = 0.05;
 
 /// Every person in `img` (at most [`MAX_PEOPLE`]), largest first: the two passes find one, its
-/// box is painted over, and the search goes on until no person is left. `Err` holds why the
-/// very first search found nobody.
+/// box is painted over with `fill`, and the search goes on until no person is left. `Err`
+/// holds why the very first search found nobody.
 fn find_people(
     img: &RgbImage,
+    fill: image::Rgb<u8>,
     opts: &ParseOptions,
 ) -> Result<Result<Vec<Found>, String>, VisionError> {
     let (w, h) = (img.width(), img.height());
-    let fill = border_colour(img);
     let mut work = img.clone();
     let mut erased = vec![false; (w * h) as usize];
     let mut found: Vec<Found> = Vec::new();
@@ -304,7 +304,8 @@ fn find_people(
 pub fn parse_person(img: &RgbImage, opts: &ParseOptions) -> Result<PersonParse, VisionError> {
     let (w, h) = (img.width(), img.height());
     check_size(w, h)?;
-    let mut found = find_people(img, opts)?.map_err(VisionError::NoPerson)?;
+    let fill = border_colour(img);
+    let mut found = find_people(img, fill, opts)?.map_err(VisionError::NoPerson)?;
     let people = found.len();
     if opts.person >= people {
         return Err(VisionError::Invalid(format!(
@@ -338,7 +339,6 @@ pub fn parse_person(img: &RgbImage, opts: &ParseOptions) -> Result<PersonParse, 
         ));
         let mut alone = img.clone();
         let mut erased = vec![false; (w * h) as usize];
-        let fill = border_colour(img);
         for f in &found {
             erase(&mut alone, &mut erased, &f.bbox, fill);
         }
