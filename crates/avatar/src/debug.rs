@@ -8,6 +8,7 @@ use render::{GaussianCloud, RenderOptions};
 
 use crate::backbone::colour::ColourSource;
 use crate::error::Result;
+use crate::gaussians::AvatarGaussians;
 use crate::imaging::{image_to_rgb, mean_background, rgb_to_f32, save_png};
 use crate::pipeline::Reconstruction;
 use common::metrics::psnr_masked;
@@ -92,7 +93,8 @@ pub fn write_debug(
         background: [0.45, 0.5, 0.55],
         ..Default::default()
     };
-    // Colour sources from the input camera: seen green, front copy yellow, nearest blue, grey none.
+    // Colour sources from the input camera: seen green, front copy yellow, nearest blue, grey none,
+    // magenta the neutral fill outside the photo.
     let src: Vec<[f32; 3]> = r
         .details
         .sources
@@ -102,6 +104,7 @@ pub fn write_debug(
             ColourSource::Front => [0.95, 0.8, 0.1],
             ColourSource::Nearest => [0.2, 0.35, 0.9],
             ColourSource::Fallback => [0.5, 0.5, 0.5],
+            ColourSource::OutsidePhoto => [0.85, 0.3, 0.8],
         })
         .collect();
     let (c, cols) = with_colours(&posed, &src);
@@ -155,9 +158,16 @@ pub fn write_debug(
         &side_by_side(photo, &image_to_rgb(&img.rgb)),
         &dir.join("labels_input_view.png"),
     )?;
-    // The layers apart, canonical front view and input view.
+    // The layers apart, canonical front view and input view; a body-only avatar shows an
+    // empty garment panel.
+    let no_garment = AvatarGaussians::default();
+    let garment = r
+        .avatar
+        .garments
+        .first()
+        .map_or(&no_garment, |g| &g.gaussians);
     let body_c = r.avatar.body.canonical_cloud(&r.body);
-    let garm_c = r.avatar.garments[0].gaussians.canonical_cloud(&r.body);
+    let garm_c = garment.canonical_cloud(&r.body);
     let mut row = Vec::new();
     for cl in [&body_c, &garm_c] {
         row.push(image_to_rgb(
@@ -169,7 +179,7 @@ pub fn write_debug(
         &dir.join("layers_body_garment_canonical.png"),
     )?;
     let mut row = Vec::new();
-    for l in [&r.avatar.body, &r.avatar.garments[0].gaussians] {
+    for l in [&r.avatar.body, garment] {
         let (pc, _) = l.posed_cloud(&r.body, &tr)?;
         row.push(image_to_rgb(&render::render(&pc, &cam, &grey)?.rgb));
     }

@@ -201,12 +201,19 @@ pub fn reconstruct_with<'m>(
         segmenter,
     )?;
     // f_label, then the spatial clean-up over the canonical neighbour graph.
-    let membership = smooth_membership(
+    let mut membership = smooth_membership(
         &sa.gaussians.canonical_means(&body),
         &classifier.predict(&cues),
         ETA_G,
         &SmoothOptions::default(),
     );
+    // What lies outside the photo, beyond what it shows of its body part, is no garment the
+    // photo shows: it stays in the body layer with its neutral fill.
+    for (m, s) in membership.iter_mut().zip(&details.sources) {
+        if *s == ColourSource::OutsidePhoto {
+            *m = 0.0;
+        }
+    }
     let (bi, gi) = match inp.description {
         Some(_) => split(&membership, ETA_G),
         None => ((0..membership.len()).collect(), Vec::new()),

@@ -297,6 +297,7 @@ pub fn reconstruct_photo<'m>(
         progress,
     )
     .map_err(|e| e.in_file(path))?;
+    analysis.warnings.extend(neutral_fill_note(&reconstruction));
     let split = crate::layers::split_garment_layers(&analysis, &mut reconstruction)
         .map_err(|e| e.in_file(path))?;
     analysis.warnings.extend(split);
@@ -306,6 +307,26 @@ pub fn reconstruct_photo<'m>(
     Ok(PhotoAvatar {
         analysis,
         reconstruction,
+    })
+}
+
+/// The line saying how many Gaussians lie outside the photo and took the neutral fill
+/// (`None` when none did).
+fn neutral_fill_note(r: &Reconstruction<'_>) -> Option<String> {
+    use avatar::backbone::colour::{ColourSource, NEUTRAL_FILL};
+    let n = r
+        .details
+        .sources
+        .iter()
+        .filter(|&&s| s == ColourSource::OutsidePhoto)
+        .count();
+    (n > 0).then(|| {
+        format!(
+            "{n} of {} Gaussians lie outside the photo, beyond what it shows of their body part: \
+             they keep the fitted body model's shape with a neutral grey fill (sRGB {:.2})",
+            r.details.sources.len(),
+            NEUTRAL_FILL[0]
+        )
     })
 }
 

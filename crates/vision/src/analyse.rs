@@ -380,8 +380,9 @@ fn analyse_parsed(
     );
     if !outside.is_empty() {
         warnings.push(format!(
-            "outside the photo: {}; the avatar's parts there follow the fitted body model and \
-             take the colour of the nearest part the photo shows",
+            "outside the photo: {}; the avatar's parts there follow the fitted body model, \
+             continuing the colour of the part the photo shows for a few centimetres and a \
+             neutral grey fill beyond",
             outside.join(", ")
         ));
     }
@@ -391,12 +392,24 @@ fn analyse_parsed(
             "skirt" | "trousers" | "shorts" | "dress" | "jumpsuit"
         )
     };
-    if outside.contains(&"hips") && garments.first().is_some_and(lower_slot) {
-        // The lower garment is below the frame: not visible, no category guessed.
+    let reach = crate::frame_cut::leg_reach(&parts, frame.as_ref(), photo.height() as usize);
+    let below_frame =
+        outside.contains(&"hips") || reach.is_some_and(|r| r < crate::frame_cut::MIN_LEG_REACH);
+    if below_frame && garments.first().is_some_and(lower_slot) {
+        // The lower garment is below the frame: not visible, no category guessed. What the
+        // segmentation took for it at the photo's edge (a waistband, or the top's own hem)
+        // goes with the top, the one garment the photo shows.
         warnings.push(format!(
-            "the lower garment is below the frame: not visible (the {} the rules saw is dropped)",
+            "the lower garment is below the frame (the photo reaches {:.0} % of the way from \
+             the hips to the knees): not visible, no category guessed (the rules saw a {})",
+            100.0 * reach.unwrap_or(0.0).max(0.0),
             garments[0].category
         ));
+        for l in &mut segmentation.labels {
+            if *l == crate::segment::SegLabel::Lower {
+                *l = crate::segment::SegLabel::Upper;
+            }
+        }
         garments = upper_in_frame(&photo, &segmentation, &frame)
             .into_iter()
             .collect();

@@ -44,6 +44,38 @@ pub fn parts_outside(
         .collect()
 }
 
+/// How far down the legs the photo reaches: the leg position of its bottom edge, 0 at the
+/// fitted hip joints, 1 at the knees, 2 at the ankles (means of both legs, piecewise linear in
+/// image rows). `parts` carries the projected joints, at the working resolution of `frame` when
+/// there is one. `None` without the leg joints.
+pub fn leg_reach(parts: &PartMap, frame: Option<&WorkingFrame>, height: usize) -> Option<f32> {
+    let has = |n: &str| body::joints::joint_index(n).is_some_and(|i| i < parts.joints_2d.len());
+    if ![
+        "left_hip",
+        "right_hip",
+        "left_knee",
+        "right_knee",
+        "left_ankle",
+        "right_ankle",
+    ]
+    .iter()
+    .all(|n| has(n))
+    {
+        return None;
+    }
+    // The photo's bottom edge in the part map's rows.
+    let bottom = match frame {
+        Some(f) => (height as f32 - f.y0 as f32) * f.scale,
+        None => height as f32,
+    };
+    Some(crate::describe::heuristic::leg_position(parts, bottom))
+}
+
+/// A lower garment counts as below the frame when the photo reaches less than this far down
+/// the thigh ([`leg_reach`]): a waistband is all it shows, and neither a skirt's hem nor a
+/// trouser leg can be told from it.
+pub const MIN_LEG_REACH: f32 = 0.35;
+
 /// Whether the lower garment reaches the photo's bottom edge: at least [`CUT_PIXELS`] of its
 /// pixels in the last [`CUT_ROWS_SHARE`] of the rows (at least two rows).
 pub fn hem_cut_by_frame(seg: &Segmentation) -> bool {
@@ -102,6 +134,50 @@ mod tests {
             parts_outside(&parts, Some(&frame), w, h),
             vec!["head", "hands", "hips", "knees", "feet"]
         );
+    }
+
+    #[test]
+    fn the_photo_reaches_down_the_legs_as_far_as_its_bottom_edge() {
+        let (w, h) = (100usize, 200usize);
+        let mut joints = vec![[50.0f32, 0.0, 1.0]; body::joints::NUM_JOINTS];
+        let mut set = |names: [&str; 2], y: f32| {
+            for n in names {
+                joints[body::joints::joint_index(n).unwrap()][1] = y;
+            }
+        };
+        set(["left_hip", "right_hip"], 180.0);
+        set(["left_knee", "right_knee"], 280.0);
+        set(["left_ankle", "right_ankle"], 380.0);
+        let parts = PartMap {
+            width: w,
+            height: h,
+            labels: vec![crate::parts::BodyPart::Background; w * h],
+            joint: vec![0; w * h],
+            depth: vec![f32::INFINITY; w * h],
+            joints_2d: joints,
+            crotch_y: 190.0,
+            knee_y: 280.0,
+            ankle_y: 380.0,
+        };
+        // The bottom edge (row 200) is a fifth of the way from the hips to the knees.
+        let reach = leg_reach(&parts, None, h).unwrap();
+        assert!((reach - 0.2).abs() < 1e-6, "{reach}");
+        assert!(reach < MIN_LEG_REACH);
+        // In a half-scale working frame starting at photo row 0, the part map's rows are half
+        // the photo's: a 400-row photo's bottom edge sits at part-map row 200 again.
+        let frame = WorkingFrame {
+            full_width: 2 * w,
+            full_height: 2 * h,
+            x0: 0,
+            y0: 0,
+            width: w,
+            height: h,
+            scale: 0.5,
+        };
+        let reach = leg_reach(&parts, Some(&frame), 2 * h).unwrap();
+        assert!((reach - 0.2).abs() < 1e-6, "{reach}");
+        // Past the knees the ankles count: row 330 is half way down the shins.
+        assert!((leg_reach(&parts, None, 330).unwrap() - 1.5).abs() < 1e-6);
     }
 
     #[test]

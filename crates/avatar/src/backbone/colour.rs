@@ -56,8 +56,10 @@ fn regional_colour(
     let g = inp.group[i];
     let mut near: Vec<(f32, usize)> = Vec::new();
     grid.for_near_radius(inp.canon[i], REGIONAL_RADIUS_M, |j| {
-        if seen[j] && inp.group[j] == g {
-            near.push((common::grid::dist2(inp.canon[j], inp.canon[i]), j));
+        let d2 = common::grid::dist2(inp.canon[j], inp.canon[i]);
+        // The grid clamps a query beyond its box into its border cells: check the distance.
+        if seen[j] && inp.group[j] == g && d2 <= REGIONAL_RADIUS_M * REGIONAL_RADIUS_M {
+            near.push((d2, j));
         }
     });
     if near.is_empty() {
@@ -85,6 +87,31 @@ pub enum ColourSource {
     Nearest = 2,
     /// Nothing to copy from: grey.
     Fallback = 3,
+    /// Outside the photo's frame (a half-body photo's legs) and far from any seen Gaussian of
+    /// its region: the body model's shape with the [`NEUTRAL_FILL`].
+    OutsidePhoto = 4,
+}
+
+/// How far (metres, canonical) a Gaussian outside the photo continues the colour of the seen
+/// part of its own region before the [`NEUTRAL_FILL`] takes over.
+pub const OWN_REACH_M: f32 = 0.24;
+
+/// The colour of the parts a photo does not show at all (below or beside its frame) and that no
+/// seen part of their own region reaches: a neutral mid grey, not a neighbour's colour guessed.
+pub const NEUTRAL_FILL: [f32; 3] = [0.55, 0.55, 0.55];
+
+/// Whether Gaussian group `g` (body part x 3 + side, see `vertex_groups`) is a hand: hands
+/// outside the photo continue the arm's skin or sleeve rather than taking the neutral fill, as
+/// a grey hand would read as a glove (and would spoil the skin seeds the labelling's canonical
+/// views are segmented with).
+fn is_hand(g: u8) -> bool {
+    g / 3 == vision::parts::BodyPart::Hands as u8
+}
+
+/// Whether image position `p` lies inside the photo's frame.
+fn in_frame(inp: &ColourInput, p: [f32; 3]) -> bool {
+    let [x, y, _] = p;
+    x >= 0.0 && y >= 0.0 && x < inp.width as f32 && y < inp.height as f32
 }
 
 fn in_person(inp: &ColourInput, p: [f32; 3]) -> Option<usize> {
@@ -143,9 +170,15 @@ pub fn colour_gaussians(inp: &ColourInput) -> (Vec<[f32; 3]>, Vec<ColourSource>)
                 }
             }
             let g = inp.group[i];
-            let near = grid
-                .nearest(inp.canon, inp.canon[i], 6, |j| inp.group[j] == g)
-                .or_else(|| grid.nearest(inp.canon, inp.canon[i], 16, |_| true));
+            let own = grid.nearest(inp.canon, inp.canon[i], 6, |j| inp.group[j] == g);
+            // The grid clamps queries beyond the seen points' box into its border cells, so a
+            // leg below a half-body photo finds the thigh's last seen row: check the distance.
+            let own_within = own.is_some_and(|(_, d2)| d2 <= OWN_REACH_M * OWN_REACH_M);
+            if !own_within && !in_frame(inp, inp.uvz[i]) && !is_hand(g) {
+                // A part the photo does not show: another region's colour would be a guess.
+                return (NEUTRAL_FILL, ColourSource::OutsidePhoto);
+            }
+            let near = own.or_else(|| grid.nearest(inp.canon, inp.canon[i], 16, |_| true));
             match near {
                 Some((j, _)) => (sample(j), ColourSource::Nearest),
                 None => ([0.5; 3], ColourSource::Fallback),

@@ -329,7 +329,11 @@ impl ProjectiveBackbone {
             );
         }
         if o.refine.steps > 0 {
-            let rep = super::refine::refine(body, &mut g, input, &o.refine)?;
+            let movable: Vec<bool> = sources
+                .iter()
+                .map(|&s| !o.refine.seen_only || s == ColourSource::Seen)
+                .collect();
+            let rep = super::refine::refine_some(body, &mut g, input, &o.refine, &movable)?;
             let first = rep.psnr.first().copied().unwrap_or(f32::NAN);
             let last = rep.psnr.last().copied().unwrap_or(f32::NAN);
             lap(

@@ -36,6 +36,9 @@ pub struct RefineOptions {
     pub max_log_scale: f32,
     /// Render background; `None`: the photo's mean colour outside the person mask.
     pub background: Option<[f32; 3]>,
+    /// Refine only the Gaussians the photo sees (the backbone's visibility); the hidden ones
+    /// keep their parameters.
+    pub seen_only: bool,
     /// Photos with more pixels are refined at an integer box-downscaled resolution with at
     /// most this many pixels (0: always full resolution).
     pub max_pixels: usize,
@@ -53,6 +56,7 @@ impl Default for RefineOptions {
             offset_range: [-0.01, 0.2],
             max_log_scale: (0.05f32).ln(),
             background: None,
+            seen_only: true,
             max_pixels: 400_000,
         }
     }
@@ -112,9 +116,28 @@ pub fn refine(
     input: &StaticInput,
     opts: &RefineOptions,
 ) -> Result<RefineReport> {
+    refine_some(body, g, input, opts, &vec![true; g.len()])
+}
+
+/// As [`refine`], changing only the Gaussians with `movable[i]` (the others keep every
+/// parameter: the photo says nothing about the sides it does not show, and a gradient from the
+/// input view alone would paint the front's silhouette colours onto them).
+pub fn refine_some(
+    body: &CanonicalBody,
+    g: &mut AvatarGaussians,
+    input: &StaticInput,
+    opts: &RefineOptions,
+    movable: &[bool],
+) -> Result<RefineReport> {
     let t0 = std::time::Instant::now();
     super::projective::check_input(input)?;
     let n = g.len();
+    if movable.len() != n {
+        return Err(AvatarError::Invalid(format!(
+            "refine: {n} Gaussians but {} movable flags",
+            movable.len()
+        )));
+    }
     let mut report = RefineReport::default();
     if opts.steps == 0 || n == 0 {
         return Ok(report);
@@ -232,8 +255,15 @@ pub fn refine(
         if t == opts.steps {
             break;
         }
-        let gr = render::backward(&cloud, cam, &out.state, &dl_rgb, &dl_a)?;
+        let mut gr = render::backward(&cloud, cam, &out.state, &dl_rgb, &dl_a)?;
         for i in 0..n {
+            if !movable[i] {
+                g_dc[i * 3..i * 3 + 3].fill(0.0);
+                g_sc[i * 3..i * 3 + 3].fill(0.0);
+                g_len[i] = 0.0;
+                gr.logit_opacities[i] = 0.0;
+                continue;
+            }
             g_dc[i * 3..i * 3 + 3].copy_from_slice(&gr.sh[i * k3..i * k3 + 3]);
             g_sc[i * 3..i * 3 + 3].copy_from_slice(&gr.log_scales[i]);
             g_len[i] = Vec3::from(gr.means[i]).dot(dirs[i]);
@@ -243,10 +273,13 @@ pub fn refine(
         a_op.step(&mut op, &gr.logit_opacities, step);
         a_sc.step(&mut sc, &g_sc, step);
         a_len.step(&mut len, &g_len, step);
-        sc.iter_mut().for_each(|s| *s = s.min(opts.max_log_scale));
-        op.iter_mut().for_each(|o| *o = o.clamp(-8.0, 8.0));
-        len.iter_mut()
-            .for_each(|l| *l = l.clamp(opts.offset_range[0], opts.offset_range[1]));
+        for i in (0..n).filter(|&i| movable[i]) {
+            sc[i * 3..i * 3 + 3]
+                .iter_mut()
+                .for_each(|s| *s = s.min(opts.max_log_scale));
+            op[i] = op[i].clamp(-8.0, 8.0);
+            len[i] = len[i].clamp(opts.offset_range[0], opts.offset_range[1]);
+        }
     }
     for i in 0..n {
         g.sh[i * k3..i * k3 + 3].copy_from_slice(&dc[i * 3..i * 3 + 3]);

@@ -625,7 +625,7 @@ pub fn without_feet(seg: &Segmentation, parts: &PartMap) -> Segmentation {
 
 /// Position of image row `y` along the legs (0 at the hip joints, 1 at the knees, 2 at the
 /// ankles; means of both legs).
-fn leg_position(parts: &PartMap, y: f32) -> f32 {
+pub fn leg_position(parts: &PartMap, y: f32) -> f32 {
     let j = |a: &str, b: &str| {
         let v: Vec<f32> = [a, b]
             .iter()

@@ -114,9 +114,10 @@ fn seen(obs: &FitObservations, k: usize) -> Option<Obs2> {
         .filter(|o| o.weight > 0.0)
 }
 
-/// Errors unless the shoulders and hips are seen; names what else is missing.
+/// Errors unless the shoulders are seen; names what else is missing. Without the hips (a
+/// half-body photo) the body is placed from the shoulders and the rest follows the pose prior.
 fn check_observations(obs: &FitObservations) -> Result<Vec<String>, VisionError> {
-    let need = [LEFT_SHOULDER, RIGHT_SHOULDER, LEFT_HIP, RIGHT_HIP];
+    let need = [LEFT_SHOULDER, RIGHT_SHOULDER];
     let missing: Vec<&str> = need
         .iter()
         .filter(|&&k| seen(obs, k).is_none())
@@ -129,6 +130,8 @@ fn check_observations(obs: &FitObservations) -> Result<Vec<String>, VisionError>
         )));
     }
     let limbs = [
+        LEFT_HIP,
+        RIGHT_HIP,
         LEFT_KNEE,
         RIGHT_KNEE,
         LEFT_ANKLE,
@@ -227,7 +230,7 @@ fn initial_params(prob: &Problem, yaw: f64) -> Vec<f64> {
         seen(obs, LEFT_HIP),
         seen(obs, RIGHT_HIP),
     );
-    let (Some(ls), Some(rs), Some(lh), Some(rh)) = (ls, rs, lh, rh) else {
+    let (Some(ls), Some(rs)) = (ls, rs) else {
         return p;
     };
     let m2 = |a: Obs2, b: Obs2| {
@@ -236,10 +239,8 @@ fn initial_params(prob: &Problem, yaw: f64) -> Vec<f64> {
             0.5 * (a.xy[1] + b.xy[1]) as f64,
         ]
     };
-    let (sh, hp) = (m2(ls, rs), m2(lh, rh));
-    let torso_px = ((sh[0] - hp[0]).powi(2) + (sh[1] - hp[1]).powi(2))
-        .sqrt()
-        .max(1.0);
+    let len = |a: [f64; 2], b: [f64; 2]| ((a[0] - b[0]).powi(2) + (a[1] - b[1]).powi(2)).sqrt();
+    let sh = m2(ls, rs);
     let find = |lm: usize| prob.defs.iter().position(|d| d.landmark == lm).unwrap_or(0);
     let torso_m = dist(
         mid(
@@ -248,7 +249,22 @@ fn initial_params(prob: &Problem, yaw: f64) -> Vec<f64> {
         ),
         mid(rest.markers[find(LEFT_HIP)], rest.markers[find(RIGHT_HIP)]),
     );
-    let z = prob.focal0 * torso_m / torso_px;
+    let (z, hp) = match (lh, rh) {
+        (Some(lh), Some(rh)) => {
+            let hp = m2(lh, rh);
+            (prob.focal0 * torso_m / len(sh, hp).max(1.0), hp)
+        }
+        _ => {
+            // A half-body photo: depth from the shoulder width, the hips a rest torso below.
+            let width_m = dist(
+                rest.markers[find(LEFT_SHOULDER)],
+                rest.markers[find(RIGHT_SHOULDER)],
+            );
+            let z =
+                prob.focal0 * width_m / len(ls.xy.map(f64::from), rs.xy.map(f64::from)).max(1.0);
+            (z, [sh[0], sh[1] + torso_m * prob.focal0 / z])
+        }
+    };
     let (cx, cy) = (obs.width as f64 * 0.5, obs.height as f64 * 0.5);
     let hip_cam = [
         (hp[0] - cx) * z / prob.focal0,

@@ -247,6 +247,25 @@ fn detect_in_windows(
     Ok(None)
 }
 
+/// A person whose mask crosses the photo's bottom row over at least this share of the mask's
+/// width is cut by the frame (a half-body photo): both legs or the hips, not a foot or a hem.
+pub const CUT_WIDTH_SHARE: f32 = 0.2;
+
+/// Whether `mask` (row-major, `w` wide) crosses one of the photo's bottom rows (the last 2 %,
+/// at least two: a soft mask fades at the very edge) over [`CUT_WIDTH_SHARE`] of its own width.
+fn cut_by_bottom(mask: &[f32], w: u32) -> bool {
+    let w = w as usize;
+    let Some((bbox, _)) = mask_box(mask, w as u32) else {
+        return false;
+    };
+    let width = (bbox[2] - bbox[0]).max(1) as f32;
+    let h = mask.len() / w.max(1);
+    let rows = (h / 50).max(2).min(h);
+    mask[(h - rows) * w..]
+        .chunks_exact(w)
+        .any(|row| row.iter().filter(|&&m| m >= 0.5).count() as f32 >= CUT_WIDTH_SHARE * width)
+}
+
 /// A found person smaller than this share of the largest is taken for a false find (a poster,
 /// a shadow, a reflection) and not counted.
 const MIN_PERSON_SHARE: f32 = 0.05;
@@ -266,14 +285,30 @@ fn find_people(
     while found.len() < MAX_PEOPLE {
         let d = match detect(&work, Roi::letterbox(w, h), opts)? {
             Ok(d) => d,
-            Err(why) if found.is_empty() => return Ok(Err(why)),
+            // A half-body photo (the legs below the frame) shows the network too little of a
+            // body in the letterboxed whole photo: the same photo as the top of a square twice
+            // its height looks like the full-body crops it knows.
+            Err(why) if found.is_empty() => match detect(&work, Roi::half_body(w, h), opts)? {
+                Ok(d) => d,
+                Err(_) => return Ok(Err(why)),
+            },
             // A smaller person the whole-photo pass misses shows in a window of half the size.
             Err(_) => match detect_in_windows(&work, &erased, opts)? {
                 Some(d) => d,
                 None => break,
             },
         };
-        let mask = warp_to_image(&d.output.segmentation, &d.roi, w, h, 0.0, sigmoid);
+        let mut d = d;
+        let mut mask = warp_to_image(&d.output.segmentation, &d.roi, w, h, 0.0, sigmoid);
+        if found.is_empty() && d.first_roi == Roi::letterbox(w, h) && cut_by_bottom(&mask, w) {
+            // The photo's bottom edge cuts the body: in the letterboxed photo the network
+            // squeezes the whole body into the frame (hips and knees placed far too high).
+            // Read as the top of a taller square it places the parts below the frame.
+            if let Ok(half) = detect(&work, Roi::half_body(w, h), opts)? {
+                mask = warp_to_image(&half.output.segmentation, &half.roi, w, h, 0.0, sigmoid);
+                d = half;
+            }
+        }
         let Some((bbox, area)) = mask_box(&mask, w) else {
             if found.is_empty() {
                 return Ok(Err("the person found has an empty mask".into()));
@@ -342,7 +377,7 @@ pub fn parse_person(img: &RgbImage, opts: &ParseOptions) -> Result<PersonParse, 
         for f in &found {
             erase(&mut alone, &mut erased, &f.bbox, fill);
         }
-        match detect(&alone, Roi::letterbox(w, h), opts)? {
+        match detect(&alone, chosen.detection.first_roi, opts)? {
             Ok(d) => {
                 let mask = warp_to_image(&d.output.segmentation, &d.roi, w, h, 0.0, sigmoid);
                 let same = mask_box(&mask, w).is_some_and(|(b, _)| overlap(&b, &chosen.bbox) > 0.5);

@@ -30,6 +30,18 @@ impl Roi {
         }
     }
 
+    /// The ROI that reads a `width` x `height` photo as the top half of a square twice its
+    /// height, centred across: a half-body photo then fills the crop as the upper body of a
+    /// full-body one would (the rows below the photo are the sampler's black fill).
+    pub fn half_body(width: u32, height: u32) -> Roi {
+        let size = 2.0 * height as f32;
+        Roi {
+            centre: [width as f32 * 0.5, height as f32],
+            size,
+            rotation: 0.0,
+        }
+    }
+
     /// MediaPipe's tracking ROI from the two auxiliary landmarks (photo
     /// pixels): centre at `centre`, side `2 |size_point - centre| * scale`,
     /// rotated so the crop's up axis points from `centre` to `size_point`.
