@@ -10,6 +10,7 @@ use crate::cloud::{sigmoid, GaussianCloud};
 use crate::error::{RenderError, Result};
 use crate::forward::{blend, BlendOut};
 use crate::image::Image;
+use crate::pool;
 use crate::project::{geometry, geometry_vjp, ProjCam};
 use crate::sh;
 use crate::splat::{prepare, ColorSource, Splat};
@@ -50,6 +51,17 @@ pub struct ForwardState {
     bins: TileBins,
     t_final: Vec<f32>,
     last: Vec<u32>,
+}
+
+impl Drop for ForwardState {
+    /// Hands the large buffers to the buffer pool, so the next render reuses mapped memory.
+    fn drop(&mut self) {
+        pool::SPLATS.give(std::mem::take(&mut self.splats));
+        pool::RADII.give(std::mem::take(&mut self.radii));
+        pool::F32.give(std::mem::take(&mut self.t_final));
+        pool::U32.give(std::mem::take(&mut self.last));
+        self.bins.recycle();
+    }
 }
 
 impl ForwardState {
@@ -198,17 +210,24 @@ fn render_impl(
         width: w,
         height: h,
         channels: 1,
-        data: t_final.par_iter().map(|&t| 1.0 - t).collect(),
-    };
-    let depth = opts.want_depth.then(|| Image {
-        width: w,
-        height: h,
-        channels: 1,
-        data: acc_depth
+        data: t_final
             .par_iter()
-            .zip(t_final.par_iter())
-            .map(|(&d, &t)| if t < 1.0 { d / (1.0 - t) } else { 0.0 })
+            .with_min_len(4096)
+            .map(|&t| 1.0 - t)
             .collect(),
+    };
+    let depth = opts.want_depth.then(|| {
+        let mut data = acc_depth;
+        data.par_iter_mut()
+            .zip(t_final.par_iter())
+            .with_min_len(4096)
+            .for_each(|(d, &t)| *d = if t < 1.0 { *d / (1.0 - t) } else { 0.0 });
+        Image {
+            width: w,
+            height: h,
+            channels: 1,
+            data,
+        }
     });
     let n_contrib = opts.want_n_contrib.then_some(n);
     Ok(RenderOutput {
@@ -321,6 +340,7 @@ pub fn backward(
             .with_min_len(128)
             .for_each(|(i, ((((m, q), s), o), c))| ctx.run(i, m, q, s, o, c, None));
     }
+    pool::SLOTS.give(slots);
     // SAFETY: every Gaussian's outputs were written by `GradCtx::run` above.
     unsafe {
         Ok(Gradients {

@@ -8,6 +8,7 @@ use rayon::prelude::*;
 
 use crate::fastmath::exp_neg;
 use crate::forward::{prefetch, Spans, PREFETCH};
+use crate::pool;
 use crate::project::{ALPHA_MAX, ALPHA_MIN};
 use crate::splat::Splat;
 use crate::tiles::{TileBins, TILE, TILE_PX};
@@ -52,7 +53,7 @@ pub struct BlendGrads<'a> {
 pub fn blend_backward(ctx: &BlendGrads) -> Vec<SlotGrad> {
     let bins = ctx.bins;
     // Every slot is written by its tile below, so the buffer starts uninitialised.
-    let mut slots = uninit::vec::<SlotGrad>(bins.gids.len());
+    let mut slots = pool::SLOTS.take_uninit(bins.gids.len());
     let mut parts: Vec<&mut [MaybeUninit<SlotGrad>]> = Vec::with_capacity(bins.n_tiles());
     let mut rest: &mut [MaybeUninit<SlotGrad>] = &mut slots;
     for t in 0..bins.n_tiles() {

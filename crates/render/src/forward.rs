@@ -7,6 +7,7 @@ use std::mem::MaybeUninit;
 use rayon::prelude::*;
 
 use crate::fastmath::exp_neg;
+use crate::pool;
 use crate::project::{ALPHA_MAX, ALPHA_MIN, T_MIN};
 use crate::splat::Splat;
 use crate::tiles::{TileBins, TILE, TILE_PX};
@@ -176,7 +177,82 @@ struct TileState {
     row_done: [u16; TILE],
 }
 
-/// Blends every tile into row-major outputs for a `width` x `height` image.
+impl TileState {
+    fn new() -> Box<TileState> {
+        Box::new(TileState {
+            t: [0.0; TILE_PX],
+            r: [0.0; TILE_PX],
+            g: [0.0; TILE_PX],
+            b: [0.0; TILE_PX],
+            d: [0.0; TILE_PX],
+            n: [0; TILE_PX],
+            last: [0; TILE_PX],
+            live: [0.0; TILE_PX],
+            row_done: [0; TILE],
+        })
+    }
+}
+
+/// Row-major output buffers shared by the tile tasks, each writing only its own pixels.
+#[derive(Clone, Copy)]
+struct PixelPtrs {
+    rgb: *mut MaybeUninit<f32>,
+    t: *mut MaybeUninit<f32>,
+    last: *mut MaybeUninit<u32>,
+    depth: *mut MaybeUninit<f32>,
+    n: *mut MaybeUninit<u32>,
+    want_depth: bool,
+    want_n: bool,
+}
+
+// SAFETY: the pointers address buffers that outlive the parallel pass, and every task writes
+// only the pixels of its own tile (tiles are disjoint), so no two threads touch one element.
+unsafe impl Send for PixelPtrs {}
+// SAFETY: as above.
+unsafe impl Sync for PixelPtrs {}
+
+impl PixelPtrs {
+    /// Copies the `cols` first columns of local row `ly` of `st` to pixel `p` onwards.
+    ///
+    /// # Safety
+    /// Pixels `p..p + cols` must lie inside the image and belong to the calling task's tile.
+    #[inline(always)]
+    unsafe fn write_row(&self, st: &TileState, ly: usize, p: usize, cols: usize) {
+        let i = ly * TILE;
+        // SAFETY: the caller guarantees the range is in bounds and written by this task alone.
+        unsafe {
+            let rgb = std::slice::from_raw_parts_mut(self.rgb.add(p * 3), cols * 3);
+            for (lx, c) in rgb.chunks_exact_mut(3).enumerate() {
+                c[0].write(st.r[i + lx]);
+                c[1].write(st.g[i + lx]);
+                c[2].write(st.b[i + lx]);
+            }
+            copy_row(
+                std::slice::from_raw_parts_mut(self.t.add(p), cols),
+                &st.t[i..i + cols],
+            );
+            copy_row(
+                std::slice::from_raw_parts_mut(self.last.add(p), cols),
+                &st.last[i..i + cols],
+            );
+            if self.want_n {
+                copy_row(
+                    std::slice::from_raw_parts_mut(self.n.add(p), cols),
+                    &st.n[i..i + cols],
+                );
+            }
+            if self.want_depth {
+                copy_row(
+                    std::slice::from_raw_parts_mut(self.depth.add(p), cols),
+                    &st.d[i..i + cols],
+                );
+            }
+        }
+    }
+}
+
+/// Blends every tile into row-major outputs for a `width` x `height` image, one task per tile
+/// (fine-grained enough to balance two threads even at 128x128, where there are 64 tiles).
 pub fn blend(
     splats: &[Splat],
     bins: &TileBins,
@@ -188,73 +264,37 @@ pub fn blend(
     let npx = width * height;
     // Every pixel of every tile is written below, so the outputs start uninitialised.
     let mut rgb = uninit::vec::<f32>(npx * 3);
-    let mut t_out = uninit::vec::<f32>(npx);
-    let mut last_out = uninit::vec::<u32>(npx);
+    let mut t_out = pool::F32.take_uninit(npx);
+    let mut last_out = pool::U32.take_uninit(npx);
     let mut depth_out = uninit::vec::<f32>(if want_depth { npx } else { 0 });
     let mut n_out = uninit::vec::<u32>(if want_n { npx } else { 0 });
-    let band = width * TILE;
-    let mut n_chunks: Vec<&mut [MaybeUninit<u32>]> = if want_n {
-        n_out.chunks_mut(band).collect()
-    } else {
-        (0..height.div_ceil(TILE))
-            .map(|_| <&mut [MaybeUninit<u32>]>::default())
-            .collect()
+    let ptrs = PixelPtrs {
+        rgb: rgb.as_mut_ptr(),
+        t: t_out.as_mut_ptr(),
+        last: last_out.as_mut_ptr(),
+        depth: depth_out.as_mut_ptr(),
+        n: n_out.as_mut_ptr(),
+        want_depth,
+        want_n,
     };
-    let mut depth_chunks: Vec<&mut [MaybeUninit<f32>]> = if want_depth {
-        depth_out.chunks_mut(band).collect()
-    } else {
-        (0..height.div_ceil(TILE))
-            .map(|_| <&mut [MaybeUninit<f32>]>::default())
-            .collect()
-    };
-    rgb.par_chunks_mut(band * 3)
-        .zip(t_out.par_chunks_mut(band))
-        .zip(n_chunks.par_iter_mut())
-        .zip(last_out.par_chunks_mut(band))
-        .zip(depth_chunks.par_iter_mut())
-        .enumerate()
-        .for_each(|(ty, ((((rgb, t), n), last), depth))| {
-            let rows = t.len() / width;
-            let mut st = Box::new(TileState {
-                t: [0.0; TILE_PX],
-                r: [0.0; TILE_PX],
-                g: [0.0; TILE_PX],
-                b: [0.0; TILE_PX],
-                d: [0.0; TILE_PX],
-                n: [0; TILE_PX],
-                last: [0; TILE_PX],
-                live: [0.0; TILE_PX],
-                row_done: [0; TILE],
-            });
-            for tx in 0..bins.tiles_x {
-                let tile = ty * bins.tiles_x + tx;
-                let ox = tx * TILE;
-                let cols = (width - ox).min(TILE);
-                if want_depth {
-                    blend_tile::<true>(splats, bins, tile, ox, ty * TILE, cols, rows, &mut st);
-                } else {
-                    blend_tile::<false>(splats, bins, tile, ox, ty * TILE, cols, rows, &mut st);
-                }
-                for ly in 0..rows {
-                    let (i, p) = (ly * TILE, ly * width + ox);
-                    let px = rgb[p * 3..(p + cols) * 3].chunks_exact_mut(3);
-                    for (lx, c) in px.enumerate() {
-                        c[0].write(st.r[i + lx]);
-                        c[1].write(st.g[i + lx]);
-                        c[2].write(st.b[i + lx]);
-                    }
-                    copy_row(&mut t[p..p + cols], &st.t[i..i + cols]);
-                    copy_row(&mut last[p..p + cols], &st.last[i..i + cols]);
-                    if !n.is_empty() {
-                        copy_row(&mut n[p..p + cols], &st.n[i..i + cols]);
-                    }
-                    if !depth.is_empty() {
-                        copy_row(&mut depth[p..p + cols], &st.d[i..i + cols]);
-                    }
-                }
+    (0..bins.n_tiles())
+        .into_par_iter()
+        .for_each_init(TileState::new, |st, tile| {
+            let (tx, ty) = (tile % bins.tiles_x, tile / bins.tiles_x);
+            let (ox, oy) = (tx * TILE, ty * TILE);
+            let cols = (width - ox).min(TILE);
+            let rows = (height - oy).min(TILE);
+            if want_depth {
+                blend_tile::<true>(splats, bins, tile, ox, oy, cols, rows, st);
+            } else {
+                blend_tile::<false>(splats, bins, tile, ox, oy, cols, rows, st);
+            }
+            for ly in 0..rows {
+                // SAFETY: row oy + ly, columns ox..ox + cols are inside the image and belong
+                // to this tile only.
+                unsafe { ptrs.write_row(st, ly, (oy + ly) * width + ox, cols) };
             }
         });
-    drop((n_chunks, depth_chunks));
     // SAFETY: the tiles cover the image, so every pixel of every output was written above.
     unsafe {
         BlendOut {

@@ -17,6 +17,7 @@ pub mod image;
 pub mod mesh;
 pub mod naive;
 pub mod ply;
+mod pool;
 pub mod project;
 
 pub mod scene;

@@ -5,6 +5,7 @@ use std::mem::MaybeUninit;
 use rayon::prelude::*;
 
 use crate::cloud::{sigmoid, GaussianCloud};
+use crate::pool;
 use crate::project::{geometry, ProjCam, ALPHA_MIN};
 use crate::sh;
 use crate::uninit;
@@ -71,9 +72,9 @@ pub fn sh_color(cloud: &GaussianCloud, i: usize, centre: [f32; 3]) -> [f32; 3] {
 /// Projects all Gaussians in parallel; `colors` (N*3) replaces SH colours when given.
 pub fn prepare(cloud: &GaussianCloud, pc: &ProjCam, colors: Option<&[f32]>) -> Prepared {
     let n = cloud.len();
-    // `prepare_chunk` writes every record, so the buffers start uninitialised.
-    let mut splats = uninit::vec::<Splat>(n);
-    let mut radii = uninit::vec::<[i32; 2]>(n);
+    // `prepare_chunk` writes every record, so the (recycled) buffers start uninitialised.
+    let mut splats = pool::SPLATS.take_uninit(n);
+    let mut radii = pool::RADII.take_uninit(n);
     #[cfg(target_arch = "x86_64")]
     let fast =
         std::arch::is_x86_feature_detected!("avx2") && std::arch::is_x86_feature_detected!("fma");

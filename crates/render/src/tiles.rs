@@ -1,8 +1,10 @@
 //! Tile binning: depth sort of the visible splats, then a counting sort by 16x16 tile that keeps
 //! depth order inside every tile, plus the per-Gaussian list of its slots (for the gradient reduce).
 
+use crate::pool;
 use crate::sort::radix_sort_pairs;
 use crate::splat::Splat;
+use crate::uninit;
 
 /// Tile edge in pixels.
 pub const TILE: usize = 16;
@@ -42,6 +44,13 @@ impl TileBins {
         self.tiles_x * self.tiles_y
     }
 
+    /// Hands the large lists to the buffer pool for a later call (`self` is left empty).
+    pub(crate) fn recycle(&mut self) {
+        pool::U32.give(std::mem::take(&mut self.gids));
+        pool::U32.give(std::mem::take(&mut self.g_slots));
+        pool::U32.give(std::mem::take(&mut self.g_off));
+    }
+
     /// Bins `splats` for a `width` x `height` image.
     pub fn build(splats: &[Splat], width: usize, height: usize) -> TileBins {
         let tiles_x = width.div_ceil(TILE);
@@ -49,12 +58,12 @@ impl TileBins {
         let n_tiles = tiles_x * tiles_y;
         let n = splats.len();
         // Depth order of the visible splats (depth > 0, so the f32 bits sort like the value).
-        let mut keys = Vec::with_capacity(n);
-        let mut order = Vec::with_capacity(n);
-        let mut g_off = Vec::with_capacity(n + 1);
+        let mut keys = pool::U32.take_empty(n);
+        let mut order = pool::U32.take_empty(n);
+        let mut g_off = pool::U32.take_empty(n + 1);
         // Tile rectangles in a compact side array: the passes below visit the splats in depth
         // order, i.e. randomly in memory, and a 16-byte record misses the cache far less.
-        let mut rects = vec![[0u32; 4]; n];
+        let mut rects = pool::RECTS.take_filled(n, [0u32; 4]);
         // Intersections per tile (independent of the order, so counted here in memory order).
         let mut counts = vec![0u32; n_tiles + 1];
         let mut total = 0u32;
@@ -74,8 +83,11 @@ impl TileBins {
             }
             g_off.push(total);
         }
-        let (mut a, mut b) = (Vec::new(), Vec::new());
+        let (mut a, mut b) = (pool::U32.take_empty(n), pool::U32.take_empty(n));
         radix_sort_pairs(&mut keys, &mut order, &mut a, &mut b);
+        pool::U32.give(a);
+        pool::U32.give(b);
+        pool::U32.give(keys);
         let mut offsets = vec![0u32; n_tiles + 1];
         let mut sum = 0u32;
         for t in 0..n_tiles {
@@ -84,8 +96,10 @@ impl TileBins {
         }
         offsets[n_tiles] = sum;
         let mut cursor = offsets.clone();
-        let mut gids = vec![0u32; sum as usize];
-        let mut g_slots = vec![0u32; sum as usize];
+        // Every slot of both lists is written exactly once below (the per-tile cursors cover
+        // their tile's range; every Gaussian fills its `g_off` range).
+        let mut gids = pool::U32.take_uninit(sum as usize);
+        let mut g_slots = pool::U32.take_uninit(sum as usize);
         for &g in &order {
             let r = rects[g as usize].map(|v| v as usize);
             let mut j = g_off[g as usize] as usize;
@@ -94,12 +108,16 @@ impl TileBins {
                     let t = ty * tiles_x + tx;
                     let slot = cursor[t];
                     cursor[t] += 1;
-                    gids[slot as usize] = g;
-                    g_slots[j] = slot;
+                    gids[slot as usize].write(g);
+                    g_slots[j].write(slot);
                     j += 1;
                 }
             }
         }
+        pool::U32.give(order);
+        pool::RECTS.give(rects);
+        // SAFETY: see above: every element of both lists was written.
+        let (gids, g_slots) = unsafe { (uninit::assume_init(gids), uninit::assume_init(g_slots)) };
         TileBins {
             tiles_x,
             tiles_y,
