@@ -27,8 +27,18 @@ fn main() -> render::Result<()> {
         ms.push(t.elapsed().as_secs_f64() * 1e3);
     }
     ms.sort_by(f64::total_cmp);
+    // Bit hash of the image, alpha and gradients (for checking builds give the same output).
+    let g = render::backward(&cloud, &cam, &out.state, &wr, &wa)?;
+    let bits = out.rgb.data.iter().chain(&out.alpha.data);
+    let bits = bits
+        .chain(g.means.iter().flatten())
+        .chain(&g.sh)
+        .chain(&g.logit_opacities);
+    let hash = bits.fold(0xcbf2_9ce4_8422_2325u64, |h, v| {
+        (h ^ v.to_bits() as u64).wrapping_mul(0x100_0000_01b3)
+    });
     println!(
-        "{} n {n} res {res}: median {:.2} ms, min {:.2} ms",
+        "{} n {n} res {res}: median {:.2} ms, min {:.2} ms, hash {hash:016x}",
         if bwd { "backward" } else { "forward" },
         ms[ms.len() / 2],
         ms[0]

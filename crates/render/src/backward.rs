@@ -352,13 +352,18 @@ fn grad_pair(
             + (col[1] * tj - b1[j] * ra) * c1
             + (col[2] * tj - b2[j] * ra) * c2
             + tail[j] * ra;
-        lg.color[0][j] += if ok { w * c0 } else { 0.0 };
-        lg.color[1][j] += if ok { w * c1 } else { 0.0 };
-        lg.color[2][j] += if ok { w * c2 } else { 0.0 };
-        b0[j] = if ok { b0[j] + col[0] * w } else { b0[j] };
-        b1[j] = if ok { b1[j] + col[1] * w } else { b1[j] };
-        b2[j] = if ok { b2[j] + col[2] * w } else { b2[j] };
-        t[j] = if ok { tj } else { t[j] };
+        // The masked dL/drgb (w = 0 there) instead of a masked sum, which would compile to
+        // masked stores; a non-finite dL/drgb of a pixel the splat does not reach stays out.
+        let (m0, m1, m2) = if ok { (c0, c1, c2) } else { (0.0, 0.0, 0.0) };
+        lg.color[0][j] += w * m0;
+        lg.color[1][j] += w * m1;
+        lg.color[2][j] += w * m2;
+        // Unconditional: where !ok, alpha = 0 makes w = 0 and tj = t[j] exactly, so these
+        // equal the selects (which compile to masked stores, slow on AMD cores).
+        b0[j] += col[0] * w;
+        b1[j] += col[1] * w;
+        b2[j] += col[2] * w;
+        t[j] = tj;
         let gv = ok & (ov <= ALPHA_MAX);
         let va = if gv { v_alpha } else { 0.0 };
         let v_sigma = -o * vis * va;
@@ -436,13 +441,18 @@ fn grad_lanes(
             + (col[1] * tj - b1[j] * ra) * c1
             + (col[2] * tj - b2[j] * ra) * c2
             + tail[j] * ra;
-        lg.color[0][j] += if ok { w * c0 } else { 0.0 };
-        lg.color[1][j] += if ok { w * c1 } else { 0.0 };
-        lg.color[2][j] += if ok { w * c2 } else { 0.0 };
-        b0[j] = if ok { b0[j] + col[0] * w } else { b0[j] };
-        b1[j] = if ok { b1[j] + col[1] * w } else { b1[j] };
-        b2[j] = if ok { b2[j] + col[2] * w } else { b2[j] };
-        t[j] = if ok { tj } else { t[j] };
+        // The masked dL/drgb (w = 0 there) instead of a masked sum, which would compile to
+        // masked stores; a non-finite dL/drgb of a pixel the splat does not reach stays out.
+        let (m0, m1, m2) = if ok { (c0, c1, c2) } else { (0.0, 0.0, 0.0) };
+        lg.color[0][j] += w * m0;
+        lg.color[1][j] += w * m1;
+        lg.color[2][j] += w * m2;
+        // Unconditional: where !ok, alpha = 0 makes w = 0 and tj = t[j] exactly, so these
+        // equal the selects (which compile to masked stores, slow on AMD cores).
+        b0[j] += col[0] * w;
+        b1[j] += col[1] * w;
+        b2[j] += col[2] * w;
+        t[j] = tj;
         let gv = ok & (ov <= ALPHA_MAX);
         let va = if gv { v_alpha } else { 0.0 };
         let v_sigma = -o * vis * va;

@@ -584,17 +584,27 @@ fn blend_pair<const D: bool>(
         let nt = tj * (1.0 - alpha);
         let stop = ok & (nt <= T_MIN);
         let go = ok & !stop;
+        // Unconditional updates with a zero colour / alpha where the lane does not blend (the
+        // same values as selects: x + w * 0 = x and t * (1 - 0) = t for finite inputs, tags
+        // grow along the list): a select written back to its own address compiles to a masked
+        // store, which is slow on AMD cores.
         let wt = alpha * tj;
-        r[j] = if go { r[j] + wt * cr } else { r[j] };
-        g[j] = if go { g[j] + wt * cg } else { g[j] };
-        bl[j] = if go { bl[j] + wt * cb } else { bl[j] };
+        let (mr, mg, mb, mz) = if go {
+            (cr, cg, cb, z)
+        } else {
+            (0.0, 0.0, 0.0, 0.0)
+        };
+        r[j] += wt * mr;
+        g[j] += wt * mg;
+        bl[j] += wt * mb;
         if D {
-            d[j] = if go { d[j] + wt * z } else { d[j] };
+            d[j] += wt * mz;
         }
-        t[j] = if go { nt } else { tj };
+        t[j] = tj * (1.0 - if go { alpha } else { 0.0 });
         n[j] += go as u32;
-        last[j] = if go { tag } else { last[j] };
-        live[j] = if stop { 0.0 } else { live[j] };
+        // Signed max (tags < 2^31): the unsigned form folds back into a masked store.
+        last[j] = (last[j] as i32).max(go as i32 * tag as i32) as u32;
+        live[j] *= if stop { 0.0 } else { 1.0 };
         stop_lane[j] = stop;
     }
     scatter!(t, t);
@@ -667,17 +677,27 @@ fn blend_lanes<const D: bool>(
         let nt = tj * (1.0 - alpha);
         let stop = ok & (nt <= T_MIN);
         let go = ok & !stop;
+        // Unconditional updates with a zero colour / alpha where the lane does not blend (the
+        // same values as selects: x + w * 0 = x and t * (1 - 0) = t for finite inputs, tags
+        // grow along the list): a select written back to its own address compiles to a masked
+        // store, which is slow on AMD cores.
         let wt = alpha * tj;
-        r[j] = if go { r[j] + wt * cr } else { r[j] };
-        g[j] = if go { g[j] + wt * cg } else { g[j] };
-        bl[j] = if go { bl[j] + wt * cb } else { bl[j] };
+        let (mr, mg, mb, mz) = if go {
+            (cr, cg, cb, z)
+        } else {
+            (0.0, 0.0, 0.0, 0.0)
+        };
+        r[j] += wt * mr;
+        g[j] += wt * mg;
+        bl[j] += wt * mb;
         if D {
-            d[j] = if go { d[j] + wt * z } else { d[j] };
+            d[j] += wt * mz;
         }
-        t[j] = if go { nt } else { tj };
+        t[j] = tj * (1.0 - if go { alpha } else { 0.0 });
         n[j] += go as u32;
-        last[j] = if go { tag } else { last[j] };
-        live[j] = if stop { 0.0 } else { live[j] };
+        // Signed max (tags < 2^31): the unsigned form folds back into a masked store.
+        last[j] = (last[j] as i32).max(go as i32 * tag as i32) as u32;
+        live[j] *= if stop { 0.0 } else { 1.0 };
         any_stop |= stop as u32;
     }
     any_stop != 0
