@@ -57,6 +57,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             person_mask: &mask,
             pose0: &s.poses[0],
             camera: &s.cameras[0],
+            hair_mask: None,
         },
     )?;
     eprintln!("build {:.3} s {:?}", t.elapsed().as_secs_f64(), sa.timings);

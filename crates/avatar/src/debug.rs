@@ -33,7 +33,8 @@ fn with_colours(cloud: &GaussianCloud, cols: &[[f32; 3]]) -> (GaussianCloud, Vec
     (cloud.clone(), cols.iter().flatten().copied().collect())
 }
 
-/// The re-render of the posed avatar from the input camera, with the numbers.
+/// The re-render of the posed avatar (its body and garment layers as they are saved) from the
+/// input camera, with the numbers.
 pub fn rerender(
     r: &Reconstruction,
     photo: &image::RgbImage,
@@ -45,7 +46,11 @@ pub fn rerender(
         .clone()
         .unwrap_or_else(|| r.views[0].camera.clone());
     let tr = r.body.transforms_to(&r.avatar.pose0)?;
-    let (posed, _) = r.static_avatar.gaussians.posed_cloud(&r.body, &tr)?;
+    let mut layers = r.avatar.body.clone();
+    for g in &r.avatar.garments {
+        layers.extend(&g.gaussians)?;
+    }
+    let (posed, _) = layers.posed_cloud(&r.body, &tr)?;
     let bg = mean_background(photo, person);
     let out = render::render(
         &posed,

@@ -29,6 +29,9 @@ pub struct PhotoInput<'a> {
     pub person_mask: &'a [f32],
     /// Garment mask of the photo in [0, 1] (from the segmentation).
     pub garment_mask: &'a [f32],
+    /// Hair pixels of the photo (from the segmentation), if known (see
+    /// [`StaticInput::hair_mask`]).
+    pub hair_mask: Option<&'a [bool]>,
     /// Fitted shape.
     pub shape: ShapeParams,
     /// Fitted pose theta_0.
@@ -172,6 +175,7 @@ pub fn reconstruct_with<'m>(
             person_mask: inp.person_mask,
             pose0: inp.pose0,
             camera: inp.camera,
+            hair_mask: inp.hair_mask,
         },
     )?;
     timings.push(("static avatar".to_string(), t.elapsed().as_secs_f64()));

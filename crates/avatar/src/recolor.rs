@@ -108,14 +108,36 @@ pub fn recolor_gaussians(g: &mut AvatarGaussians, how: Recolor) -> Result<Recolo
         ));
     }
     let base = base_lab(g);
-    let (target_lab, target_rgb) = match how {
+    let all: Vec<usize> = (0..g.len()).collect();
+    recolor_selected(g, &all, base, how)?;
+    let target_rgb = match how {
+        Recolor::Target(c) => c,
+        Recolor::HueShift(d) => lab_to_srgb(hue_rotate(base, d)),
+    };
+    Ok(RecolorReport {
+        base_before: lab_to_srgb(base),
+        base_after: target_rgb,
+        count: g.len(),
+    })
+}
+
+/// Moves the Gaussians `idx` of `g` as [`recolor_gaussians`] moves a garment whose base colour
+/// is `base` (Lab): each keeps its lightness and chroma offset from that base. For Gaussians
+/// of another layer that carry the garment's look (its residue in the body layer).
+pub fn recolor_selected(
+    g: &mut AvatarGaussians,
+    idx: &[usize],
+    base: [f32; 3],
+    how: Recolor,
+) -> Result<()> {
+    let target_lab = match how {
         Recolor::Target(c) => {
             if c.iter().any(|v| !v.is_finite() || !(0.0..=1.0).contains(v)) {
                 return Err(AvatarError::Invalid(format!(
                     "recolour: target colour {c:?} outside [0, 1]"
                 )));
             }
-            (srgb_to_lab(c), c)
+            srgb_to_lab(c)
         }
         Recolor::HueShift(d) => {
             if !d.is_finite() {
@@ -123,13 +145,13 @@ pub fn recolor_gaussians(g: &mut AvatarGaussians, how: Recolor) -> Result<Recolo
                     "recolour: hue shift is not finite".into(),
                 ));
             }
-            let t = hue_rotate(base, d);
-            (t, lab_to_srgb(t))
+            hue_rotate(base, d)
         }
     };
     let k = g.sh_k();
     let k3 = k * 3;
-    for i in 0..g.len() {
+    let n = g.len();
+    for &i in idx.iter().filter(|&&i| i < n) {
         let old = g.base_colour(i);
         let lab = srgb_to_lab(old);
         let new_lab = match how {
@@ -145,11 +167,7 @@ pub fn recolor_gaussians(g: &mut AvatarGaussians, how: Recolor) -> Result<Recolo
             }
         }
     }
-    Ok(RecolorReport {
-        base_before: lab_to_srgb(base),
-        base_after: target_rgb,
-        count: g.len(),
-    })
+    Ok(())
 }
 
 /// Recolours garment layer `layer` (None: all garment layers) of `avatar` and updates each
@@ -181,6 +199,43 @@ pub fn recolor_avatar(
         )));
     }
     Ok(out)
+}
+
+/// As [`recolor_avatar`], and the body-layer Gaussians that carry a recoloured garment's look
+/// (its residue, [`crate::tryon::garment_residue`]: a waistband's edge, the body under a loose
+/// garment that the photo coloured with it) move with it, keeping their shading; `body` is the
+/// avatar's canonical body. The reports count them with their garment.
+pub fn recolor_avatar_with_residue(
+    body: &crate::canonical::CanonicalBody,
+    avatar: &mut Avatar,
+    layer: Option<&str>,
+    how: Recolor,
+) -> Result<Vec<RecolorReport>> {
+    let chosen: Vec<usize> = (0..avatar.garments.len())
+        .filter(|&k| layer.is_none_or(|l| l == avatar.garments[k].name))
+        .collect();
+    // Residue and base colours from the garments as they were before the recolouring.
+    let before: Vec<(Vec<usize>, [f32; 3])> = chosen
+        .iter()
+        .map(|&k| {
+            let g = &avatar.garments[k];
+            let base = if g.gaussians.is_empty() {
+                [50.0, 0.0, 0.0]
+            } else {
+                base_lab(&g.gaussians)
+            };
+            (crate::tryon::garment_residue(body, avatar, k), base)
+        })
+        .collect();
+    let mut reports = recolor_avatar(avatar, layer, how)?;
+    let mut done = vec![false; avatar.body.len()];
+    for ((idx, base), rep) in before.into_iter().zip(reports.iter_mut()) {
+        let fresh: Vec<usize> = idx.into_iter().filter(|&i| !done[i]).collect();
+        fresh.iter().for_each(|&i| done[i] = true);
+        recolor_selected(&mut avatar.body, &fresh, base, how)?;
+        rep.count += fresh.len();
+    }
+    Ok(reports)
 }
 
 /// Sets the description's representative colour (and a hex colour name).

@@ -68,6 +68,7 @@ fn photo_input(syn: &common::Synthetic) -> StaticInput<'_> {
         person_mask: &syn.person,
         pose0: &syn.subject.poses[0],
         camera: &syn.subject.cameras[0],
+        hair_mask: None,
     }
 }
 
@@ -275,6 +276,7 @@ fn refine_raises_input_view_psnr() {
         person_mask: &syn.person,
         pose0: &s.poses[0],
         camera: &s.cameras[0],
+        hair_mask: None,
     };
     let mut sa = ProjectiveBackbone::default().build(&cb, &input).unwrap();
     let opts = RefineOptions {

@@ -42,8 +42,9 @@ pub struct ReconstructArgs {
     /// Prior vertical field of view of the photo's camera in degrees.
     #[arg(long, default_value_t = 50.0)]
     pub fov: f64,
-    /// Steps of photometric refinement against the photo (differentiable rasterizer; 0: none).
-    #[arg(long, default_value_t = 0)]
+    /// Steps of photometric refinement of the Gaussians the photo sees, against the photo
+    /// (differentiable rasterizer, at up to 0.4 MP; 0: none).
+    #[arg(long, default_value_t = pipeline::photo::DEFAULT_REFINE)]
     pub refine: usize,
     /// Share of the Gaussians in the pixel-aligned front: one Gaussian per cell of the photo's
     /// person pixels, placed on the cell's ray (0: none; not with --import-ply).

@@ -3,7 +3,7 @@
 
 use crate::{Models, PipelineError, Result};
 use avatar::asset::GarmentAsset;
-use avatar::recolor::{recolor_avatar, Recolor, RecolorReport};
+use avatar::recolor::{recolor_avatar_with_residue, Recolor, RecolorReport};
 use avatar::tryon::{try_on, TryOnOptions, TryOnReport};
 use avatar::{Avatar, ShapeJson};
 use std::path::Path;
@@ -18,8 +18,9 @@ pub fn recolor_file(
     output: &Path,
 ) -> Result<Vec<RecolorReport>> {
     let mut av = Avatar::load(input, models.body)?;
-    let reports =
-        recolor_avatar(&mut av, layer, how).map_err(|e| PipelineError::from(e).in_file(input))?;
+    let body = avatar::CanonicalBody::new(models.body, &av.shape.to_params())?;
+    let reports = recolor_avatar_with_residue(&body, &mut av, layer, how)
+        .map_err(|e| PipelineError::from(e).in_file(input))?;
     av.save(output, models.body)
         .map_err(|e| PipelineError::from(e).in_file(output))?;
     Ok(reports)

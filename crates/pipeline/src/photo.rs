@@ -61,7 +61,8 @@ pub struct ReconstructOptions {
     pub gaussians: usize,
     /// Seed of the projective backbone's sampling (unused with `import`).
     pub seed: u64,
-    /// Steps of photometric refinement against the photo (0: none).
+    /// Steps of photometric refinement of the Gaussians the photo sees against it (0: none;
+    /// default [`DEFAULT_REFINE`]).
     pub refine: usize,
     /// Share of the Gaussians in the pixel-aligned front (`avatar::backbone::front`), in
     /// `0..=MAX_FRONT_SHARE`; 0: every Gaussian sampled on the body surface.
@@ -78,7 +79,7 @@ impl Default for ReconstructOptions {
             photo: PhotoOptions::default(),
             gaussians: 40_000,
             seed: 0x5eed,
-            refine: 0,
+            refine: DEFAULT_REFINE,
             front_share: 0.5,
             labeller: Labeller::Shipped,
             import: None,
@@ -121,6 +122,11 @@ fn check_photo_path(path: &Path) -> Result<()> {
     };
     Err(PipelineError::Invalid(format!("{}: {why}", path.display())))
 }
+
+/// Photometric refinement steps by default: the Gaussians the photo sees are refined against
+/// it at up to 0.4 MP, which raised the shared photos' re-render 1.2-2.7 dB for 0.75-1.5 s
+/// (BENCHMARKS, "Real photos: refinement on by default"); the hidden ones keep their colours.
+pub const DEFAULT_REFINE: usize = 16;
 
 /// Most photometric refinement steps (`--refine`).
 pub const MAX_REFINE: usize = 10_000;
@@ -388,10 +394,17 @@ fn reconstruct_analysed<'m>(
         },
     };
     let gmask = a.garment_mask();
+    let hair: Vec<bool> = a
+        .segmentation
+        .labels
+        .iter()
+        .map(|&l| l == vision::segment::SegLabel::Hair)
+        .collect();
     let pin = PhotoInput {
         photo: &a.photo,
         person_mask: &a.parse.mask,
         garment_mask: &gmask,
+        hair_mask: Some(&hair),
         shape: ShapeParams::Macro(a.fit.sliders),
         pose0: &a.fit.pose,
         camera: &a.fit.camera,

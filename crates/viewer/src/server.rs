@@ -6,7 +6,7 @@
 use crate::assets;
 use crate::bundle::{motion_name, Bundle};
 use crate::{Result, ViewerError};
-use avatar::recolor::{parse_hex_colour, recolor_avatar, Recolor};
+use avatar::recolor::{parse_hex_colour, recolor_avatar_with_residue, Recolor};
 use avatar::tryon::{try_on, TryOnOptions};
 use avatar::Avatar;
 use axum::body::{Body, Bytes};
@@ -193,8 +193,16 @@ impl Worker {
             Job::Recolor(layer, colour) => {
                 let rgb = parse_hex_colour(&colour).map_err(bad)?;
                 let before = self.avatar.clone();
-                recolor_avatar(&mut self.avatar, Some(&layer), Recolor::Target(rgb))
-                    .map_err(bad)?;
+                let body =
+                    avatar::CanonicalBody::new(self.models.body, &self.avatar.shape.to_params())
+                        .map_err(bad)?;
+                recolor_avatar_with_residue(
+                    &body,
+                    &mut self.avatar,
+                    Some(&layer),
+                    Recolor::Target(rgb),
+                )
+                .map_err(bad)?;
                 publish(self, true).inspect_err(|_| self.avatar = before.clone())
             }
             Job::TryOn(name) => {

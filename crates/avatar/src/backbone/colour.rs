@@ -36,7 +36,15 @@ pub struct ColourInput<'a> {
     /// ([`REGIONAL_NEIGHBOURS`] within [`REGIONAL_RADIUS_M`]) instead of the photo at their
     /// image position, so a print, a face or a button line in front is not copied onto the back.
     pub regional_back: bool,
+    /// The photo's hair pixels, if known: with [`ColourInput::regional_back`], a hidden
+    /// Gaussian of the back of the head takes the median colour of the seen head Gaussians on
+    /// hair pixels (the back of a short-haired head is hair, not the face's skin beside it).
+    pub hair: Option<&'a [bool]>,
 }
+
+/// Fewest seen head Gaussians on hair pixels for the back of the head to take the hair's
+/// colour; with fewer (a bald head, a hood) the region's usual median applies.
+pub const MIN_HAIR_NEIGHBOURS: usize = 4;
 
 /// Seen neighbours whose median colours a hidden Gaussian with [`ColourInput::regional_back`].
 pub const REGIONAL_NEIGHBOURS: usize = 24;
@@ -45,7 +53,9 @@ pub const REGIONAL_NEIGHBOURS: usize = 24;
 pub const REGIONAL_RADIUS_M: f32 = 0.25;
 
 /// The per-channel median of the photo colours of the seen Gaussians of `i`'s group nearest to
-/// it (see [`ColourInput::regional_back`]); `None` when there are none within reach.
+/// it (see [`ColourInput::regional_back`]; for the back of the head, of the seen head
+/// Gaussians on hair pixels when there are enough, see [`ColourInput::hair`]); `None` when
+/// there are none within reach.
 fn regional_colour(
     inp: &ColourInput,
     grid: &PointGrid,
@@ -54,11 +64,38 @@ fn regional_colour(
     sample: &dyn Fn(usize) -> [f32; 3],
 ) -> Option<[f32; 3]> {
     let g = inp.group[i];
+    if let Some(hair) = inp.hair.filter(|_| is_head_back(g)) {
+        // The back of the head: hair the photo shows, wherever on the head it is.
+        let on_hair = |j: usize| {
+            let [x, y, _] = inp.uvz[j];
+            in_frame(inp, inp.uvz[j]) && hair[y as usize * inp.width + x as usize]
+        };
+        let head = |j: usize| is_head_back(inp.group[j]) || is_face(inp.group[j]);
+        if let Some(c) = median_of_nearest(inp, grid, seen, i, sample, |j| head(j) && on_hair(j))
+            .filter(|(n, _)| *n >= MIN_HAIR_NEIGHBOURS)
+        {
+            return Some(c.1);
+        }
+    }
+    median_of_nearest(inp, grid, seen, i, sample, |j| inp.group[j] == g).map(|(_, c)| c)
+}
+
+/// The per-channel median of the photo colours of the seen Gaussians accepted by `accept`
+/// nearest to `i` (at most [`REGIONAL_NEIGHBOURS`] within [`REGIONAL_RADIUS_M`]), with how
+/// many there were; `None` when there are none.
+fn median_of_nearest(
+    inp: &ColourInput,
+    grid: &PointGrid,
+    seen: &[bool],
+    i: usize,
+    sample: &dyn Fn(usize) -> [f32; 3],
+    accept: impl Fn(usize) -> bool,
+) -> Option<(usize, [f32; 3])> {
     let mut near: Vec<(f32, usize)> = Vec::new();
     grid.for_near_radius(inp.canon[i], REGIONAL_RADIUS_M, |j| {
         let d2 = common::grid::dist2(inp.canon[j], inp.canon[i]);
         // The grid clamps a query beyond its box into its border cells: check the distance.
-        if seen[j] && inp.group[j] == g && d2 <= REGIONAL_RADIUS_M * REGIONAL_RADIUS_M {
+        if seen[j] && accept(j) && d2 <= REGIONAL_RADIUS_M * REGIONAL_RADIUS_M {
             near.push((d2, j));
         }
     });
@@ -68,11 +105,14 @@ fn regional_colour(
     near.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
     near.truncate(REGIONAL_NEIGHBOURS);
     let cols: Vec<[f32; 3]> = near.iter().map(|&(_, j)| sample(j)).collect();
-    Some(std::array::from_fn(|c| {
-        let mut v: Vec<f32> = cols.iter().map(|col| col[c]).collect();
-        v.sort_by(f32::total_cmp);
-        v[v.len() / 2]
-    }))
+    Some((
+        cols.len(),
+        std::array::from_fn(|c| {
+            let mut v: Vec<f32> = cols.iter().map(|col| col[c]).collect();
+            v.sort_by(f32::total_cmp);
+            v[v.len() / 2]
+        }),
+    ))
 }
 
 /// How a Gaussian got its colour.
@@ -106,6 +146,16 @@ pub const NEUTRAL_FILL: [f32; 3] = [0.55, 0.55, 0.55];
 /// views are segmented with).
 fn is_hand(g: u8) -> bool {
     g / 3 == vision::parts::BodyPart::Hands as u8
+}
+
+/// Whether Gaussian group `g` is the back of the head.
+fn is_head_back(g: u8) -> bool {
+    g / 3 == vision::parts::BodyPart::HeadBack as u8
+}
+
+/// Whether Gaussian group `g` is the face.
+fn is_face(g: u8) -> bool {
+    g / 3 == vision::parts::BodyPart::Face as u8
 }
 
 /// Whether image position `p` lies inside the photo's frame.

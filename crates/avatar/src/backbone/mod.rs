@@ -30,6 +30,9 @@ pub struct StaticInput<'a> {
     pub pose0: &'a Pose,
     /// The fitted camera (photo resolution).
     pub camera: &'a Camera,
+    /// The photo's hair pixels (photo resolution, row-major), when the front end segmented
+    /// them: the hidden back of the head takes the colour of the hair the photo shows.
+    pub hair_mask: Option<&'a [bool]>,
 }
 
 /// A static avatar with what was learned about it on the way.

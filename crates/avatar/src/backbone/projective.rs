@@ -89,6 +89,13 @@ pub fn check_input(input: &StaticInput) -> Result<()> {
             w * h
         )));
     }
+    if let Some(hair) = input.hair_mask.filter(|m| m.len() != (w * h) as usize) {
+        return Err(AvatarError::Invalid(format!(
+            "hair mask has {} values, the {w}x{h} photo needs {}",
+            hair.len(),
+            w * h
+        )));
+    }
     if (input.camera.width, input.camera.height) != (w, h) {
         return Err(AvatarError::Invalid(format!(
             "camera is {}x{}, the photo {w}x{h}",
@@ -238,6 +245,7 @@ impl ProjectiveBackbone {
             canon: &canon,
             offset_len: &offset_len,
             regional_back: o.regional_back,
+            hair: input.hair_mask,
         });
         for (i, c) in colours.iter().enumerate() {
             g.set_base_colour(i, *c);
@@ -335,10 +343,10 @@ impl ProjectiveBackbone {
                 .collect();
             let rep = super::refine::refine_some(body, &mut g, input, &o.refine, &movable)?;
             let first = rep.psnr.first().copied().unwrap_or(f32::NAN);
-            let last = rep.psnr.last().copied().unwrap_or(f32::NAN);
+            let best = rep.psnr.iter().copied().fold(f32::NAN, f32::max);
             lap(
                 &format!(
-                    "refine {} steps ({first:.2} -> {last:.2} dB)",
+                    "refine {} steps ({first:.2} -> best {best:.2} dB)",
                     o.refine.steps
                 ),
                 &mut timings,

@@ -101,7 +101,8 @@ impl Adam {
 /// Result of a refinement.
 #[derive(Clone, Debug, Default)]
 pub struct RefineReport {
-    /// PSNR inside the person mask before step k (k = 0..steps) and after the last one.
+    /// PSNR inside the person mask before step k (k = 0..steps) and after the last one; the
+    /// refined avatar keeps the parameters of the best of these.
     pub psnr: Vec<f32>,
     /// Loss before each step.
     pub loss: Vec<f32>,
@@ -215,6 +216,10 @@ pub fn refine_some(
     let mut g_dc = vec![0.0f32; 3 * n];
     let mut g_sc = vec![0.0f32; 3 * n];
     let mut g_len = vec![0.0f32; n];
+    // The parameters of the step whose render matched the photo best (the first steps of Adam
+    // can overshoot; a short refinement never leaves the avatar worse than it found it).
+    type Params = (f32, Vec<f32>, Vec<f32>, Vec<f32>, Vec<f32>);
+    let mut best: Option<Params> = None;
     for t in 0..=opts.steps {
         // Write the parameters into the posed cloud.
         for i in 0..n {
@@ -246,9 +251,11 @@ pub fn refine_some(
             }
         }
         let mse = se / (3 * n_mask) as f64;
-        report
-            .psnr
-            .push((10.0 * (1.0 / mse.max(1e-12)).log10()) as f32);
+        let psnr = (10.0 * (1.0 / mse.max(1e-12)).log10()) as f32;
+        report.psnr.push(psnr);
+        if best.as_ref().is_none_or(|b| psnr > b.0) {
+            best = Some((psnr, dc.clone(), op.clone(), sc.clone(), len.clone()));
+        }
         report
             .loss
             .push((l1 * inv as f64 + la * inv_a as f64) as f32);
@@ -280,6 +287,9 @@ pub fn refine_some(
             op[i] = op[i].clamp(-8.0, 8.0);
             len[i] = len[i].clamp(opts.offset_range[0], opts.offset_range[1]);
         }
+    }
+    if let Some((_, b_dc, b_op, b_sc, b_len)) = best {
+        (dc, op, sc, len) = (b_dc, b_op, b_sc, b_len);
     }
     for i in 0..n {
         g.sh[i * k3..i * k3 + 3].copy_from_slice(&dc[i * 3..i * 3 + 3]);

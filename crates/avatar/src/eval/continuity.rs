@@ -304,6 +304,7 @@ pub fn case_avatar<'m>(
             photo: &case.photo,
             person_mask: &case.person_mask,
             garment_mask: &case.garment_mask,
+            hair_mask: None,
             shape: case.shape.clone(),
             pose0: &case.poses[0],
             camera: &case.cameras[0],

@@ -345,6 +345,23 @@ fn without_residue(
     Ok((out, found.len()))
 }
 
+/// The body-layer Gaussians of `avatar` (indices, ascending) that carry the look of its garment
+/// layer `k` ([`residue::find_residue`] with the default options, against the avatar's own
+/// skin): what a recolouring of that garment must move too. `body` is the avatar's canonical
+/// body; empty for a layer that is not there.
+pub fn garment_residue(body: &CanonicalBody, avatar: &Avatar, k: usize) -> Vec<usize> {
+    let Some(garment) = avatar.garments.get(k) else {
+        return Vec::new();
+    };
+    let skin = fill::skin_colour(body, &avatar.body).unwrap_or(fill::DEFAULT_SKIN);
+    let b = LayerData::of(body, &avatar.body);
+    let g = LayerData::of(body, &garment.gaussians);
+    let mut found = residue::find_residue(&b.look(), &g.look(), skin, &ResidueOptions::default());
+    found.sort_unstable();
+    found.dedup();
+    found
+}
+
 /// What [`residue::find_residue`] needs of one layer, computed on `dst`.
 #[derive(Default)]
 struct LayerData {

@@ -71,6 +71,7 @@ pub fn reconstruct_sequence(model: &BodyModel, seq: &Sequence, gaussians: usize)
             photo: &photo,
             person_mask: &frame.person,
             garment_mask: &garment,
+            hair_mask: None,
             shape: seq.shape.clone(),
             pose0: &seq.poses[f],
             camera,
