@@ -497,7 +497,10 @@ impl HeuristicDescriber {
         } else {
             let ev = self.bridge_evidence(seg, parts);
             let one_piece = upper > 0 && self.is_one_piece(rgb, seg, parts);
-            let above_knee = hem_position(seg, parts).is_some_and(|u| u < 0.85);
+            // A leg garment whose hem is knee length or shorter (the length classes' "knee"
+            // reaches to the upper shin: long basketball and board shorts) is shorts; cropped
+            // trousers reach mid-calf ("midi") or lower.
+            let above_knee = hem_position(seg, parts).is_some_and(|u| u < SHORTS_MAX_HEM);
             if !one_piece && !ev.skirt_like && !above_knee {
                 shorts_hem = self
                     .shorts_hem(rgb, seg, parts)
@@ -563,6 +566,10 @@ pub fn describe_upper(rgb: &image::RgbImage, seg: &Segmentation) -> Option<Garme
         source: "heuristic".into(),
     })
 }
+
+/// The lowest hem (leg position, [`hem_position`]) of shorts: the upper limit of the "knee"
+/// length class ([`length_name`]).
+pub const SHORTS_MAX_HEM: f32 = 1.3;
 
 /// Length class of a hem at leg position `u` (see [`hem_position`]).
 pub fn length_name(u: f32) -> &'static str {
