@@ -410,7 +410,11 @@ fn reconstruct_analysed<'m>(
         camera: &a.fit.camera,
         description: a.main_garment(),
     };
-    let colour = ColorModelSegmenter::default();
+    // The canonical views are segmented the way the photo was.
+    let colour = ColorModelSegmenter {
+        normalise_chroma: a.chroma_normalised,
+        ..Default::default()
+    };
     let segmenter: &dyn vision::segment::GarmentSegmenter = if a.garments_from_prior {
         &vision::segment::prior::PriorSegmenter
     } else {

@@ -70,8 +70,13 @@ pub struct PhotoAnalysis {
     /// one, else the top), then a top worn over a lower garment. Empty when the person wears no
     /// garment the front end can find (a body-only avatar follows, and `warnings` says so).
     pub garments: Vec<GarmentDescription>,
-    /// The garment labels come from the body-part prior (the colour segmentation found none).
+    /// The garment labels come from the body-part prior (the colour segmentation found none,
+    /// with and without its chroma normalised).
     pub garments_from_prior: bool,
+    /// The garment labels come from the colour segmentation with its chroma normalised
+    /// ([`ColorModelSegmenter::normalise_chroma`]): the plain one found none (a greyscale or
+    /// washed-out photo).
+    pub chroma_normalised: bool,
     /// Warnings of the parse and the fit, in that order.
     pub warnings: Vec<String>,
     /// Seconds per stage, in order.
@@ -329,7 +334,32 @@ fn analyse_parsed(
         Some(f) => segmenter.segment_in_frame(&photo, &parse.mask, &parts, f)?,
         None => segmenter.segment(&photo, &parse.mask, &parts)?,
     };
-    let share = garment_share(&segmentation, &parse.mask);
+    let mut share = garment_share(&segmentation, &parse.mask);
+    let mut chroma_normalised = false;
+    if share < MIN_GARMENT_SHARE {
+        // A greyscale or washed-out photo: judge skin against the photo's own colourfulness.
+        let normalised = ColorModelSegmenter {
+            normalise_chroma: true,
+            ..segmenter.clone()
+        };
+        let retry = match &frame {
+            Some(f) => normalised.segment_in_frame(&photo, &parse.mask, &parts, f)?,
+            None => normalised.segment(&photo, &parse.mask, &parts)?,
+        };
+        let retry_share = garment_share(&retry, &parse.mask);
+        if retry_share >= MIN_GARMENT_SHARE {
+            warnings.push(format!(
+                "the colour segmentation found almost no garment ({:.1} % of the person); with \
+                 the chroma judged against the photo's own skin (a greyscale or washed-out \
+                 photo) it finds {:.1} %",
+                100.0 * share,
+                100.0 * retry_share
+            ));
+            segmentation = retry;
+            share = retry_share;
+            chroma_normalised = true;
+        }
+    }
     let garments_from_prior = share < MIN_GARMENT_SHARE;
     if garments_from_prior {
         warnings.push(format!(
@@ -440,6 +470,7 @@ fn analyse_parsed(
         segmentation,
         garments,
         garments_from_prior,
+        chroma_normalised,
         warnings,
         timings,
     })

@@ -35,6 +35,11 @@ pub struct ColorModelSegmenter {
     /// Long side (pixels) of the person's box at the working resolution; larger photos are
     /// segmented shrunk to it and the labels mapped back (see [`WorkingFrame`]).
     pub working_long_side: usize,
+    /// Judge skin against the photo's own colourfulness: a washed-out photo's chroma is
+    /// stretched until its skin reaches [`REFERENCE_SKIN_CHROMA`], and a greyscale one drops
+    /// the chroma tests. For photos the default segmenter finds no garment in (the front end
+    /// retries with it before the body-part prior).
+    pub normalise_chroma: bool,
 }
 
 impl Default for ColorModelSegmenter {
@@ -49,6 +54,7 @@ impl Default for ColorModelSegmenter {
             min_component: 0.002,
             max_hole: 0.03,
             working_long_side: WORKING_LONG_SIDE,
+            normalise_chroma: false,
         }
     }
 }
@@ -133,10 +139,11 @@ impl ColorModelSegmenter {
         if fg_count == 0 {
             return seg;
         }
-        let lab = image_to_lab(rgb);
+        let mut lab = image_to_lab(rgb);
         let person_height = person_rows(&fg, w) as f32;
         let seeds = seed_classes(parts, &fg, w, h, self.seed_inset * person_height);
-        let models = self.fit_seeded(&lab, w, &seeds);
+        let achromatic = self.normalise_chroma && normalise_chroma(&mut lab, &seeds[SKIN]);
+        let models = self.fit_seeded(&lab, w, &seeds, achromatic);
         // Nearest body part of every pixel (off-body pixels take their nearest on-body part).
         let (on_body, nearest) = super::prior::nearest_body_part(parts);
         let shin: Vec<u8> = ["left_knee", "right_knee"]
@@ -190,7 +197,13 @@ impl ColorModelSegmenter {
     /// Fits one mixture per class to its seeds; non-skin seeds that look like skin (bare skin
     /// inside a garment part, up to 70 % of it) are dropped before the final fit, and a garment
     /// class whose seeds mostly look like skin gets no model (that garment is absent).
-    fn fit_seeded(&self, lab: &[[f32; 3]], w: usize, seeds: &[Vec<usize>; 5]) -> Vec<Option<Gmm>> {
+    fn fit_seeded(
+        &self,
+        lab: &[[f32; 3]],
+        w: usize,
+        seeds: &[Vec<usize>; 5],
+        achromatic: bool,
+    ) -> Vec<Option<Gmm>> {
         let fit = |idx: &[usize]| -> Option<Gmm> {
             if idx.len() < 20 {
                 return None;
@@ -202,7 +215,8 @@ impl ColorModelSegmenter {
             )
         };
         let mut models: Vec<Option<Gmm>> = seeds.par_iter().map(|s| fit(s)).collect();
-        let chroma = ChromaModel::fit(lab, &seeds[SKIN]);
+        // A greyscale photo has no skin chroma to tell bare skin from cloth by.
+        let chroma = ChromaModel::fit(lab, &seeds[SKIN]).filter(|_| !achromatic);
         // A seed looks like skin only if the skin mixture and the skin chroma (with its
         // lightness floor) both say so: face seeds can hold hair and shadow, which would make
         // black cloth "skin" for the mixture alone.
@@ -295,6 +309,45 @@ impl ColorModelSegmenter {
             fill_holes(&mut seg.labels, w, h, g, max_hole, keep);
         }
     }
+}
+
+/// Below this median skin chroma (sqrt(a*^2 + b*^2) over the face and hand seeds) a photo is
+/// taken for greyscale: chroma says nothing about skin.
+pub const ACHROMATIC_CHROMA: f32 = 2.0;
+
+/// Skin in a normally saturated photo has at least this median chroma; a washed-out photo's
+/// chroma is stretched until its skin reaches it (at most [`MAX_CHROMA_GAIN`] times), so the
+/// skin tests see the contrasts they were built on. Measured on the skin itself, not the whole
+/// person, so an outfit of black and grey is not mistaken for a washed-out photo.
+pub const REFERENCE_SKIN_CHROMA: f32 = 12.0;
+
+/// See [`REFERENCE_SKIN_CHROMA`].
+pub const MAX_CHROMA_GAIN: f32 = 4.0;
+
+/// Stretches the chroma (a*, b*) of a washed-out photo in place, judged on the skin seeds
+/// `skin` ([`REFERENCE_SKIN_CHROMA`]); returns whether the photo is greyscale
+/// ([`ACHROMATIC_CHROMA`]), left as it is. Without skin seeds nothing changes.
+fn normalise_chroma(lab: &mut [[f32; 3]], skin: &[usize]) -> bool {
+    let mut c: Vec<f32> = skin
+        .iter()
+        .map(|&i| (lab[i][1] * lab[i][1] + lab[i][2] * lab[i][2]).sqrt())
+        .collect();
+    if c.len() < 20 {
+        return false;
+    }
+    let k = c.len() / 2;
+    let median = *c.select_nth_unstable_by(k, f32::total_cmp).1;
+    if median < ACHROMATIC_CHROMA {
+        return true;
+    }
+    if median < REFERENCE_SKIN_CHROMA {
+        let gain = (REFERENCE_SKIN_CHROMA / median).min(MAX_CHROMA_GAIN);
+        for p in lab.iter_mut() {
+            p[1] *= gain;
+            p[2] *= gain;
+        }
+    }
+    false
 }
 
 /// Per-pixel MAP class (index into [`CLASSES`]); 255 outside the person.

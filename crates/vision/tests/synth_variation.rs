@@ -1,0 +1,182 @@
+//! The garment rules on synthetic subjects made to look like photographs: the same subjects
+//! (simulated cloth, exact masks) under dim and coloured light, washed-out colour, greyscale
+//! and a busy background. Per look, how many garments get the right category and the right
+//! skirt-like decision, and that none takes a failure path (no garment found falls back to the
+//! body-part prior as `analyse` does). The part map and person mask are the subject's own, so
+//! this measures the colour segmentation and the description, not the person parse.
+
+use std::collections::BTreeMap;
+
+use common::rng::SplitMix64;
+use vision::analyse::{garment_share, MIN_GARMENT_SHARE};
+use vision::describe::{GarmentDescriber, HeuristicDescriber};
+use vision::parts::part_map;
+use vision::segment::prior::prior_segmentation;
+use vision::segment::{ColorModelSegmenter, GarmentSegmenter};
+
+use synth::{GarmentKind, MakeOptions};
+
+const SEEDS: [u64; 2] = [11, 23];
+const SIZE: u32 = 256;
+
+/// A photographic look applied to a rendered subject.
+#[derive(Clone, Copy, Debug)]
+enum Look {
+    Plain,
+    /// Under-exposed: every channel at 45 %.
+    Dim,
+    /// Warm tungsten light: red kept, green 85 %, blue 60 %.
+    Warm,
+    /// Washed out: a quarter of the colour's saturation left.
+    LowSaturation,
+    /// Greyscale (Rec. 601 luma).
+    Grey,
+    /// The background replaced by coloured checks and noise.
+    Busy,
+}
+
+const LOOKS: [Look; 6] = [
+    Look::Plain,
+    Look::Dim,
+    Look::Warm,
+    Look::LowSaturation,
+    Look::Grey,
+    Look::Busy,
+];
+
+fn apply(look: Look, rgb: &mut image::RgbImage, person: &[f32], seed: u64) {
+    let mut rng = SplitMix64::new(seed);
+    let w = rgb.width();
+    for (i, p) in rgb.pixels_mut().enumerate() {
+        let [r, g, b] = p.0.map(|v| v as f32);
+        let luma = 0.299 * r + 0.587 * g + 0.114 * b;
+        let out = match look {
+            Look::Plain => [r, g, b],
+            Look::Dim => [r, g, b].map(|v| 0.45 * v),
+            Look::Warm => [r, 0.85 * g, 0.6 * b],
+            Look::LowSaturation => [r, g, b].map(|v| luma + 0.25 * (v - luma)),
+            Look::Grey => [luma; 3],
+            Look::Busy => {
+                if person[i] >= 0.5 {
+                    [r, g, b]
+                } else {
+                    let (x, y) = (i as u32 % w, i as u32 / w);
+                    let check = ((x / 24) + (y / 24)) % 3;
+                    let base = [
+                        [180.0, 60.0, 40.0],
+                        [40.0, 120.0, 170.0],
+                        [210.0, 200.0, 90.0],
+                    ][check as usize];
+                    let n = 60.0 * (rng.next_f32() - 0.5);
+                    base.map(|c: f32| c + n)
+                }
+            }
+        };
+        p.0 = out.map(|v| v.round().clamp(0.0, 255.0) as u8);
+    }
+}
+
+#[test]
+fn garment_rules_under_photographic_looks() {
+    let seg = ColorModelSegmenter::default();
+    let normalising = ColorModelSegmenter {
+        normalise_chroma: true,
+        ..Default::default()
+    };
+    let desc = HeuristicDescriber::default();
+    let mut opts = MakeOptions {
+        frames: 1,
+        size: SIZE,
+        ..Default::default()
+    };
+    opts.sim.blend_in = 4;
+    opts.sim.settle = 10;
+    // Per look: (category right, skirt-like right, prior fallbacks, cases, chroma normalised).
+    let mut tally: BTreeMap<String, [usize; 5]> = BTreeMap::new();
+    let mut failures = Vec::new();
+    for kind in GarmentKind::ALL {
+        for seed in SEEDS {
+            let (subject, frames) =
+                synth::make_subject(seed, Some(kind), None, &opts).expect("synth subject");
+            let truth = subject.spec.description();
+            let img = frames
+                .iter()
+                .find(|f| f.frame == 0 && f.view == 0)
+                .expect("front view");
+            let posed =
+                synth::sim::pose_body(&subject.body, &subject.poses[0]).expect("posed body");
+            let parts =
+                part_map(subject.body.model, &posed.vertices, &subject.cameras[0]).expect("parts");
+            let person: Vec<f32> = img.person.iter().map(|&v| v as f32 / 255.0).collect();
+            for look in LOOKS {
+                let mut rgb = image::RgbImage::from_raw(SIZE, SIZE, img.rgb.clone()).expect("rgb");
+                apply(look, &mut rgb, &person, seed);
+                // The front end's chain: the colour model, the same with its chroma judged
+                // against the photo's own skin, the body-part prior.
+                let mut out = seg.segment(&rgb, &person, &parts).expect("segment");
+                let mut normalised = false;
+                if garment_share(&out, &person) < MIN_GARMENT_SHARE {
+                    out = normalising.segment(&rgb, &person, &parts).expect("segment");
+                    normalised = true;
+                }
+                let fallback = garment_share(&out, &person) < MIN_GARMENT_SHARE;
+                if fallback {
+                    out = prior_segmentation(&person, &parts);
+                }
+                let t = tally.entry(format!("{look:?}")).or_default();
+                t[2] += fallback as usize;
+                t[3] += 1;
+                t[4] += normalised as usize;
+                match desc.describe(&rgb, &out, &parts) {
+                    Ok(d) => {
+                        t[0] += (d.category == truth.category.name()) as usize;
+                        t[1] += (d.skirt_like == truth.skirt_like) as usize;
+                        println!(
+                            "{:8} seed {seed:2} {look:?}: {} (skirt_like {}){}",
+                            kind.name(),
+                            d.category,
+                            d.skirt_like,
+                            if fallback {
+                                ", prior fallback"
+                            } else if normalised {
+                                ", chroma normalised"
+                            } else {
+                                ""
+                            }
+                        );
+                    }
+                    Err(e) => failures.push(format!("{} seed {seed} {look:?}: {e}", kind.name())),
+                }
+            }
+        }
+    }
+    for (look, [cat, sl, fb, n, norm]) in &tally {
+        println!(
+            "{look:14}: category right {cat}/{n}, skirt-like right {sl}/{n}, chroma normalised \
+             {norm}, prior fallbacks {fb}"
+        );
+    }
+    assert!(failures.is_empty(), "failure paths: {failures:?}");
+    // Floors from the first measurement (see BENCHMARKS, "synthetic subjects under photographic
+    // looks"): the rules must not lose ground on any look.
+    for (look, [cat, sl, _, n, _]) in &tally {
+        let (min_cat, min_sl) = floor(look);
+        assert!(
+            *cat >= min_cat && *sl >= min_sl,
+            "{look}: category right {cat}/{n} (floor {min_cat}), skirt-like {sl}/{n} (floor {min_sl})"
+        );
+    }
+}
+
+/// The measured (category right, skirt-like right) counts per look, out of 10 (2026-12-22;
+/// the rules and the generator are deterministic, so these are exact). Before the chroma
+/// retry, greyscale gave 2 / 8 (every one from the body-part prior) and the washed-out look
+/// 6 / 9. The plain look's misses are the two dresses (read as skirt and shorts).
+fn floor(look: &str) -> (usize, usize) {
+    match look {
+        "Plain" | "Busy" | "LowSaturation" => (8, 9),
+        "Dim" | "Warm" => (8, 10),
+        "Grey" => (7, 8),
+        _ => (10, 10),
+    }
+}
