@@ -6,6 +6,7 @@ use std::mem::MaybeUninit;
 
 use rayon::prelude::*;
 
+use crate::cpu::{self, Level};
 use crate::fastmath::exp_neg;
 use crate::forward::{prefetch, Spans, PREFETCH};
 use crate::pool;
@@ -107,14 +108,20 @@ fn lane_sum(v: &[f32; LANES]) -> f32 {
 
 fn tile_backward(ctx: &BlendGrads, tile: usize, out: &mut [MaybeUninit<SlotGrad>]) {
     #[cfg(target_arch = "x86_64")]
-    {
-        if std::arch::is_x86_feature_detected!("avx2") && std::arch::is_x86_feature_detected!("fma")
-        {
-            // SAFETY: the CPU supports AVX2 and FMA (checked just above).
-            unsafe { tile_backward_avx2(ctx, tile, out) };
-            return;
-        }
+    match cpu::level() {
+        // SAFETY: `level` checked that the CPU supports the build's features.
+        Level::Avx512 => unsafe { return tile_backward_avx512(ctx, tile, out) },
+        // SAFETY: as above.
+        Level::Avx2 => unsafe { return tile_backward_avx2(ctx, tile, out) },
+        Level::Portable => {}
     }
+    tile_backward_impl(ctx, tile, out);
+}
+
+/// [`tile_backward_impl`] compiled for AVX-512F/VL (more registers, same arithmetic).
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx512f,avx512vl,avx2,fma")]
+unsafe fn tile_backward_avx512(ctx: &BlendGrads, tile: usize, out: &mut [MaybeUninit<SlotGrad>]) {
     tile_backward_impl(ctx, tile, out);
 }
 

@@ -6,6 +6,7 @@ use std::mem::MaybeUninit;
 
 use rayon::prelude::*;
 
+use crate::cpu::{self, Level};
 use crate::fastmath::exp_neg;
 use crate::pool;
 use crate::project::{ALPHA_MAX, ALPHA_MIN, T_MIN};
@@ -327,14 +328,35 @@ fn blend_tile<const D: bool>(
     st: &mut TileState,
 ) {
     #[cfg(target_arch = "x86_64")]
-    {
-        if std::arch::is_x86_feature_detected!("avx2") && std::arch::is_x86_feature_detected!("fma")
-        {
-            // SAFETY: the CPU supports AVX2 and FMA (checked just above).
-            unsafe { blend_tile_avx2::<D>(splats, bins, tile, ox, oy, cols, rows, st) };
-            return;
-        }
+    match cpu::level() {
+        // SAFETY: `level` checked that the CPU supports the build's features.
+        Level::Avx512 => unsafe {
+            return blend_tile_avx512::<D>(splats, bins, tile, ox, oy, cols, rows, st);
+        },
+        // SAFETY: as above.
+        Level::Avx2 => unsafe {
+            return blend_tile_avx2::<D>(splats, bins, tile, ox, oy, cols, rows, st);
+        },
+        Level::Portable => {}
     }
+    blend_tile_impl::<D>(splats, bins, tile, ox, oy, cols, rows, st);
+}
+
+/// [`blend_tile_impl`] compiled for AVX-512F/VL (32 vector registers, mask registers; still
+/// 8-lane vectors, no contraction, so the same values as the other builds).
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx512f,avx512vl,avx2,fma")]
+#[allow(clippy::too_many_arguments)]
+unsafe fn blend_tile_avx512<const D: bool>(
+    splats: &[Splat],
+    bins: &TileBins,
+    tile: usize,
+    ox: usize,
+    oy: usize,
+    cols: usize,
+    rows: usize,
+    st: &mut TileState,
+) {
     blend_tile_impl::<D>(splats, bins, tile, ox, oy, cols, rows, st);
 }
 

@@ -10,6 +10,7 @@ pub mod api;
 pub mod backward;
 pub mod camera;
 pub mod cloud;
+mod cpu;
 pub mod error;
 pub mod fastmath;
 pub mod forward;
