@@ -14,11 +14,11 @@ pub fn exp_neg(s: f32) -> f32 {
     const MAGIC: f32 = 12_582_912.0;
     const LN2_HI: f32 = 0.693_145_75;
     const LN2_LO: f32 = 1.428_606_8e-6;
-    const P1: f32 = 4.999_999_404e-1;
-    const P2: f32 = 1.666_641_235e-1;
-    const P3: f32 = 4.166_811_332e-2;
-    const P4: f32 = 8.375_782_520e-3;
-    const P5: f32 = 1.384_175_965e-3;
+    const P1: f32 = 4.999_999_4e-1;
+    const P2: f32 = 1.666_641_2e-1;
+    const P3: f32 = 4.166_811_3e-2;
+    const P4: f32 = 8.375_782_5e-3;
+    const P5: f32 = 1.384_176e-3;
     let x = -(s.clamp(0.0, 87.0));
     let y = x.mul_add(LOG2E, MAGIC);
     let nf = y - MAGIC;
