@@ -19,6 +19,7 @@ pub mod mesh;
 pub mod naive;
 pub mod ply;
 mod pool;
+mod prepare8;
 pub mod project;
 
 pub mod scene;

@@ -152,28 +152,36 @@ pub struct Geo {
 /// (non-finite values, zero quaternion, overflowing scales).
 #[inline]
 pub fn geometry(pc: &ProjCam, mean: [f32; 3], quat: [f32; 4], log_scale: [f32; 3]) -> Option<Geo> {
+    let s = [log_scale[0].exp(), log_scale[1].exp(), log_scale[2].exp()];
+    let (g, ok) = geometry_core(pc, mean, quat, s);
+    ok.then_some(g)
+}
+
+/// [`geometry`] without branches, from the scales `s = exp(log_scale)`: every value is computed
+/// (culled ones may be non-finite) and the flag says whether the Gaussian is kept. Straight-line
+/// code, so a loop over several Gaussians vectorises across them (`crate::prepare8`).
+#[inline(always)]
+pub(crate) fn geometry_core(
+    pc: &ProjCam,
+    mean: [f32; 3],
+    quat: [f32; 4],
+    s: [f32; 3],
+) -> (Geo, bool) {
     let t = mv(&pc.rv, mean);
     let t = [t[0] + pc.tv[0], t[1] + pc.tv[1], t[2] + pc.tv[2]];
     let tz = t[2];
-    // `!(x >= y)` also rejects NaN.
-    if !(tz >= NEAR) || !t[0].is_finite() || !t[1].is_finite() || !tz.is_finite() {
-        return None;
-    }
+    // `x >= y` is false for NaN, so NaN never passes.
+    let mut ok = (tz >= NEAR) & t[0].is_finite() & t[1].is_finite() & tz.is_finite();
     let qlen =
         (quat[0] * quat[0] + quat[1] * quat[1] + quat[2] * quat[2] + quat[3] * quat[3]).sqrt();
-    if !(qlen > 1e-12) || !qlen.is_finite() {
-        return None;
-    }
+    ok &= (qlen > 1e-12) & qlen.is_finite();
     let qn = [
         quat[0] / qlen,
         quat[1] / qlen,
         quat[2] / qlen,
         quat[3] / qlen,
     ];
-    let s = [log_scale[0].exp(), log_scale[1].exp(), log_scale[2].exp()];
-    if !(s[0].is_finite() && s[1].is_finite() && s[2].is_finite()) {
-        return None;
-    }
+    ok &= s[0].is_finite() & s[1].is_finite() & s[2].is_finite();
     let r = mat_rot(qn);
     let mut m = r;
     for row in m.iter_mut() {
@@ -185,8 +193,18 @@ pub fn geometry(pc: &ProjCam, mean: [f32; 3], quat: [f32; 4], log_scale: [f32; 3
     let wcov = mm(&mm(&pc.rv, &cov), &mt(&pc.rv));
     let ux = t[0] / tz;
     let uy = t[1] / tz;
-    let cux = ux.clamp(-pc.lim[0], pc.lim[1]);
-    let cuy = uy.clamp(-pc.lim[2], pc.lim[3]);
+    // `f32::clamp`'s operations without its `min <= max` assertion (a panic branch stops the
+    // loop vectoriser); NaN passes through as there.
+    let clamp = |v: f32, lo: f32, hi: f32| {
+        let v = if v < lo { lo } else { v };
+        if v > hi {
+            hi
+        } else {
+            v
+        }
+    };
+    let cux = clamp(ux, -pc.lim[0], pc.lim[1]);
+    let cuy = clamp(uy, -pc.lim[2], pc.lim[3]);
     let clamped = [cux != ux, cuy != uy];
     let txc = tz * cux;
     let tyc = tz * cuy;
@@ -199,22 +217,15 @@ pub fn geometry(pc: &ProjCam, mean: [f32; 3], quat: [f32; 4], log_scale: [f32; 3
     let c01 = dot(j0, wj1);
     let c11 = dot(j1, wj1) + EPS2D;
     let det = c00 * c11 - c01 * c01;
-    if !(det > 0.0) || !det.is_finite() {
-        return None;
-    }
+    ok &= (det > 0.0) & det.is_finite();
     let xy = [pc.fx * t[0] / tz + pc.cx, pc.fy * t[1] / tz + pc.cy];
     let conic = [c11 / det, -c01 / det, c00 / det];
     let rx = (3.33 * c00.sqrt()).ceil();
     let ry = (3.33 * c11.sqrt()).ceil();
-    if !(xy[0].is_finite() && xy[1].is_finite() && rx.is_finite() && ry.is_finite())
-        || conic.iter().any(|v| !v.is_finite())
-    {
-        return None;
-    }
-    if !(xy[0] + rx > 0.0 && xy[0] - rx < pc.w && xy[1] + ry > 0.0 && xy[1] - ry < pc.h) {
-        return None;
-    }
-    Some(Geo {
+    ok &= xy[0].is_finite() & xy[1].is_finite() & rx.is_finite() & ry.is_finite();
+    ok &= conic[0].is_finite() & conic[1].is_finite() & conic[2].is_finite();
+    ok &= (xy[0] + rx > 0.0) & (xy[0] - rx < pc.w) & (xy[1] + ry > 0.0) & (xy[1] - ry < pc.h);
+    let g = Geo {
         qn,
         qlen,
         r,
@@ -229,7 +240,8 @@ pub fn geometry(pc: &ProjCam, mean: [f32; 3], quat: [f32; 4], log_scale: [f32; 3
         xy,
         conic,
         radii: [rx.min(1e9) as i32, ry.min(1e9) as i32],
-    })
+    };
+    (g, ok)
 }
 
 /// Gradients of one Gaussian's stored geometry parameters.

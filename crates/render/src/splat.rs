@@ -6,7 +6,8 @@ use rayon::prelude::*;
 
 use crate::cloud::{sigmoid, GaussianCloud};
 use crate::pool;
-use crate::project::{geometry, ProjCam, ALPHA_MIN};
+use crate::prepare8::{prepare8, LANES};
+use crate::project::{geometry_core, ProjCam, ALPHA_MIN};
 use crate::sh;
 use crate::uninit;
 
@@ -54,18 +55,29 @@ pub struct Prepared {
 #[inline]
 pub fn sh_color(cloud: &GaussianCloud, i: usize, centre: [f32; 3]) -> [f32; 3] {
     let k = cloud.sh_k();
-    let (d, _) = sh::view_dir(cloud.means[i], centre);
+    sh_color_of(
+        k,
+        cloud.means[i],
+        centre,
+        &cloud.sh[i * k * 3..(i + 1) * k * 3],
+    )
+}
+
+/// [`sh_color`] from one Gaussian's `k * 3` coefficients, without branches (so a loop over
+/// several Gaussians with a constant `k` vectorises across them).
+#[inline(always)]
+pub(crate) fn sh_color_of(k: usize, mean: [f32; 3], centre: [f32; 3], coeffs: &[f32]) -> [f32; 3] {
+    let (d, _) = sh::view_dir(mean, centre);
     let mut b = [0.0f32; 16];
     sh::basis(d, k, &mut b);
-    let raw = sh::eval_raw(&b, k, &cloud.sh[i * k * 3..(i + 1) * k * 3]);
-    if !raw.iter().all(|v| v.is_finite()) {
-        // `max` would hide a NaN; keep it so the caller skips the splat.
-        return [f32::NAN; 3];
-    }
+    let raw = sh::eval_raw(&b, k, coeffs);
+    // `max` would hide a NaN; keep it so the caller skips the splat.
+    let finite = raw[0].is_finite() & raw[1].is_finite() & raw[2].is_finite();
+    let nan = f32::NAN;
     [
-        (raw[0] + 0.5).max(0.0),
-        (raw[1] + 0.5).max(0.0),
-        (raw[2] + 0.5).max(0.0),
+        if finite { (raw[0] + 0.5).max(0.0) } else { nan },
+        if finite { (raw[1] + 0.5).max(0.0) } else { nan },
+        if finite { (raw[2] + 0.5).max(0.0) } else { nan },
     ]
 }
 
@@ -126,7 +138,15 @@ fn prepare_chunk(
     sp: &mut [MaybeUninit<Splat>],
     rd: &mut [MaybeUninit<[i32; 2]>],
 ) {
-    for (j, (s, r)) in sp.iter_mut().zip(rd.iter_mut()).enumerate() {
+    let full = sp.len() / LANES * LANES;
+    for (b, (s8, r8)) in sp[..full]
+        .chunks_exact_mut(LANES)
+        .zip(rd[..full].chunks_exact_mut(LANES))
+        .enumerate()
+    {
+        prepare8(cloud, pc, colors, i0 + b * LANES, s8, r8);
+    }
+    for (j, (s, r)) in sp.iter_mut().zip(rd.iter_mut()).enumerate().skip(full) {
         let (a, b) = prepare_one(cloud, pc, colors, i0 + j);
         s.write(a);
         r.write(b);
@@ -141,48 +161,91 @@ fn prepare_one(
     colors: Option<&[f32]>,
     i: usize,
 ) -> (Splat, [i32; 2]) {
-    let (w, h) = (pc.w as i32, pc.h as i32);
-    let culled = (
-        Splat {
-            bbox: EMPTY_BOX,
-            ..Default::default()
-        },
-        [0, 0],
-    );
-    let Some(g) = geometry(pc, cloud.means[i], cloud.quats[i], cloud.log_scales[i]) else {
-        return culled;
-    };
+    let ls = cloud.log_scales[i];
+    let scale = [ls[0].exp(), ls[1].exp(), ls[2].exp()];
+    let (g, ok) = geometry_core(pc, cloud.means[i], cloud.quats[i], scale);
     let color = match colors {
         Some(c) => [c[i * 3], c[i * 3 + 1], c[i * 3 + 2]],
         None => sh_color(cloud, i, pc.centre),
     };
     let opacity = sigmoid(cloud.logit_opacities[i]);
-    if !(color.iter().all(|c| c.is_finite()) && opacity.is_finite()) {
-        return culled;
-    }
-    let mut sp = Splat {
+    let lane = Lane {
+        ok,
         xy: g.xy,
         conic: g.conic,
-        opacity,
-        s_cut: 0.0,
-        color,
         depth: g.t[2],
-        bbox: EMPTY_BOX,
+        var: [g.cov2d[0], g.cov2d[2]],
+        radii: g.radii,
+        color,
+        opacity,
+        ln_o: (opacity / ALPHA_MIN).ln(),
     };
+    let (b, s_cut) = lane_box(pc, &lane);
+    lane_record(&lane, b, s_cut)
+}
+
+/// What the record of one Gaussian is made from (also the lanes of [`crate::prepare8`]).
+#[derive(Clone, Copy, Default)]
+pub(crate) struct Lane {
+    /// Kept by the projection ([`geometry_core`]'s flag).
+    pub ok: bool,
+    /// Projected centre (pixels).
+    pub xy: [f32; 2],
+    /// Inverse 2D covariance.
+    pub conic: [f32; 3],
+    /// View depth.
+    pub depth: f32,
+    /// 2D variances (cov2d diagonal).
+    pub var: [f32; 2],
+    /// Reference radii.
+    pub radii: [i32; 2],
+    /// RGB colour (NaN when the SH value is not finite).
+    pub color: [f32; 3],
+    /// Activated opacity.
+    pub opacity: f32,
+    /// ln(opacity / ALPHA_MIN) (libm; computed for every Gaussian, used when opacity >= ALPHA_MIN).
+    pub ln_o: f32,
+}
+
+/// Pixel box and `s_cut` of a lane, without branches: `EMPTY_BOX` when it reaches no pixel.
+#[inline(always)]
+pub(crate) fn lane_box(pc: &ProjCam, l: &Lane) -> ([i32; 4], f32) {
+    let (w, h) = (pc.w as i32, pc.h as i32);
     // alpha = o exp(-s) >= 1/255  <=>  s <= ln(255 o); the margin keeps the test conservative in f32.
-    if opacity >= ALPHA_MIN {
-        let s_max = (opacity / ALPHA_MIN).ln() + 1e-3;
-        sp.s_cut = s_max;
-        let ex = ((2.0 * s_max * g.cov2d[0]).sqrt() * 1.0001 + 1e-3).min(g.radii[0] as f32);
-        let ey = ((2.0 * s_max * g.cov2d[2]).sqrt() * 1.0001 + 1e-3).min(g.radii[1] as f32);
-        // Pixel j is sampled at j + 0.5.
-        let x0 = (g.xy[0] - ex - 0.5).ceil().max(0.0);
-        let x1 = (g.xy[0] + ex - 0.5).floor().min((w - 1) as f32);
-        let y0 = (g.xy[1] - ey - 0.5).ceil().max(0.0);
-        let y1 = (g.xy[1] + ey - 0.5).floor().min((h - 1) as f32);
-        if x0 <= x1 && y0 <= y1 {
-            sp.bbox = [x0 as i32, y0 as i32, x1 as i32, y1 as i32];
-        }
+    let s_max = l.ln_o + 1e-3;
+    let ex = ((2.0 * s_max * l.var[0]).sqrt() * 1.0001 + 1e-3).min(l.radii[0] as f32);
+    let ey = ((2.0 * s_max * l.var[1]).sqrt() * 1.0001 + 1e-3).min(l.radii[1] as f32);
+    // Pixel j is sampled at j + 0.5.
+    let x0 = (l.xy[0] - ex - 0.5).ceil().max(0.0);
+    let x1 = (l.xy[0] + ex - 0.5).floor().min((w - 1) as f32);
+    let y0 = (l.xy[1] - ey - 0.5).ceil().max(0.0);
+    let y1 = (l.xy[1] + ey - 0.5).floor().min((h - 1) as f32);
+    let reach = l.opacity >= ALPHA_MIN;
+    let has = reach & (x0 <= x1) & (y0 <= y1);
+    let b = [x0 as i32, y0 as i32, x1 as i32, y1 as i32];
+    let b = if has { b } else { EMPTY_BOX };
+    (b, if reach { s_max } else { 0.0 })
+}
+
+/// The record and reference radii of a lane (the culled record when it is not usable).
+#[inline(always)]
+pub(crate) fn lane_record(l: &Lane, bbox: [i32; 4], s_cut: f32) -> (Splat, [i32; 2]) {
+    let usable = l.ok && l.color.iter().all(|c| c.is_finite()) && l.opacity.is_finite();
+    if !usable {
+        let culled = Splat {
+            bbox: EMPTY_BOX,
+            ..Default::default()
+        };
+        return (culled, [0, 0]);
     }
-    (sp, g.radii)
+    let sp = Splat {
+        xy: l.xy,
+        conic: l.conic,
+        opacity: l.opacity,
+        s_cut,
+        color: l.color,
+        depth: l.depth,
+        bbox,
+    };
+    (sp, l.radii)
 }
