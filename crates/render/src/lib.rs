@@ -15,6 +15,7 @@ pub mod error;
 pub mod fastmath;
 pub mod forward;
 pub mod image;
+mod lanes;
 pub mod mesh;
 pub mod naive;
 pub mod ply;

@@ -1,20 +1,26 @@
-//! Eight Gaussians at a time: the projection, SH colour and pixel box of `splat::prepare` over
-//! a block of lanes, each step a loop over the block.
+//! Eight Gaussians at a time: the projection, SH colour and pixel box of `splat::prepare` in
+//! structure-of-arrays lanes ([`F8`]), vectorised across the Gaussians.
 //!
-//! Every lane runs the same straight-line per-Gaussian code as the one-at-a-time path
-//! ([`geometry_core`], [`sh_color_of`], [`lane_box`]; no early exits, no fast-math), so the
-//! records are bit-identical to it. Grouping puts a block's libm calls (`exp`, `ln`) back to
-//! back and lets the out-of-order core overlap the independent Gaussians; LLVM vectorises only
-//! small parts of the loops (a full SoA version over 8-wide vectors is still to be done).
+//! The formulas are the generic ones the one-at-a-time path also runs ([`geometry_lanes`],
+//! [`sh_color_lanes`], [`box_lanes`]; every `F8` operation is the `f32` one per lane, no
+//! fast-math), so the records are bit-identical to it. Only the libm calls (`exp`, `ln`) run
+//! one lane at a time.
 
 use std::mem::MaybeUninit;
 
 use crate::cloud::{sigmoid, GaussianCloud};
-use crate::project::{geometry_core, ProjCam, ALPHA_MIN};
-use crate::splat::{lane_box, lane_record, sh_color_of, Lane, Splat};
+use crate::lanes::{Real, F8, N};
+use crate::project::{geometry_lanes, ProjCam, ALPHA_MIN};
+use crate::splat::{box_lanes, lane_record, sh_color_lanes, Lane, Splat, EMPTY_BOX};
 
 /// Gaussians per block.
-pub(crate) const LANES: usize = 8;
+pub(crate) const LANES: usize = N;
+
+/// Lane `l` of an array of `F8`s.
+#[inline(always)]
+fn at<const M: usize>(v: &[F8; M], l: usize) -> [f32; M] {
+    v.map(|x| x.0[l])
+}
 
 /// Writes the records and radii of Gaussians `i0..i0 + LANES` into `sp` and `rd`
 /// (both `LANES` long).
@@ -31,71 +37,151 @@ pub(crate) fn prepare8(
     let quats: &[[f32; 4]; LANES] = cloud.quats[i0..i0 + LANES].try_into().unwrap();
     let log_s: &[[f32; 3]; LANES] = cloud.log_scales[i0..i0 + LANES].try_into().unwrap();
     let logit: &[f32; LANES] = cloud.logit_opacities[i0..i0 + LANES].try_into().unwrap();
-    // libm calls, one lane at a time.
-    let mut scale = [[0.0f32; 3]; LANES];
-    let mut opacity = [0.0f32; LANES];
-    let mut ln_o = [0.0f32; LANES];
+    let mut mean = [F8::default(); 3];
+    let mut quat = [F8::default(); 4];
+    let mut scale = [F8::default(); 3];
+    let (mut opacity, mut ln_o) = (F8::default(), F8::default());
     for l in 0..LANES {
-        let ls = log_s[l];
-        scale[l] = [ls[0].exp(), ls[1].exp(), ls[2].exp()];
-        opacity[l] = sigmoid(logit[l]);
-        ln_o[l] = (opacity[l] / ALPHA_MIN).ln();
+        for c in 0..3 {
+            mean[c].0[l] = means[l][c];
+            // libm, one lane at a time.
+            scale[c].0[l] = log_s[l][c].exp();
+        }
+        for c in 0..4 {
+            quat[c].0[l] = quats[l][c];
+        }
+        opacity.0[l] = sigmoid(logit[l]);
+        ln_o.0[l] = (opacity.0[l] / ALPHA_MIN).ln();
     }
-    let mut lanes = [Lane::default(); LANES];
-    for l in 0..LANES {
-        let (g, ok) = geometry_core(pc, means[l], quats[l], scale[l]);
-        lanes[l] = Lane {
-            ok,
-            xy: g.xy,
-            conic: g.conic,
-            depth: g.t[2],
-            var: [g.cov2d[0], g.cov2d[2]],
-            radii: g.radii,
-            color: [0.0; 3],
-            opacity: opacity[l],
-            ln_o: ln_o[l],
-        };
-    }
-    match colors {
+    let g = geometry_lanes(pc, mean, quat, scale);
+    let color = match colors {
         Some(c) => {
             let c = &c[i0 * 3..(i0 + LANES) * 3];
-            for (l, lane) in lanes.iter_mut().enumerate() {
-                lane.color = [c[l * 3], c[l * 3 + 1], c[l * 3 + 2]];
+            let mut col = [F8::default(); 3];
+            for l in 0..LANES {
+                for ch in 0..3 {
+                    col[ch].0[l] = c[l * 3 + ch];
+                }
             }
+            col
         }
         None => match cloud.sh_k() {
-            1 => sh_colors::<1>(cloud, pc, i0, &mut lanes),
-            4 => sh_colors::<4>(cloud, pc, i0, &mut lanes),
-            9 => sh_colors::<9>(cloud, pc, i0, &mut lanes),
+            1 => sh_colors::<1, 3>(cloud, pc, i0, mean),
+            4 => sh_colors::<4, 12>(cloud, pc, i0, mean),
+            9 => sh_colors::<9, 27>(cloud, pc, i0, mean),
             k => {
                 debug_assert_eq!(k, 16);
-                sh_colors::<16>(cloud, pc, i0, &mut lanes)
+                sh_colors::<16, 48>(cloud, pc, i0, mean)
             }
         },
-    }
-    let mut boxes = [([0i32; 4], 0.0f32); LANES];
+    };
+    // The integer radii as i32 (saturating, as `geometry`), and back as floats for the box.
+    let c = F8::splat;
+    let rxi = g.rx.min(c(1e9));
+    let ryi = g.ry.min(c(1e9));
+    let radii = [rxi.via_i32(), ryi.via_i32()];
+    let var = [g.cov2d[0], g.cov2d[2]];
+    let (b, has, s_cut) = box_lanes(pc, g.xy, var, radii, opacity, ln_o);
     for l in 0..LANES {
-        boxes[l] = lane_box(pc, &lanes[l]);
-    }
-    for l in 0..LANES {
-        let (s, r) = lane_record(&lanes[l], boxes[l].0, boxes[l].1);
+        let lane = Lane {
+            ok: g.ok.get(l),
+            xy: at(&g.xy, l),
+            conic: at(&g.conic, l),
+            depth: g.t[2].0[l],
+            var: at(&var, l),
+            radii: [rxi.0[l] as i32, ryi.0[l] as i32],
+            color: at(&color, l),
+            opacity: opacity.0[l],
+            ln_o: ln_o.0[l],
+        };
+        let bl = at(&b, l);
+        let bbox = if has.get(l) {
+            [bl[0] as i32, bl[1] as i32, bl[2] as i32, bl[3] as i32]
+        } else {
+            EMPTY_BOX
+        };
+        let (s, r) = lane_record(&lane, bbox, s_cut.0[l]);
         sp[l].write(s);
         rd[l].write(r);
     }
 }
 
-/// SH colours of the block's lanes for `K` coefficients per channel.
+/// SH colours of the block's lanes for `K` coefficients per channel (`K3 = 3 K`).
 #[inline(always)]
-fn sh_colors<const K: usize>(
+fn sh_colors<const K: usize, const K3: usize>(
     cloud: &GaussianCloud,
     pc: &ProjCam,
     i0: usize,
-    lanes: &mut [Lane; LANES],
-) {
-    let means: &[[f32; 3]; LANES] = cloud.means[i0..i0 + LANES].try_into().unwrap();
-    let sh = &cloud.sh[i0 * K * 3..(i0 + LANES) * K * 3];
+    mean: [F8; 3],
+) -> [F8; 3] {
+    let sh = &cloud.sh[i0 * K3..(i0 + LANES) * K3];
+    let mut coeffs = [F8::default(); K3];
     for l in 0..LANES {
-        let c = &sh[l * K * 3..(l + 1) * K * 3];
-        lanes[l].color = sh_color_of(K, means[l], pc.centre, c);
+        let c: &[f32; K3] = sh[l * K3..(l + 1) * K3].try_into().unwrap();
+        for j in 0..K3 {
+            coeffs[j].0[l] = c[j];
+        }
+    }
+    sh_color_lanes(K, mean, pc.centre, &coeffs)
+}
+
+#[cfg(test)]
+mod tests {
+    use crate::cloud::GaussianCloud;
+    use crate::project::ProjCam;
+    use crate::scene::front_camera;
+    use crate::splat::{prepare, prepare_one};
+
+    /// Blocks of 8 give the same records, bit for bit, as the one-at-a-time path, for every SH
+    /// degree, given colours, and culled or unusable Gaussians among the lanes.
+    #[test]
+    fn blocks_match_one_at_a_time() {
+        let cam = front_camera(96, 80).unwrap();
+        let pc = ProjCam::new(&cam);
+        let mut seed = 7u64;
+        let mut rnd = || {
+            seed = seed
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            ((seed >> 40) as f32 / (1u64 << 24) as f32) * 2.0 - 1.0
+        };
+        for degree in 0..=3u32 {
+            let mut cloud = GaussianCloud::new(degree);
+            let k3 = cloud.sh_k() * 3;
+            for i in 0..37 {
+                let mut mean = [0.5 * rnd(), 0.8 * rnd(), 0.3 * rnd()];
+                let mut log_scale = [-4.0 + rnd(), -4.0 + rnd(), -5.0 + rnd()];
+                let mut quat = [rnd(), rnd(), rnd(), rnd()];
+                let mut sh: Vec<f32> = (0..k3).map(|_| rnd()).collect();
+                match i % 9 {
+                    1 => mean[2] = -40.0,        // behind the camera
+                    2 => log_scale[0] = 200.0,   // overflowing scale
+                    3 => quat = [0.0; 4],        // no rotation
+                    4 => sh[0] = f32::NAN,       // unusable colour
+                    5 => mean[0] = 50.0,         // off screen
+                    6 => log_scale = [-30.0; 3], // tiny
+                    _ => {}
+                }
+                cloud.push(mean, quat, log_scale, 3.0 * rnd(), &sh).unwrap();
+            }
+            let colors: Vec<f32> = (0..cloud.len() * 3).map(|_| rnd()).collect();
+            for cols in [None, Some(&colors[..])] {
+                let p = prepare(&cloud, &pc, cols);
+                let seen = p.splats.iter().filter(|s| s.bbox[2] >= s.bbox[0]).count();
+                assert!(seen >= 10, "degree {degree}: only {seen} visible");
+                for i in 0..cloud.len() {
+                    let (s, r) = prepare_one(&cloud, &pc, cols, i);
+                    let bits = |s: &crate::splat::Splat| {
+                        let f = [s.xy[0], s.xy[1], s.conic[0], s.conic[1], s.conic[2]];
+                        let g = [
+                            s.opacity, s.s_cut, s.color[0], s.color[1], s.color[2], s.depth,
+                        ];
+                        (f.map(f32::to_bits), g.map(f32::to_bits), s.bbox)
+                    };
+                    assert_eq!(bits(&p.splats[i]), bits(&s), "degree {degree} gaussian {i}");
+                    assert_eq!(p.radii[i], r, "degree {degree} gaussian {i}");
+                }
+            }
+        }
     }
 }

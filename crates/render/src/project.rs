@@ -6,6 +6,7 @@
 //! ceil(3.33 sqrt(cov2d_ii)); culled when z < 0.01, det <= 0 or the box is off-screen.
 
 use crate::camera::Camera;
+use crate::lanes::Real;
 
 /// Near-plane depth below which a Gaussian is culled.
 pub const NEAR: f32 = 0.01;
@@ -69,33 +70,34 @@ impl ProjCam {
     }
 }
 
-type M3 = [[f32; 3]; 3];
+type M3<T = f32> = [[T; 3]; 3];
 
-#[inline]
-fn mat_rot(q: [f32; 4]) -> M3 {
+#[inline(always)]
+fn mat_rot<T: Real>(q: [T; 4]) -> M3<T> {
     let [w, x, y, z] = q;
+    let (one, two) = (T::splat(1.0), T::splat(2.0));
     [
         [
-            1.0 - 2.0 * (y * y + z * z),
-            2.0 * (x * y - w * z),
-            2.0 * (x * z + w * y),
+            one - two * (y * y + z * z),
+            two * (x * y - w * z),
+            two * (x * z + w * y),
         ],
         [
-            2.0 * (x * y + w * z),
-            1.0 - 2.0 * (x * x + z * z),
-            2.0 * (y * z - w * x),
+            two * (x * y + w * z),
+            one - two * (x * x + z * z),
+            two * (y * z - w * x),
         ],
         [
-            2.0 * (x * z - w * y),
-            2.0 * (y * z + w * x),
-            1.0 - 2.0 * (x * x + y * y),
+            two * (x * z - w * y),
+            two * (y * z + w * x),
+            one - two * (x * x + y * y),
         ],
     ]
 }
 
-#[inline]
-fn mm(a: &M3, b: &M3) -> M3 {
-    let mut c = [[0.0f32; 3]; 3];
+#[inline(always)]
+fn mm<T: Real>(a: &M3<T>, b: &M3<T>) -> M3<T> {
+    let mut c = [[T::splat(0.0); 3]; 3];
     for i in 0..3 {
         for j in 0..3 {
             c[i][j] = a[i][0] * b[0][j] + a[i][1] * b[1][j] + a[i][2] * b[2][j];
@@ -104,9 +106,9 @@ fn mm(a: &M3, b: &M3) -> M3 {
     c
 }
 
-#[inline]
-fn mt(a: &M3) -> M3 {
-    let mut c = [[0.0f32; 3]; 3];
+#[inline(always)]
+fn mt<T: Real>(a: &M3<T>) -> M3<T> {
+    let mut c = [[T::splat(0.0); 3]; 3];
     for i in 0..3 {
         for j in 0..3 {
             c[i][j] = a[j][i];
@@ -115,8 +117,8 @@ fn mt(a: &M3) -> M3 {
     c
 }
 
-#[inline]
-fn mv(a: &M3, v: [f32; 3]) -> [f32; 3] {
+#[inline(always)]
+fn mv<T: Real>(a: &M3<T>, v: [T; 3]) -> [T; 3] {
     [
         a[0][0] * v[0] + a[0][1] * v[1] + a[0][2] * v[2],
         a[1][0] * v[0] + a[1][1] * v[1] + a[1][2] * v[2],
@@ -157,9 +159,8 @@ pub fn geometry(pc: &ProjCam, mean: [f32; 3], quat: [f32; 4], log_scale: [f32; 3
     ok.then_some(g)
 }
 
-/// [`geometry`] without branches, from the scales `s = exp(log_scale)`: every value is computed
-/// (culled ones may be non-finite) and the flag says whether the Gaussian is kept. Straight-line
-/// code, so a loop over several Gaussians vectorises across them (`crate::prepare8`).
+/// [`geometry`] from the scales `s = exp(log_scale)`, without branches ([`geometry_lanes`] on
+/// one lane); the flag says whether the Gaussian is kept.
 #[inline(always)]
 pub(crate) fn geometry_core(
     pc: &ProjCam,
@@ -167,69 +168,125 @@ pub(crate) fn geometry_core(
     quat: [f32; 4],
     s: [f32; 3],
 ) -> (Geo, bool) {
-    let t = mv(&pc.rv, mean);
-    let t = [t[0] + pc.tv[0], t[1] + pc.tv[1], t[2] + pc.tv[2]];
+    let g = geometry_lanes(pc, mean, quat, s);
+    let geo = Geo {
+        qn: g.qn,
+        qlen: g.qlen,
+        r: g.r,
+        s,
+        t: g.t,
+        txc: g.txc,
+        tyc: g.tyc,
+        clamped: g.clamped,
+        wcov: g.wcov,
+        cov2d: g.cov2d,
+        det: g.det,
+        xy: g.xy,
+        conic: g.conic,
+        radii: [g.rx.min(1e9) as i32, g.ry.min(1e9) as i32],
+    };
+    (geo, g.ok)
+}
+
+/// [`Geo`] over [`Real`] lanes, with the radii still as floats and the keep flag.
+#[derive(Clone, Copy)]
+pub(crate) struct GeoLanes<T: Real> {
+    qn: [T; 4],
+    qlen: T,
+    r: M3<T>,
+    /// Camera-space centre.
+    pub t: [T; 3],
+    txc: T,
+    tyc: T,
+    clamped: [T::Mask; 2],
+    wcov: M3<T>,
+    /// 2D covariance (c00, c01, c11) including the low-pass term.
+    pub cov2d: [T; 3],
+    det: T,
+    /// Projected centre in pixels.
+    pub xy: [T; 2],
+    /// Inverse 2D covariance (a, b, c).
+    pub conic: [T; 3],
+    /// Unrounded-to-integer radii ceil(3.33 sigma).
+    pub rx: T,
+    /// See `rx`.
+    pub ry: T,
+    /// Kept (not culled, all values usable).
+    pub ok: T::Mask,
+}
+
+/// The projection of [`geometry`] as straight-line code over `T` (one Gaussian for `f32`,
+/// eight for [`crate::lanes::F8`]; the same operations either way).
+#[inline(always)]
+pub(crate) fn geometry_lanes<T: Real>(
+    pc: &ProjCam,
+    mean: [T; 3],
+    quat: [T; 4],
+    s: [T; 3],
+) -> GeoLanes<T> {
+    let c = T::splat;
+    let rv: M3<T> = pc.rv.map(|row| row.map(c));
+    let t = mv(&rv, mean);
+    let t = [t[0] + c(pc.tv[0]), t[1] + c(pc.tv[1]), t[2] + c(pc.tv[2])];
     let tz = t[2];
     // `x >= y` is false for NaN, so NaN never passes.
-    let mut ok = (tz >= NEAR) & t[0].is_finite() & t[1].is_finite() & tz.is_finite();
+    let mut ok = tz.ge(c(NEAR)) & t[0].finite() & t[1].finite() & tz.finite();
     let qlen =
         (quat[0] * quat[0] + quat[1] * quat[1] + quat[2] * quat[2] + quat[3] * quat[3]).sqrt();
-    ok &= (qlen > 1e-12) & qlen.is_finite();
+    ok = ok & qlen.gt(c(1e-12)) & qlen.finite();
     let qn = [
         quat[0] / qlen,
         quat[1] / qlen,
         quat[2] / qlen,
         quat[3] / qlen,
     ];
-    ok &= s[0].is_finite() & s[1].is_finite() & s[2].is_finite();
+    ok = ok & s[0].finite() & s[1].finite() & s[2].finite();
     let r = mat_rot(qn);
     let mut m = r;
     for row in m.iter_mut() {
         for j in 0..3 {
-            row[j] *= s[j];
+            row[j] = row[j] * s[j];
         }
     }
     let cov = mm(&m, &mt(&m));
-    let wcov = mm(&mm(&pc.rv, &cov), &mt(&pc.rv));
+    let wcov = mm(&mm(&rv, &cov), &mt(&rv));
     let ux = t[0] / tz;
     let uy = t[1] / tz;
-    // `f32::clamp`'s operations without its `min <= max` assertion (a panic branch stops the
-    // loop vectoriser); NaN passes through as there.
-    let clamp = |v: f32, lo: f32, hi: f32| {
-        let v = if v < lo { lo } else { v };
-        if v > hi {
-            hi
-        } else {
-            v
-        }
+    // `f32::clamp`'s operations (NaN passes through).
+    let clamp = |v: T, lo: f32, hi: f32| {
+        let v = T::select(v.lt(c(lo)), c(lo), v);
+        T::select(v.gt(c(hi)), c(hi), v)
     };
     let cux = clamp(ux, -pc.lim[0], pc.lim[1]);
     let cuy = clamp(uy, -pc.lim[2], pc.lim[3]);
-    let clamped = [cux != ux, cuy != uy];
+    let clamped = [cux.ne(ux), cuy.ne(uy)];
     let txc = tz * cux;
     let tyc = tz * cuy;
-    let j0 = [pc.fx / tz, 0.0, -pc.fx * txc / (tz * tz)];
-    let j1 = [0.0, pc.fy / tz, -pc.fy * tyc / (tz * tz)];
+    let j0 = [c(pc.fx) / tz, c(0.0), c(-pc.fx) * txc / (tz * tz)];
+    let j1 = [c(0.0), c(pc.fy) / tz, c(-pc.fy) * tyc / (tz * tz)];
     let wj0 = mv(&wcov, j0);
     let wj1 = mv(&wcov, j1);
-    let dot = |a: [f32; 3], b: [f32; 3]| a[0] * b[0] + a[1] * b[1] + a[2] * b[2];
-    let c00 = dot(j0, wj0) + EPS2D;
+    let dot = |a: [T; 3], b: [T; 3]| a[0] * b[0] + a[1] * b[1] + a[2] * b[2];
+    let c00 = dot(j0, wj0) + c(EPS2D);
     let c01 = dot(j0, wj1);
-    let c11 = dot(j1, wj1) + EPS2D;
+    let c11 = dot(j1, wj1) + c(EPS2D);
     let det = c00 * c11 - c01 * c01;
-    ok &= (det > 0.0) & det.is_finite();
-    let xy = [pc.fx * t[0] / tz + pc.cx, pc.fy * t[1] / tz + pc.cy];
+    ok = ok & det.gt(c(0.0)) & det.finite();
+    let xy = [
+        c(pc.fx) * t[0] / tz + c(pc.cx),
+        c(pc.fy) * t[1] / tz + c(pc.cy),
+    ];
     let conic = [c11 / det, -c01 / det, c00 / det];
-    let rx = (3.33 * c00.sqrt()).ceil();
-    let ry = (3.33 * c11.sqrt()).ceil();
-    ok &= xy[0].is_finite() & xy[1].is_finite() & rx.is_finite() & ry.is_finite();
-    ok &= conic[0].is_finite() & conic[1].is_finite() & conic[2].is_finite();
-    ok &= (xy[0] + rx > 0.0) & (xy[0] - rx < pc.w) & (xy[1] + ry > 0.0) & (xy[1] - ry < pc.h);
-    let g = Geo {
+    let rx = (c(3.33) * c00.sqrt()).ceil();
+    let ry = (c(3.33) * c11.sqrt()).ceil();
+    ok = ok & xy[0].finite() & xy[1].finite() & rx.finite() & ry.finite();
+    ok = ok & conic[0].finite() & conic[1].finite() & conic[2].finite();
+    ok = ok & (xy[0] + rx).gt(c(0.0)) & (xy[0] - rx).lt(c(pc.w));
+    ok = ok & (xy[1] + ry).gt(c(0.0)) & (xy[1] - ry).lt(c(pc.h));
+    GeoLanes {
         qn,
         qlen,
         r,
-        s,
         t,
         txc,
         tyc,
@@ -239,9 +296,10 @@ pub(crate) fn geometry_core(
         det,
         xy,
         conic,
-        radii: [rx.min(1e9) as i32, ry.min(1e9) as i32],
-    };
-    (g, ok)
+        rx,
+        ry,
+        ok,
+    }
 }
 
 /// Gradients of one Gaussian's stored geometry parameters.

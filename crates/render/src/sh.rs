@@ -3,6 +3,8 @@
 //! The basis is evaluated on the normalised direction exactly as the gsplat polynomial forms
 //! (which fold `x^2+y^2+z^2 = 1` into some terms), so the derivatives match autograd of that code.
 
+use crate::lanes::Real;
+
 /// SH DC basis constant: colour = SH_C0 * dc + 0.5 (the one home of this number).
 pub const SH_C0: f32 = 0.282_094_8;
 const C1: f32 = 0.488_602_52;
@@ -20,38 +22,45 @@ const K12B: f32 = 1.119_529;
 /// Basis values `b[0..K]` at unit direction `d`; only the first `k` entries are written.
 #[inline]
 pub fn basis(d: [f32; 3], k: usize, b: &mut [f32; 16]) {
+    basis_lanes(d, k, b);
+}
+
+/// [`basis`] over [`Real`] lanes (the same operations).
+#[inline(always)]
+pub(crate) fn basis_lanes<T: Real>(d: [T; 3], k: usize, b: &mut [T; 16]) {
+    let c = T::splat;
     let [x, y, z] = d;
-    b[0] = SH_C0;
+    b[0] = c(SH_C0);
     if k <= 1 {
         return;
     }
-    b[1] = -C1 * y;
-    b[2] = C1 * z;
-    b[3] = -C1 * x;
+    b[1] = c(-C1) * y;
+    b[2] = c(C1) * z;
+    b[3] = c(-C1) * x;
     if k <= 4 {
         return;
     }
     let z2 = z * z;
     let fc1 = x * x - y * y;
-    let fs1 = 2.0 * x * y;
-    b[4] = K4 * fs1;
-    b[5] = -K5 * z * y;
-    b[6] = K6A * z2 - K6B;
-    b[7] = -K5 * z * x;
-    b[8] = K4 * fc1;
+    let fs1 = c(2.0) * x * y;
+    b[4] = c(K4) * fs1;
+    b[5] = c(-K5) * z * y;
+    b[6] = c(K6A) * z2 - c(K6B);
+    b[7] = c(-K5) * z * x;
+    b[8] = c(K4) * fc1;
     if k <= 9 {
         return;
     }
-    let t0c = K11A * z2 + K11B;
+    let t0c = c(K11A) * z2 + c(K11B);
     let fc2 = x * fc1 - y * fs1;
     let fs2 = x * fs1 + y * fc1;
-    b[9] = K9 * fs2;
-    b[10] = K10 * z * fs1;
+    b[9] = c(K9) * fs2;
+    b[10] = c(K10) * z * fs1;
     b[11] = t0c * y;
-    b[12] = z * (K12A * z2 - K12B);
+    b[12] = z * (c(K12A) * z2 - c(K12B));
     b[13] = t0c * x;
-    b[14] = K10 * z * fc1;
-    b[15] = K9 * fc2;
+    b[14] = c(K10) * z * fc1;
+    b[15] = c(K9) * fc2;
 }
 
 /// Gradient of `sum_k g[k] * b_k(d)` with respect to the (unit) direction `d`.
@@ -116,24 +125,37 @@ pub fn basis_vjp(d: [f32; 3], k: usize, g: &[f32; 16]) -> [f32; 3] {
 /// Unnormalised view direction `mean - centre`, its unit vector and length.
 #[inline]
 pub fn view_dir(mean: [f32; 3], centre: [f32; 3]) -> ([f32; 3], f32) {
+    view_dir_lanes(mean, centre)
+}
+
+/// [`view_dir`] over [`Real`] lanes (the same operations).
+#[inline(always)]
+pub(crate) fn view_dir_lanes<T: Real>(mean: [T; 3], centre: [f32; 3]) -> ([T; 3], T) {
+    let c = T::splat;
     let d = [
-        mean[0] - centre[0],
-        mean[1] - centre[1],
-        mean[2] - centre[2],
+        mean[0] - c(centre[0]),
+        mean[1] - c(centre[1]),
+        mean[2] - c(centre[2]),
     ];
     let len = (d[0] * d[0] + d[1] * d[1] + d[2] * d[2]).sqrt();
-    let inv = if len > 0.0 { 1.0 / len } else { 0.0 };
+    let inv = T::select(len.gt(c(0.0)), c(1.0) / len, c(0.0));
     ([d[0] * inv, d[1] * inv, d[2] * inv], len)
 }
 
 /// Raw SH value `sum_k b_k c_k` per channel (before the +0.5 and clamp); `coeffs` is `[K*3]`.
 #[inline]
 pub fn eval_raw(b: &[f32; 16], k: usize, coeffs: &[f32]) -> [f32; 3] {
-    let mut c = [0.0f32; 3];
-    for (i, bi) in b.iter().enumerate().take(k) {
-        c[0] += bi * coeffs[i * 3];
-        c[1] += bi * coeffs[i * 3 + 1];
-        c[2] += bi * coeffs[i * 3 + 2];
+    eval_raw_lanes(b, k, coeffs)
+}
+
+/// [`eval_raw`] over [`Real`] lanes (the same operations, in the same order).
+#[inline(always)]
+pub(crate) fn eval_raw_lanes<T: Real>(b: &[T; 16], k: usize, coeffs: &[T]) -> [T; 3] {
+    let mut c = [T::splat(0.0); 3];
+    for (i, &bi) in b.iter().enumerate().take(k) {
+        c[0] = c[0] + bi * coeffs[i * 3];
+        c[1] = c[1] + bi * coeffs[i * 3 + 1];
+        c[2] = c[2] + bi * coeffs[i * 3 + 2];
     }
     c
 }

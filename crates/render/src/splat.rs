@@ -5,6 +5,7 @@ use std::mem::MaybeUninit;
 use rayon::prelude::*;
 
 use crate::cloud::{sigmoid, GaussianCloud};
+use crate::lanes::Real;
 use crate::pool;
 use crate::prepare8::{prepare8, LANES};
 use crate::project::{geometry_core, ProjCam, ALPHA_MIN};
@@ -63,21 +64,31 @@ pub fn sh_color(cloud: &GaussianCloud, i: usize, centre: [f32; 3]) -> [f32; 3] {
     )
 }
 
-/// [`sh_color`] from one Gaussian's `k * 3` coefficients, without branches (so a loop over
-/// several Gaussians with a constant `k` vectorises across them).
+/// [`sh_color`] from one Gaussian's `k * 3` coefficients, without branches.
 #[inline(always)]
 pub(crate) fn sh_color_of(k: usize, mean: [f32; 3], centre: [f32; 3], coeffs: &[f32]) -> [f32; 3] {
-    let (d, _) = sh::view_dir(mean, centre);
-    let mut b = [0.0f32; 16];
-    sh::basis(d, k, &mut b);
-    let raw = sh::eval_raw(&b, k, coeffs);
+    sh_color_lanes(k, mean, centre, coeffs)
+}
+
+/// [`sh_color`] over [`Real`] lanes (`coeffs[j]` holds coefficient `j` of every lane).
+#[inline(always)]
+pub(crate) fn sh_color_lanes<T: Real>(
+    k: usize,
+    mean: [T; 3],
+    centre: [f32; 3],
+    coeffs: &[T],
+) -> [T; 3] {
+    let (d, _) = sh::view_dir_lanes(mean, centre);
+    let mut b = [T::splat(0.0); 16];
+    sh::basis_lanes(d, k, &mut b);
+    let raw = sh::eval_raw_lanes(&b, k, coeffs);
     // `max` would hide a NaN; keep it so the caller skips the splat.
-    let finite = raw[0].is_finite() & raw[1].is_finite() & raw[2].is_finite();
-    let nan = f32::NAN;
+    let finite = raw[0].finite() & raw[1].finite() & raw[2].finite();
+    let (half, zero, nan) = (T::splat(0.5), T::splat(0.0), T::splat(f32::NAN));
     [
-        if finite { (raw[0] + 0.5).max(0.0) } else { nan },
-        if finite { (raw[1] + 0.5).max(0.0) } else { nan },
-        if finite { (raw[2] + 0.5).max(0.0) } else { nan },
+        T::select(finite, (raw[0] + half).max(zero), nan),
+        T::select(finite, (raw[1] + half).max(zero), nan),
+        T::select(finite, (raw[2] + half).max(zero), nan),
     ]
 }
 
@@ -155,7 +166,7 @@ fn prepare_chunk(
 
 /// Splat record and reference radii of Gaussian `i`.
 #[inline(always)]
-fn prepare_one(
+pub(crate) fn prepare_one(
     cloud: &GaussianCloud,
     pc: &ProjCam,
     colors: Option<&[f32]>,
@@ -210,21 +221,37 @@ pub(crate) struct Lane {
 /// Pixel box and `s_cut` of a lane, without branches: `EMPTY_BOX` when it reaches no pixel.
 #[inline(always)]
 pub(crate) fn lane_box(pc: &ProjCam, l: &Lane) -> ([i32; 4], f32) {
+    let radii = [l.radii[0] as f32, l.radii[1] as f32];
+    let (b, has, s_cut) = box_lanes(pc, l.xy, l.var, radii, l.opacity, l.ln_o);
+    let b = [b[0] as i32, b[1] as i32, b[2] as i32, b[3] as i32];
+    (if has { b } else { EMPTY_BOX }, s_cut)
+}
+
+/// The box bounds `[x0, y0, x1, y1]` (floats), whether the splat reaches a pixel, and `s_cut`,
+/// over [`Real`] lanes; `radii` are the integer radii as floats.
+#[inline(always)]
+pub(crate) fn box_lanes<T: Real>(
+    pc: &ProjCam,
+    xy: [T; 2],
+    var: [T; 2],
+    radii: [T; 2],
+    opacity: T,
+    ln_o: T,
+) -> ([T; 4], T::Mask, T) {
+    let c = T::splat;
     let (w, h) = (pc.w as i32, pc.h as i32);
     // alpha = o exp(-s) >= 1/255  <=>  s <= ln(255 o); the margin keeps the test conservative in f32.
-    let s_max = l.ln_o + 1e-3;
-    let ex = ((2.0 * s_max * l.var[0]).sqrt() * 1.0001 + 1e-3).min(l.radii[0] as f32);
-    let ey = ((2.0 * s_max * l.var[1]).sqrt() * 1.0001 + 1e-3).min(l.radii[1] as f32);
+    let s_max = ln_o + c(1e-3);
+    let ex = ((c(2.0) * s_max * var[0]).sqrt() * c(1.0001) + c(1e-3)).min(radii[0]);
+    let ey = ((c(2.0) * s_max * var[1]).sqrt() * c(1.0001) + c(1e-3)).min(radii[1]);
     // Pixel j is sampled at j + 0.5.
-    let x0 = (l.xy[0] - ex - 0.5).ceil().max(0.0);
-    let x1 = (l.xy[0] + ex - 0.5).floor().min((w - 1) as f32);
-    let y0 = (l.xy[1] - ey - 0.5).ceil().max(0.0);
-    let y1 = (l.xy[1] + ey - 0.5).floor().min((h - 1) as f32);
-    let reach = l.opacity >= ALPHA_MIN;
-    let has = reach & (x0 <= x1) & (y0 <= y1);
-    let b = [x0 as i32, y0 as i32, x1 as i32, y1 as i32];
-    let b = if has { b } else { EMPTY_BOX };
-    (b, if reach { s_max } else { 0.0 })
+    let x0 = (xy[0] - ex - c(0.5)).ceil().max(c(0.0));
+    let x1 = (xy[0] + ex - c(0.5)).floor().min(c((w - 1) as f32));
+    let y0 = (xy[1] - ey - c(0.5)).ceil().max(c(0.0));
+    let y1 = (xy[1] + ey - c(0.5)).floor().min(c((h - 1) as f32));
+    let reach = opacity.ge(c(ALPHA_MIN));
+    let has = reach & x0.le(x1) & y0.le(y1);
+    ([x0, y0, x1, y1], has, T::select(reach, s_max, c(0.0)))
 }
 
 /// The record and reference radii of a lane (the culled record when it is not usable).
