@@ -8,7 +8,7 @@ use crate::backward::{blend_backward, BlendGrads, SlotGrad};
 use crate::camera::Camera;
 use crate::cloud::{sigmoid, GaussianCloud};
 use crate::error::{RenderError, Result};
-use crate::forward::{blend, BlendOut};
+use crate::forward::{blend_composite, BlendOut};
 use crate::image::Image;
 use crate::pool;
 use crate::project::{geometry, geometry_vjp, ProjCam};
@@ -176,30 +176,24 @@ fn render_impl(
     let pc = ProjCam::new(camera);
     let prep = prepare(cloud, &pc, colors);
     let bins = TileBins::build(&prep.splats, w, h);
-    let BlendOut {
-        rgb: mut blended,
-        t: t_final,
-        depth: acc_depth,
-        n,
-        last,
-    } = blend(
+    let bg = opts.background;
+    // The tile tasks composite the background and write the alpha image as they finish.
+    let (composite, alpha) = blend_composite(
         &prep.splats,
         &bins,
         w,
         h,
         opts.want_depth,
         opts.want_n_contrib,
+        Some(bg),
     );
-    let bg = opts.background;
-    blended
-        .par_chunks_mut(3)
-        .zip(t_final.par_iter())
-        .with_min_len(4096)
-        .for_each(|(c, &t)| {
-            c[0] += t * bg[0];
-            c[1] += t * bg[1];
-            c[2] += t * bg[2];
-        });
+    let BlendOut {
+        rgb: blended,
+        t: t_final,
+        depth: acc_depth,
+        n,
+        last,
+    } = composite;
     let rgb = Image {
         width: w,
         height: h,
@@ -210,11 +204,8 @@ fn render_impl(
         width: w,
         height: h,
         channels: 1,
-        data: t_final
-            .par_iter()
-            .with_min_len(4096)
-            .map(|&t| 1.0 - t)
-            .collect(),
+        // `blend_composite` returns the alpha image whenever it is given a background.
+        data: alpha.unwrap_or_default(),
     };
     let depth = opts.want_depth.then(|| {
         let mut data = acc_depth;

@@ -202,8 +202,12 @@ struct PixelPtrs {
     last: *mut MaybeUninit<u32>,
     depth: *mut MaybeUninit<f32>,
     n: *mut MaybeUninit<u32>,
+    /// `1 - T` per pixel, written only when `bg` is given.
+    alpha: *mut MaybeUninit<f32>,
     want_depth: bool,
     want_n: bool,
+    /// Background composited into `rgb` (`rgb + T * bg`), if any.
+    bg: Option<[f32; 3]>,
 }
 
 // SAFETY: the pointers address buffers that outlive the parallel pass, and every task writes
@@ -223,10 +227,23 @@ impl PixelPtrs {
         // SAFETY: the caller guarantees the range is in bounds and written by this task alone.
         unsafe {
             let rgb = std::slice::from_raw_parts_mut(self.rgb.add(p * 3), cols * 3);
-            for (lx, c) in rgb.chunks_exact_mut(3).enumerate() {
-                c[0].write(st.r[i + lx]);
-                c[1].write(st.g[i + lx]);
-                c[2].write(st.b[i + lx]);
+            if let Some(bg) = self.bg {
+                for (lx, c) in rgb.chunks_exact_mut(3).enumerate() {
+                    let t = st.t[i + lx];
+                    c[0].write(st.r[i + lx] + t * bg[0]);
+                    c[1].write(st.g[i + lx] + t * bg[1]);
+                    c[2].write(st.b[i + lx] + t * bg[2]);
+                }
+                let alpha = std::slice::from_raw_parts_mut(self.alpha.add(p), cols);
+                for (a, &t) in alpha.iter_mut().zip(&st.t[i..i + cols]) {
+                    a.write(1.0 - t);
+                }
+            } else {
+                for (lx, c) in rgb.chunks_exact_mut(3).enumerate() {
+                    c[0].write(st.r[i + lx]);
+                    c[1].write(st.g[i + lx]);
+                    c[2].write(st.b[i + lx]);
+                }
             }
             copy_row(
                 std::slice::from_raw_parts_mut(self.t.add(p), cols),
@@ -262,6 +279,20 @@ pub fn blend(
     want_depth: bool,
     want_n: bool,
 ) -> BlendOut {
+    blend_composite(splats, bins, width, height, want_depth, want_n, None).0
+}
+
+/// [`blend`], and with `bg` given, the background composited into `rgb` (`rgb + T * bg`, the
+/// values of a separate pass) and the alpha image `1 - T` written by the tile tasks too.
+pub(crate) fn blend_composite(
+    splats: &[Splat],
+    bins: &TileBins,
+    width: usize,
+    height: usize,
+    want_depth: bool,
+    want_n: bool,
+    bg: Option<[f32; 3]>,
+) -> (BlendOut, Option<Vec<f32>>) {
     let npx = width * height;
     // Every pixel of every tile is written below, so the outputs start uninitialised.
     let mut rgb = uninit::vec::<f32>(npx * 3);
@@ -269,14 +300,17 @@ pub fn blend(
     let mut last_out = pool::U32.take_uninit(npx);
     let mut depth_out = uninit::vec::<f32>(if want_depth { npx } else { 0 });
     let mut n_out = uninit::vec::<u32>(if want_n { npx } else { 0 });
+    let mut alpha_out = uninit::vec::<f32>(if bg.is_some() { npx } else { 0 });
     let ptrs = PixelPtrs {
         rgb: rgb.as_mut_ptr(),
         t: t_out.as_mut_ptr(),
         last: last_out.as_mut_ptr(),
         depth: depth_out.as_mut_ptr(),
         n: n_out.as_mut_ptr(),
+        alpha: alpha_out.as_mut_ptr(),
         want_depth,
         want_n,
+        bg,
     };
     (0..bins.n_tiles())
         .into_par_iter()
@@ -298,13 +332,14 @@ pub fn blend(
         });
     // SAFETY: the tiles cover the image, so every pixel of every output was written above.
     unsafe {
-        BlendOut {
+        let out = BlendOut {
             rgb: uninit::assume_init(rgb),
             t: uninit::assume_init(t_out),
             depth: uninit::assume_init(depth_out),
             n: uninit::assume_init(n_out),
             last: uninit::assume_init(last_out),
-        }
+        };
+        (out, bg.map(|_| uninit::assume_init(alpha_out)))
     }
 }
 
