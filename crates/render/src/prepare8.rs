@@ -3,12 +3,13 @@
 //!
 //! The formulas are the generic ones the one-at-a-time path also runs ([`geometry_lanes`],
 //! [`sh_color_lanes`], [`box_lanes`]; every `F8` operation is the `f32` one per lane, no
-//! fast-math), so the records are bit-identical to it. Only the libm calls (`exp`, `ln`) run
-//! one lane at a time.
+//! fast-math), so the records are bit-identical to it. Only the sigmoid's libm `exp` runs one
+//! lane at a time (the scales' `exp` and the cut's `ln` are the branch-free `fastmath` ones).
 
 use std::mem::MaybeUninit;
 
 use crate::cloud::{sigmoid, GaussianCloud};
+use crate::fastmath::{exp_f, ln_pos};
 use crate::lanes::{Real, F8, N};
 use crate::project::{geometry_lanes, ProjCam, ALPHA_MIN};
 use crate::splat::{box_lanes, lane_record, sh_color_lanes, Lane, Splat, EMPTY_BOX};
@@ -44,14 +45,19 @@ pub(crate) fn prepare8(
     for l in 0..LANES {
         for c in 0..3 {
             mean[c].0[l] = means[l][c];
-            // libm, one lane at a time.
-            scale[c].0[l] = log_s[l][c].exp();
+            scale[c].0[l] = log_s[l][c];
         }
         for c in 0..4 {
             quat[c].0[l] = quats[l][c];
         }
+        // libm, one lane at a time.
         opacity.0[l] = sigmoid(logit[l]);
-        ln_o.0[l] = (opacity.0[l] / ALPHA_MIN).ln();
+    }
+    for l in 0..LANES {
+        for sc in scale.iter_mut() {
+            sc.0[l] = exp_f(sc.0[l]);
+        }
+        ln_o.0[l] = ln_pos(opacity.0[l] / ALPHA_MIN);
     }
     let g = geometry_lanes(pc, mean, quat, scale);
     let color = match colors {

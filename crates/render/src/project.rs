@@ -6,6 +6,7 @@
 //! ceil(3.33 sqrt(cov2d_ii)); culled when z < 0.01, det <= 0 or the box is off-screen.
 
 use crate::camera::Camera;
+use crate::fastmath::exp_f;
 use crate::lanes::Real;
 
 /// Near-plane depth below which a Gaussian is culled.
@@ -154,7 +155,11 @@ pub struct Geo {
 /// (non-finite values, zero quaternion, overflowing scales).
 #[inline]
 pub fn geometry(pc: &ProjCam, mean: [f32; 3], quat: [f32; 4], log_scale: [f32; 3]) -> Option<Geo> {
-    let s = [log_scale[0].exp(), log_scale[1].exp(), log_scale[2].exp()];
+    let s = [
+        exp_f(log_scale[0]),
+        exp_f(log_scale[1]),
+        exp_f(log_scale[2]),
+    ];
     let (g, ok) = geometry_core(pc, mean, quat, s);
     ok.then_some(g)
 }

@@ -5,6 +5,7 @@ use std::mem::MaybeUninit;
 use rayon::prelude::*;
 
 use crate::cloud::{sigmoid, GaussianCloud};
+use crate::fastmath::{exp_f, ln_pos};
 use crate::lanes::Real;
 use crate::pool;
 use crate::prepare8::{prepare8, LANES};
@@ -173,7 +174,7 @@ pub(crate) fn prepare_one(
     i: usize,
 ) -> (Splat, [i32; 2]) {
     let ls = cloud.log_scales[i];
-    let scale = [ls[0].exp(), ls[1].exp(), ls[2].exp()];
+    let scale = [exp_f(ls[0]), exp_f(ls[1]), exp_f(ls[2])];
     let (g, ok) = geometry_core(pc, cloud.means[i], cloud.quats[i], scale);
     let color = match colors {
         Some(c) => [c[i * 3], c[i * 3 + 1], c[i * 3 + 2]],
@@ -189,7 +190,7 @@ pub(crate) fn prepare_one(
         radii: g.radii,
         color,
         opacity,
-        ln_o: (opacity / ALPHA_MIN).ln(),
+        ln_o: ln_pos(opacity / ALPHA_MIN),
     };
     let (b, s_cut) = lane_box(pc, &lane);
     lane_record(&lane, b, s_cut)
