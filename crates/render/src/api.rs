@@ -9,7 +9,9 @@ use crate::camera::Camera;
 use crate::cloud::{sigmoid, GaussianCloud};
 use crate::error::{RenderError, Result};
 use crate::forward::{blend_composite, BlendOut};
+use crate::grad8::{grads8, Grads8};
 use crate::image::Image;
+use crate::lanes::N;
 use crate::pool;
 use crate::project::{geometry, geometry_vjp, ProjCam};
 use crate::sh;
@@ -315,22 +317,58 @@ pub fn backward(
         slots: &slots,
         k,
     };
-    let base = means
-        .par_iter_mut()
-        .zip(quats.par_iter_mut())
-        .zip(log_scales.par_iter_mut())
-        .zip(logit_opacities.par_iter_mut())
-        .zip(colors.par_chunks_mut(3));
-    if with_sh {
-        base.zip(shv.par_chunks_mut(k * 3))
-            .enumerate()
-            .with_min_len(128)
-            .for_each(|(i, (((((m, q), s), o), c), shg))| ctx.run(i, m, q, s, o, c, Some(shg)));
+    // Blocks of `N` Gaussians in lanes (`grad8`), the tail one at a time; both give the same
+    // bits for a Gaussian.
+    let ksh = if with_sh { k * 3 } else { 0 };
+    let mut shv_blocks: Vec<&mut [MaybeUninit<f32>]> = if with_sh {
+        shv.chunks_mut(N * ksh).collect()
     } else {
-        base.enumerate()
-            .with_min_len(128)
-            .for_each(|(i, ((((m, q), s), o), c))| ctx.run(i, m, q, s, o, c, None));
-    }
+        (0..n.div_ceil(N))
+            .map(|_| <&mut [MaybeUninit<f32>]>::default())
+            .collect()
+    };
+    means
+        .par_chunks_mut(N)
+        .zip(quats.par_chunks_mut(N))
+        .zip(log_scales.par_chunks_mut(N))
+        .zip(logit_opacities.par_chunks_mut(N))
+        .zip(colors.par_chunks_mut(N * 3))
+        .zip(shv_blocks.par_iter_mut())
+        .enumerate()
+        .with_min_len(16)
+        .for_each(|(bi, (((((m, q), s), o), c), shg))| {
+            let i0 = bi * N;
+            if m.len() < N {
+                for l in 0..m.len() {
+                    let shl = with_sh.then(|| &mut shg[l * ksh..(l + 1) * ksh]);
+                    ctx.run(
+                        i0 + l,
+                        &mut m[l],
+                        &mut q[l],
+                        &mut s[l],
+                        &mut o[l],
+                        &mut c[l * 3..l * 3 + 3],
+                        shl,
+                    );
+                }
+                return;
+            }
+            let g = ctx.dispatch8(i0, with_sh);
+            for l in 0..N {
+                m[l].write(g.means[l]);
+                q[l].write(g.quats[l]);
+                s[l].write(g.log_scales[l]);
+                o[l].write(g.opacities[l]);
+                for j in 0..3 {
+                    c[l * 3 + j].write(g.colors[l * 3 + j]);
+                }
+                if with_sh {
+                    for (d, &v) in shg[l * ksh..(l + 1) * ksh].iter_mut().zip(&g.sh[l][..ksh]) {
+                        d.write(v);
+                    }
+                }
+            }
+        });
     pool::SLOTS.give(slots);
     // SAFETY: every Gaussian's outputs were written by `GradCtx::run` above.
     unsafe {
@@ -387,6 +425,32 @@ impl GradCtx<'_> {
                 d.write(v);
             }
         }
+    }
+
+    /// [`grads8`] for Gaussians `i0..i0 + N`, through the AVX2 + FMA build where the CPU has it.
+    #[inline]
+    fn dispatch8(&self, i0: usize, with_sh: bool) -> Grads8 {
+        #[cfg(target_arch = "x86_64")]
+        if std::arch::is_x86_feature_detected!("avx2") && std::arch::is_x86_feature_detected!("fma")
+        {
+            // SAFETY: the CPU supports AVX2 and FMA (checked just above).
+            return unsafe { self.grads8_avx2(i0, with_sh) };
+        }
+        self.grads8(i0, with_sh)
+    }
+
+    /// [`GradCtx::grads8`] compiled for AVX2 + FMA (Rust does not contract `a * b + c`).
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2,fma")]
+    unsafe fn grads8_avx2(&self, i0: usize, with_sh: bool) -> Grads8 {
+        self.grads8(i0, with_sh)
+    }
+
+    /// [`grads8`] with this context's inputs.
+    #[inline(always)]
+    fn grads8(&self, i0: usize, with_sh: bool) -> Grads8 {
+        let bins = &self.state.bins;
+        grads8(self.cloud, self.pc, bins, self.slots, self.k, with_sh, i0)
     }
 
     /// [`GradCtx::one`] through the AVX2 + FMA build where the CPU has it.
@@ -499,6 +563,97 @@ impl GradCtx<'_> {
                 for j in 0..3 {
                     m[j] += (vd[j] - d[j] * dot) / len;
                 }
+            }
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::scene::{front_camera, procedural_humanoid, sample_surface_cloud};
+
+    /// The 8-lane gradient blocks give the same bits as the one-at-a-time step, for every SH
+    /// degree and for given colours.
+    #[test]
+    fn gradient_blocks_match_one_at_a_time() {
+        let (v, f) = procedural_humanoid();
+        let full = sample_surface_cloud(&v, &f, 203, 3).unwrap();
+        let cam = front_camera(64, 64).unwrap();
+        let pc = ProjCam::new(&cam);
+        for degree in 0..=3u32 {
+            let mut cloud = GaussianCloud::new(degree);
+            let k = cloud.sh_k();
+            for i in 0..full.len() {
+                let sh = &full.sh[i * 48..i * 48 + k * 3];
+                let (m, q, s, o) = (
+                    full.means[i],
+                    full.quats[i],
+                    full.log_scales[i],
+                    full.logit_opacities[i],
+                );
+                cloud.push(m, q, s, o, sh).unwrap();
+            }
+            let colors: Vec<f32> = (0..cloud.len() * 3).map(|i| (i % 7) as f32 / 7.0).collect();
+            for given in [false, true] {
+                let opts = RenderOptions::default();
+                let out = if given {
+                    render_colors(&cloud, &colors, &cam, &opts).unwrap()
+                } else {
+                    render(&cloud, &cam, &opts).unwrap()
+                };
+                let state = &out.state;
+                let npx = 64 * 64;
+                let dl_drgb: Vec<f32> = (0..npx * 3)
+                    .map(|i| ((i % 11) as f32 - 5.0) * 0.1)
+                    .collect();
+                let dl_dalpha: Vec<f32> = (0..npx).map(|i| ((i % 5) as f32 - 2.0) * 0.1).collect();
+                let slots = blend_backward(&BlendGrads {
+                    splats: &state.splats,
+                    bins: &state.bins,
+                    t_final: &state.t_final,
+                    last: &state.last,
+                    width: 64,
+                    height: 64,
+                    background: state.background,
+                    dl_drgb: &dl_drgb,
+                    dl_dalpha: &dl_dalpha,
+                });
+                let ctx = GradCtx {
+                    cloud: &cloud,
+                    pc: &pc,
+                    state,
+                    slots: &slots,
+                    k,
+                };
+                let with_sh = !given;
+                let mut nonzero = 0;
+                for b in 0..cloud.len() / N {
+                    let g = ctx.dispatch8(b * N, with_sh);
+                    for l in 0..N {
+                        let i = b * N + l;
+                        let (mut m, mut q, mut s, mut o, mut c) =
+                            ([0.0; 3], [0.0; 4], [0.0; 3], 0.0, [0.0; 3]);
+                        let mut sh = [0.0f32; 48];
+                        let shl = with_sh.then_some(&mut sh[..k * 3]);
+                        ctx.one(i, &mut m, &mut q, &mut s, &mut o, &mut c, shl);
+                        let bits = |v: &[f32]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+                        let tag = format!("degree {degree} given {given} gaussian {i}");
+                        assert_eq!(bits(&g.means[l]), bits(&m), "{tag}");
+                        assert_eq!(bits(&g.quats[l]), bits(&q), "{tag}");
+                        assert_eq!(bits(&g.log_scales[l]), bits(&s), "{tag}");
+                        assert_eq!(g.opacities[l].to_bits(), o.to_bits(), "{tag}");
+                        assert_eq!(bits(&g.colors[l * 3..l * 3 + 3]), bits(&c), "{tag}");
+                        if with_sh {
+                            assert_eq!(bits(&g.sh[l][..k * 3]), bits(&sh[..k * 3]), "{tag}");
+                        }
+                        nonzero += (m != [0.0; 3]) as usize;
+                    }
+                }
+                assert!(
+                    nonzero >= 20,
+                    "degree {degree}: only {nonzero} Gaussians with gradients"
+                );
             }
         }
     }

@@ -14,6 +14,7 @@ mod cpu;
 pub mod error;
 pub mod fastmath;
 pub mod forward;
+mod grad8;
 pub mod image;
 mod lanes;
 pub mod mesh;

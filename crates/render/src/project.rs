@@ -319,107 +319,138 @@ pub struct GeoGrad {
 }
 
 /// Vector-Jacobian product of [`geometry`]: from dL/dxy and dL/dconic to the stored parameters.
-#[allow(clippy::needless_range_loop)] // index loops mirror the matrix formulas
 #[inline]
 pub fn geometry_vjp(pc: &ProjCam, g: &Geo, v_xy: [f32; 2], v_conic: [f32; 3]) -> GeoGrad {
+    let gl = GeoLanes {
+        qn: g.qn,
+        qlen: g.qlen,
+        r: g.r,
+        t: g.t,
+        txc: g.txc,
+        tyc: g.tyc,
+        clamped: g.clamped,
+        wcov: g.wcov,
+        cov2d: g.cov2d,
+        det: g.det,
+        xy: g.xy,
+        conic: g.conic,
+        rx: 0.0,
+        ry: 0.0,
+        ok: true,
+    };
+    let (mean, quat, log_scale) = geometry_vjp_lanes(pc, &gl, g.s, v_xy, v_conic);
+    GeoGrad {
+        mean,
+        quat,
+        log_scale,
+    }
+}
+
+/// [`geometry_vjp`] over [`Real`] lanes (the same operations, in the same order), from the
+/// projection's intermediates and the scales `s`: dL/dmean, dL/dquat, dL/dlog_scale.
+#[allow(clippy::needless_range_loop)] // index loops mirror the matrix formulas
+#[allow(clippy::type_complexity)]
+#[inline(always)]
+pub(crate) fn geometry_vjp_lanes<T: Real>(
+    pc: &ProjCam,
+    g: &GeoLanes<T>,
+    s: [T; 3],
+    v_xy: [T; 2],
+    v_conic: [T; 3],
+) -> ([T; 3], [T; 4], [T; 3]) {
+    let c = T::splat;
     let [c00, c01, c11] = g.cov2d;
-    let id = 1.0 / g.det;
+    let id = c(1.0) / g.det;
     let id2 = id * id;
     let [va, vb, vc] = v_conic;
     // conic = (c11, -c01, c00) / det
     let v00 = va * (-c11 * c11 * id2) + vb * (c01 * c11 * id2) + vc * (id - c00 * c11 * id2);
     let v11 = va * (id - c11 * c00 * id2) + vb * (c01 * c00 * id2) + vc * (-c00 * c00 * id2);
-    let v01 = va * (2.0 * c11 * c01 * id2)
-        + vb * (-id - 2.0 * c01 * c01 * id2)
-        + vc * (2.0 * c00 * c01 * id2);
+    let v01 = va * (c(2.0) * c11 * c01 * id2)
+        + vb * (-id - c(2.0) * c01 * c01 * id2)
+        + vc * (c(2.0) * c00 * c01 * id2);
     let tz = g.t[2];
     let (fx, fy) = (pc.fx, pc.fy);
-    let j0 = [fx / tz, 0.0, -fx * g.txc / (tz * tz)];
-    let j1 = [0.0, fy / tz, -fy * g.tyc / (tz * tz)];
+    let j0 = [c(fx) / tz, c(0.0), c(-fx) * g.txc / (tz * tz)];
+    let j1 = [c(0.0), c(fy) / tz, c(-fy) * g.tyc / (tz * tz)];
     let wj0 = mv(&g.wcov, j0);
     let wj1 = mv(&g.wcov, j1);
     // c00 = j0 W j0, c01 = j0 W j1, c11 = j1 W j1
-    let mut vj0 = [0.0f32; 3];
-    let mut vj1 = [0.0f32; 3];
+    let mut vj0 = [c(0.0); 3];
+    let mut vj1 = [c(0.0); 3];
     for i in 0..3 {
-        vj0[i] = 2.0 * v00 * wj0[i] + v01 * wj1[i];
-        vj1[i] = v01 * wj0[i] + 2.0 * v11 * wj1[i];
+        vj0[i] = c(2.0) * v00 * wj0[i] + v01 * wj1[i];
+        vj1[i] = v01 * wj0[i] + c(2.0) * v11 * wj1[i];
     }
-    let mut vw = [[0.0f32; 3]; 3];
+    let mut vw = [[c(0.0); 3]; 3];
     for (i, row) in vw.iter_mut().enumerate() {
         for (k, v) in row.iter_mut().enumerate() {
             *v = v00 * j0[i] * j0[k] + v01 * j0[i] * j1[k] + v11 * j1[i] * j1[k];
         }
     }
     // camera-space mean
-    let mut vt = [0.0f32; 3];
-    vt[0] += fx / tz * v_xy[0];
-    vt[1] += fy / tz * v_xy[1];
-    vt[2] += -(fx * g.t[0] * v_xy[0] + fy * g.t[1] * v_xy[1]) / (tz * tz);
+    let mut vt = [c(0.0); 3];
+    vt[0] = vt[0] + c(fx) / tz * v_xy[0];
+    vt[1] = vt[1] + c(fy) / tz * v_xy[1];
+    vt[2] = vt[2] + -(c(fx) * g.t[0] * v_xy[0] + c(fy) * g.t[1] * v_xy[1]) / (tz * tz);
     let tz2 = tz * tz;
     let tz3 = tz2 * tz;
-    vt[2] += -fx / tz2 * vj0[0] - fy / tz2 * vj1[1]
-        + 2.0 * fx * g.txc / tz3 * vj0[2]
-        + 2.0 * fy * g.tyc / tz3 * vj1[2];
-    let v_txc = -fx / tz2 * vj0[2];
-    let v_tyc = -fy / tz2 * vj1[2];
-    if g.clamped[0] {
-        vt[2] += v_txc * (g.txc / tz);
-    } else {
-        vt[0] += v_txc;
-    }
-    if g.clamped[1] {
-        vt[2] += v_tyc * (g.tyc / tz);
-    } else {
-        vt[1] += v_tyc;
-    }
-    let rvt = mt(&pc.rv);
+    vt[2] = vt[2]
+        + (c(-fx) / tz2 * vj0[0] - c(fy) / tz2 * vj1[1]
+            + c(2.0 * fx) * g.txc / tz3 * vj0[2]
+            + c(2.0 * fy) * g.tyc / tz3 * vj1[2]);
+    let v_txc = c(-fx) / tz2 * vj0[2];
+    let v_tyc = c(-fy) / tz2 * vj1[2];
+    // Clamped: through tz; else through tx (selects keep the untouched sum as it was).
+    vt[2] = T::select(g.clamped[0], vt[2] + v_txc * (g.txc / tz), vt[2]);
+    vt[0] = T::select(g.clamped[0], vt[0], vt[0] + v_txc);
+    vt[2] = T::select(g.clamped[1], vt[2] + v_tyc * (g.tyc / tz), vt[2]);
+    vt[1] = T::select(g.clamped[1], vt[1], vt[1] + v_tyc);
+    let rv: M3<T> = pc.rv.map(|row| row.map(c));
+    let rvt = mt(&rv);
     let v_mean = mv(&rvt, vt);
     // W = Rv cov Rv^T  =>  v_cov = Rv^T vW Rv
-    let vcov = mm(&mm(&rvt, &vw), &pc.rv);
+    let vcov = mm(&mm(&rvt, &vw), &rv);
     // cov = M M^T, M = R diag(s)  =>  v_M = (vcov + vcov^T) M
-    let mut vr = [[0.0f32; 3]; 3];
-    let mut vs = [0.0f32; 3];
+    let mut vr = [[c(0.0); 3]; 3];
+    let mut vs = [c(0.0); 3];
     for i in 0..3 {
         for j in 0..3 {
-            let mut acc = 0.0f32;
+            let mut acc = c(0.0);
             for k in 0..3 {
-                acc += (vcov[i][k] + vcov[k][i]) * g.r[k][j] * g.s[j];
+                acc = acc + (vcov[i][k] + vcov[k][i]) * g.r[k][j] * s[j];
             }
             // acc = v_M[i][j]
-            vr[i][j] = acc * g.s[j];
-            vs[j] += acc * g.r[i][j];
+            vr[i][j] = acc * s[j];
+            vs[j] = vs[j] + acc * g.r[i][j];
         }
     }
     let [w, x, y, z] = g.qn;
+    let two = c(2.0);
     let gq = [
-        2.0 * (-z * vr[0][1] + y * vr[0][2] + z * vr[1][0] - x * vr[1][2] - y * vr[2][0]
+        two * (-z * vr[0][1] + y * vr[0][2] + z * vr[1][0] - x * vr[1][2] - y * vr[2][0]
             + x * vr[2][1]),
-        2.0 * (y * vr[0][1] + z * vr[0][2] + y * vr[1][0] - 2.0 * x * vr[1][1] - w * vr[1][2]
+        two * (y * vr[0][1] + z * vr[0][2] + y * vr[1][0] - two * x * vr[1][1] - w * vr[1][2]
             + z * vr[2][0]
             + w * vr[2][1]
-            - 2.0 * x * vr[2][2]),
-        2.0 * (-2.0 * y * vr[0][0] + x * vr[0][1] + w * vr[0][2] + x * vr[1][0] + z * vr[1][2]
+            - two * x * vr[2][2]),
+        two * (-two * y * vr[0][0] + x * vr[0][1] + w * vr[0][2] + x * vr[1][0] + z * vr[1][2]
             - w * vr[2][0]
             + z * vr[2][1]
-            - 2.0 * y * vr[2][2]),
-        2.0 * (-2.0 * z * vr[0][0] - w * vr[0][1] + x * vr[0][2] + w * vr[1][0]
-            - 2.0 * z * vr[1][1]
+            - two * y * vr[2][2]),
+        two * (-two * z * vr[0][0] - w * vr[0][1] + x * vr[0][2] + w * vr[1][0]
+            - two * z * vr[1][1]
             + y * vr[1][2]
             + x * vr[2][0]
             + y * vr[2][1]),
     ];
     let dq = gq[0] * w + gq[1] * x + gq[2] * y + gq[3] * z;
-    let il = 1.0 / g.qlen;
+    let il = c(1.0) / g.qlen;
     let quat = [
         (gq[0] - w * dq) * il,
         (gq[1] - x * dq) * il,
         (gq[2] - y * dq) * il,
         (gq[3] - z * dq) * il,
     ];
-    GeoGrad {
-        mean: v_mean,
-        quat,
-        log_scale: [vs[0] * g.s[0], vs[1] * g.s[1], vs[2] * g.s[2]],
-    }
+    (v_mean, quat, [vs[0] * s[0], vs[1] * s[1], vs[2] * s[2]])
 }

@@ -66,59 +66,66 @@ pub(crate) fn basis_lanes<T: Real>(d: [T; 3], k: usize, b: &mut [T; 16]) {
 /// Gradient of `sum_k g[k] * b_k(d)` with respect to the (unit) direction `d`.
 #[inline]
 pub fn basis_vjp(d: [f32; 3], k: usize, g: &[f32; 16]) -> [f32; 3] {
+    basis_vjp_lanes(d, k, g)
+}
+
+/// [`basis_vjp`] over [`Real`] lanes (the same operations, in the same order).
+#[inline(always)]
+pub(crate) fn basis_vjp_lanes<T: Real>(d: [T; 3], k: usize, g: &[T; 16]) -> [T; 3] {
+    let c = T::splat;
     let [x, y, z] = d;
-    let mut v = [0.0f32; 3];
+    let mut v = [c(0.0); 3];
     if k <= 1 {
         return v;
     }
-    v[1] -= C1 * g[1];
-    v[2] += C1 * g[2];
-    v[0] -= C1 * g[3];
+    v[1] = v[1] - c(C1) * g[1];
+    v[2] = v[2] + c(C1) * g[2];
+    v[0] = v[0] - c(C1) * g[3];
     if k <= 4 {
         return v;
     }
     // b4 = K4*2xy
-    v[0] += 2.0 * K4 * y * g[4];
-    v[1] += 2.0 * K4 * x * g[4];
+    v[0] = v[0] + c(2.0 * K4) * y * g[4];
+    v[1] = v[1] + c(2.0 * K4) * x * g[4];
     // b5 = -K5 z y
-    v[1] -= K5 * z * g[5];
-    v[2] -= K5 * y * g[5];
+    v[1] = v[1] - c(K5) * z * g[5];
+    v[2] = v[2] - c(K5) * y * g[5];
     // b6 = K6A z^2 - K6B
-    v[2] += 2.0 * K6A * z * g[6];
+    v[2] = v[2] + c(2.0 * K6A) * z * g[6];
     // b7 = -K5 z x
-    v[0] -= K5 * z * g[7];
-    v[2] -= K5 * x * g[7];
+    v[0] = v[0] - c(K5) * z * g[7];
+    v[2] = v[2] - c(K5) * x * g[7];
     // b8 = K4 (x^2 - y^2)
-    v[0] += 2.0 * K4 * x * g[8];
-    v[1] -= 2.0 * K4 * y * g[8];
+    v[0] = v[0] + c(2.0 * K4) * x * g[8];
+    v[1] = v[1] - c(2.0 * K4) * y * g[8];
     if k <= 9 {
         return v;
     }
     let z2 = z * z;
     let x2my2 = x * x - y * y;
     // b9 = K9 (3x^2 y - y^3)
-    v[0] += K9 * 6.0 * x * y * g[9];
-    v[1] += K9 * 3.0 * x2my2 * g[9];
+    v[0] = v[0] + c(K9 * 6.0) * x * y * g[9];
+    v[1] = v[1] + c(K9 * 3.0) * x2my2 * g[9];
     // b10 = K10 z 2xy
-    v[0] += 2.0 * K10 * z * y * g[10];
-    v[1] += 2.0 * K10 * z * x * g[10];
-    v[2] += 2.0 * K10 * x * y * g[10];
+    v[0] = v[0] + c(2.0 * K10) * z * y * g[10];
+    v[1] = v[1] + c(2.0 * K10) * z * x * g[10];
+    v[2] = v[2] + c(2.0 * K10) * x * y * g[10];
     // b11 = (K11A z^2 + K11B) y
-    let t0c = K11A * z2 + K11B;
-    v[1] += t0c * g[11];
-    v[2] += 2.0 * K11A * z * y * g[11];
+    let t0c = c(K11A) * z2 + c(K11B);
+    v[1] = v[1] + t0c * g[11];
+    v[2] = v[2] + c(2.0 * K11A) * z * y * g[11];
     // b12 = K12A z^3 - K12B z
-    v[2] += (3.0 * K12A * z2 - K12B) * g[12];
+    v[2] = v[2] + (c(3.0 * K12A) * z2 - c(K12B)) * g[12];
     // b13 = (K11A z^2 + K11B) x
-    v[0] += t0c * g[13];
-    v[2] += 2.0 * K11A * z * x * g[13];
+    v[0] = v[0] + t0c * g[13];
+    v[2] = v[2] + c(2.0 * K11A) * z * x * g[13];
     // b14 = K10 z (x^2 - y^2)
-    v[0] += 2.0 * K10 * z * x * g[14];
-    v[1] -= 2.0 * K10 * z * y * g[14];
-    v[2] += K10 * x2my2 * g[14];
+    v[0] = v[0] + c(2.0 * K10) * z * x * g[14];
+    v[1] = v[1] - c(2.0 * K10) * z * y * g[14];
+    v[2] = v[2] + c(K10) * x2my2 * g[14];
     // b15 = K9 (x^3 - 3 x y^2)
-    v[0] += K9 * 3.0 * x2my2 * g[15];
-    v[1] -= K9 * 6.0 * x * y * g[15];
+    v[0] = v[0] + c(K9 * 3.0) * x2my2 * g[15];
+    v[1] = v[1] - c(K9 * 6.0) * x * y * g[15];
     v
 }
 
