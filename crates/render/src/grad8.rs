@@ -34,16 +34,6 @@ pub(crate) struct Grads8 {
     pub sh: [[f32; 48]; N],
 }
 
-/// `F8` whose lane `l` is `f(l)`.
-#[inline(always)]
-fn lanes(f: impl Fn(usize) -> f32) -> F8 {
-    let mut v = F8::default();
-    for l in 0..N {
-        v.0[l] = f(l);
-    }
-    v
-}
-
 /// Gradients of Gaussians `i0..i0 + N`; `with_sh` adds the SH gradients and their view
 /// direction term (colours from SH), `k` SH coefficients per channel.
 #[allow(clippy::too_many_arguments)]
@@ -86,12 +76,28 @@ pub(crate) fn grads8(
     if !has.iter().any(|&h| h) {
         return out;
     }
-    let mean: [F8; 3] = std::array::from_fn(|c| lanes(|l| cloud.means[i0 + l][c]));
-    let quat: [F8; 4] = std::array::from_fn(|c| lanes(|l| cloud.quats[i0 + l][c]));
-    let scale: [F8; 3] = std::array::from_fn(|c| lanes(|l| exp_f(cloud.log_scales[i0 + l][c])));
+    // Plain loops, not closures: a closure is compiled without the caller's target features,
+    // and `exp_f`'s `mul_add` would become a libm call there.
+    let (mut mean, mut quat, mut scale) =
+        ([F8::default(); 3], [F8::default(); 4], [F8::default(); 3]);
+    let (mut v_xy, mut v_conic, mut col) =
+        ([F8::default(); 2], [F8::default(); 3], [F8::default(); 3]);
+    for l in 0..N {
+        let i = i0 + l;
+        for c in 0..3 {
+            mean[c].0[l] = cloud.means[i][c];
+            scale[c].0[l] = exp_f(cloud.log_scales[i][c]);
+            v_conic[c].0[l] = acc[l].conic[c];
+            col[c].0[l] = acc[l].color[c];
+        }
+        for c in 0..4 {
+            quat[c].0[l] = cloud.quats[i][c];
+        }
+        for c in 0..2 {
+            v_xy[c].0[l] = acc[l].xy[c];
+        }
+    }
     let g = geometry_lanes(pc, mean, quat, scale);
-    let v_xy: [F8; 2] = std::array::from_fn(|c| lanes(|l| acc[l].xy[c]));
-    let v_conic: [F8; 3] = std::array::from_fn(|c| lanes(|l| acc[l].conic[c]));
     let (gm, gq, gs) = geometry_vjp_lanes(pc, &g, scale, v_xy, v_conic);
     let mut gm = gm;
     if with_sh {
@@ -107,10 +113,11 @@ pub(crate) fn grads8(
             }
         }
         let raw = sh::eval_raw_lanes(&b, k, &coeffs[..k3]);
-        let col: [F8; 3] = std::array::from_fn(|c| lanes(|l| acc[l].color[c]));
         let (half, zero) = (F8::splat(0.5), F8::splat(0.0));
-        let vraw: [F8; 3] =
-            std::array::from_fn(|j| F8::select((raw[j] + half).ge(zero), col[j], zero));
+        let mut vraw = [F8::default(); 3];
+        for j in 0..3 {
+            vraw[j] = F8::select((raw[j] + half).ge(zero), col[j], zero);
+        }
         let mut gb = [F8::default(); 16];
         for kk in 0..k {
             for ch in 0..3 {
