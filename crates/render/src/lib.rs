@@ -10,14 +10,18 @@ pub mod api;
 pub mod backward;
 pub mod camera;
 pub mod cloud;
+mod cpu;
 pub mod error;
 pub mod fastmath;
 pub mod forward;
+mod grad8;
 pub mod image;
+mod lanes;
 pub mod mesh;
 pub mod naive;
 pub mod ply;
 mod pool;
+mod prepare8;
 pub mod project;
 
 pub mod scene;

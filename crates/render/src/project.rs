@@ -6,6 +6,8 @@
 //! ceil(3.33 sqrt(cov2d_ii)); culled when z < 0.01, det <= 0 or the box is off-screen.
 
 use crate::camera::Camera;
+use crate::fastmath::exp_f;
+use crate::lanes::Real;
 
 /// Near-plane depth below which a Gaussian is culled.
 pub const NEAR: f32 = 0.01;
@@ -69,33 +71,34 @@ impl ProjCam {
     }
 }
 
-type M3 = [[f32; 3]; 3];
+type M3<T = f32> = [[T; 3]; 3];
 
-#[inline]
-fn mat_rot(q: [f32; 4]) -> M3 {
+#[inline(always)]
+fn mat_rot<T: Real>(q: [T; 4]) -> M3<T> {
     let [w, x, y, z] = q;
+    let (one, two) = (T::splat(1.0), T::splat(2.0));
     [
         [
-            1.0 - 2.0 * (y * y + z * z),
-            2.0 * (x * y - w * z),
-            2.0 * (x * z + w * y),
+            one - two * (y * y + z * z),
+            two * (x * y - w * z),
+            two * (x * z + w * y),
         ],
         [
-            2.0 * (x * y + w * z),
-            1.0 - 2.0 * (x * x + z * z),
-            2.0 * (y * z - w * x),
+            two * (x * y + w * z),
+            one - two * (x * x + z * z),
+            two * (y * z - w * x),
         ],
         [
-            2.0 * (x * z - w * y),
-            2.0 * (y * z + w * x),
-            1.0 - 2.0 * (x * x + y * y),
+            two * (x * z - w * y),
+            two * (y * z + w * x),
+            one - two * (x * x + y * y),
         ],
     ]
 }
 
-#[inline]
-fn mm(a: &M3, b: &M3) -> M3 {
-    let mut c = [[0.0f32; 3]; 3];
+#[inline(always)]
+fn mm<T: Real>(a: &M3<T>, b: &M3<T>) -> M3<T> {
+    let mut c = [[T::splat(0.0); 3]; 3];
     for i in 0..3 {
         for j in 0..3 {
             c[i][j] = a[i][0] * b[0][j] + a[i][1] * b[1][j] + a[i][2] * b[2][j];
@@ -104,9 +107,9 @@ fn mm(a: &M3, b: &M3) -> M3 {
     c
 }
 
-#[inline]
-fn mt(a: &M3) -> M3 {
-    let mut c = [[0.0f32; 3]; 3];
+#[inline(always)]
+fn mt<T: Real>(a: &M3<T>) -> M3<T> {
+    let mut c = [[T::splat(0.0); 3]; 3];
     for i in 0..3 {
         for j in 0..3 {
             c[i][j] = a[j][i];
@@ -115,8 +118,8 @@ fn mt(a: &M3) -> M3 {
     c
 }
 
-#[inline]
-fn mv(a: &M3, v: [f32; 3]) -> [f32; 3] {
+#[inline(always)]
+fn mv<T: Real>(a: &M3<T>, v: [T; 3]) -> [T; 3] {
     [
         a[0][0] * v[0] + a[0][1] * v[1] + a[0][2] * v[2],
         a[1][0] * v[0] + a[1][1] * v[1] + a[1][2] * v[2],
@@ -152,73 +155,143 @@ pub struct Geo {
 /// (non-finite values, zero quaternion, overflowing scales).
 #[inline]
 pub fn geometry(pc: &ProjCam, mean: [f32; 3], quat: [f32; 4], log_scale: [f32; 3]) -> Option<Geo> {
-    let t = mv(&pc.rv, mean);
-    let t = [t[0] + pc.tv[0], t[1] + pc.tv[1], t[2] + pc.tv[2]];
+    let s = [
+        exp_f(log_scale[0]),
+        exp_f(log_scale[1]),
+        exp_f(log_scale[2]),
+    ];
+    let (g, ok) = geometry_core(pc, mean, quat, s);
+    ok.then_some(g)
+}
+
+/// [`geometry`] from the scales `s = exp(log_scale)`, without branches ([`geometry_lanes`] on
+/// one lane); the flag says whether the Gaussian is kept.
+#[inline(always)]
+pub(crate) fn geometry_core(
+    pc: &ProjCam,
+    mean: [f32; 3],
+    quat: [f32; 4],
+    s: [f32; 3],
+) -> (Geo, bool) {
+    let g = geometry_lanes(pc, mean, quat, s);
+    let geo = Geo {
+        qn: g.qn,
+        qlen: g.qlen,
+        r: g.r,
+        s,
+        t: g.t,
+        txc: g.txc,
+        tyc: g.tyc,
+        clamped: g.clamped,
+        wcov: g.wcov,
+        cov2d: g.cov2d,
+        det: g.det,
+        xy: g.xy,
+        conic: g.conic,
+        radii: [g.rx.min(1e9) as i32, g.ry.min(1e9) as i32],
+    };
+    (geo, g.ok)
+}
+
+/// [`Geo`] over [`Real`] lanes, with the radii still as floats and the keep flag.
+#[derive(Clone, Copy)]
+pub(crate) struct GeoLanes<T: Real> {
+    qn: [T; 4],
+    qlen: T,
+    r: M3<T>,
+    /// Camera-space centre.
+    pub t: [T; 3],
+    txc: T,
+    tyc: T,
+    clamped: [T::Mask; 2],
+    wcov: M3<T>,
+    /// 2D covariance (c00, c01, c11) including the low-pass term.
+    pub cov2d: [T; 3],
+    det: T,
+    /// Projected centre in pixels.
+    pub xy: [T; 2],
+    /// Inverse 2D covariance (a, b, c).
+    pub conic: [T; 3],
+    /// Unrounded-to-integer radii ceil(3.33 sigma).
+    pub rx: T,
+    /// See `rx`.
+    pub ry: T,
+    /// Kept (not culled, all values usable).
+    pub ok: T::Mask,
+}
+
+/// The projection of [`geometry`] as straight-line code over `T` (one Gaussian for `f32`,
+/// eight for [`crate::lanes::F8`]; the same operations either way).
+#[inline(always)]
+pub(crate) fn geometry_lanes<T: Real>(
+    pc: &ProjCam,
+    mean: [T; 3],
+    quat: [T; 4],
+    s: [T; 3],
+) -> GeoLanes<T> {
+    let c = T::splat;
+    let rv: M3<T> = pc.rv.map(|row| row.map(c));
+    let t = mv(&rv, mean);
+    let t = [t[0] + c(pc.tv[0]), t[1] + c(pc.tv[1]), t[2] + c(pc.tv[2])];
     let tz = t[2];
-    // `!(x >= y)` also rejects NaN.
-    if !(tz >= NEAR) || !t[0].is_finite() || !t[1].is_finite() || !tz.is_finite() {
-        return None;
-    }
+    // `x >= y` is false for NaN, so NaN never passes.
+    let mut ok = tz.ge(c(NEAR)) & t[0].finite() & t[1].finite() & tz.finite();
     let qlen =
         (quat[0] * quat[0] + quat[1] * quat[1] + quat[2] * quat[2] + quat[3] * quat[3]).sqrt();
-    if !(qlen > 1e-12) || !qlen.is_finite() {
-        return None;
-    }
+    ok = ok & qlen.gt(c(1e-12)) & qlen.finite();
     let qn = [
         quat[0] / qlen,
         quat[1] / qlen,
         quat[2] / qlen,
         quat[3] / qlen,
     ];
-    let s = [log_scale[0].exp(), log_scale[1].exp(), log_scale[2].exp()];
-    if !(s[0].is_finite() && s[1].is_finite() && s[2].is_finite()) {
-        return None;
-    }
+    ok = ok & s[0].finite() & s[1].finite() & s[2].finite();
     let r = mat_rot(qn);
     let mut m = r;
     for row in m.iter_mut() {
         for j in 0..3 {
-            row[j] *= s[j];
+            row[j] = row[j] * s[j];
         }
     }
     let cov = mm(&m, &mt(&m));
-    let wcov = mm(&mm(&pc.rv, &cov), &mt(&pc.rv));
+    let wcov = mm(&mm(&rv, &cov), &mt(&rv));
     let ux = t[0] / tz;
     let uy = t[1] / tz;
-    let cux = ux.clamp(-pc.lim[0], pc.lim[1]);
-    let cuy = uy.clamp(-pc.lim[2], pc.lim[3]);
-    let clamped = [cux != ux, cuy != uy];
+    // `f32::clamp`'s operations (NaN passes through).
+    let clamp = |v: T, lo: f32, hi: f32| {
+        let v = T::select(v.lt(c(lo)), c(lo), v);
+        T::select(v.gt(c(hi)), c(hi), v)
+    };
+    let cux = clamp(ux, -pc.lim[0], pc.lim[1]);
+    let cuy = clamp(uy, -pc.lim[2], pc.lim[3]);
+    let clamped = [cux.ne(ux), cuy.ne(uy)];
     let txc = tz * cux;
     let tyc = tz * cuy;
-    let j0 = [pc.fx / tz, 0.0, -pc.fx * txc / (tz * tz)];
-    let j1 = [0.0, pc.fy / tz, -pc.fy * tyc / (tz * tz)];
+    let j0 = [c(pc.fx) / tz, c(0.0), c(-pc.fx) * txc / (tz * tz)];
+    let j1 = [c(0.0), c(pc.fy) / tz, c(-pc.fy) * tyc / (tz * tz)];
     let wj0 = mv(&wcov, j0);
     let wj1 = mv(&wcov, j1);
-    let dot = |a: [f32; 3], b: [f32; 3]| a[0] * b[0] + a[1] * b[1] + a[2] * b[2];
-    let c00 = dot(j0, wj0) + EPS2D;
+    let dot = |a: [T; 3], b: [T; 3]| a[0] * b[0] + a[1] * b[1] + a[2] * b[2];
+    let c00 = dot(j0, wj0) + c(EPS2D);
     let c01 = dot(j0, wj1);
-    let c11 = dot(j1, wj1) + EPS2D;
+    let c11 = dot(j1, wj1) + c(EPS2D);
     let det = c00 * c11 - c01 * c01;
-    if !(det > 0.0) || !det.is_finite() {
-        return None;
-    }
-    let xy = [pc.fx * t[0] / tz + pc.cx, pc.fy * t[1] / tz + pc.cy];
+    ok = ok & det.gt(c(0.0)) & det.finite();
+    let xy = [
+        c(pc.fx) * t[0] / tz + c(pc.cx),
+        c(pc.fy) * t[1] / tz + c(pc.cy),
+    ];
     let conic = [c11 / det, -c01 / det, c00 / det];
-    let rx = (3.33 * c00.sqrt()).ceil();
-    let ry = (3.33 * c11.sqrt()).ceil();
-    if !(xy[0].is_finite() && xy[1].is_finite() && rx.is_finite() && ry.is_finite())
-        || conic.iter().any(|v| !v.is_finite())
-    {
-        return None;
-    }
-    if !(xy[0] + rx > 0.0 && xy[0] - rx < pc.w && xy[1] + ry > 0.0 && xy[1] - ry < pc.h) {
-        return None;
-    }
-    Some(Geo {
+    let rx = (c(3.33) * c00.sqrt()).ceil();
+    let ry = (c(3.33) * c11.sqrt()).ceil();
+    ok = ok & xy[0].finite() & xy[1].finite() & rx.finite() & ry.finite();
+    ok = ok & conic[0].finite() & conic[1].finite() & conic[2].finite();
+    ok = ok & (xy[0] + rx).gt(c(0.0)) & (xy[0] - rx).lt(c(pc.w));
+    ok = ok & (xy[1] + ry).gt(c(0.0)) & (xy[1] - ry).lt(c(pc.h));
+    GeoLanes {
         qn,
         qlen,
         r,
-        s,
         t,
         txc,
         tyc,
@@ -228,8 +301,10 @@ pub fn geometry(pc: &ProjCam, mean: [f32; 3], quat: [f32; 4], log_scale: [f32; 3
         det,
         xy,
         conic,
-        radii: [rx.min(1e9) as i32, ry.min(1e9) as i32],
-    })
+        rx,
+        ry,
+        ok,
+    }
 }
 
 /// Gradients of one Gaussian's stored geometry parameters.
@@ -244,107 +319,138 @@ pub struct GeoGrad {
 }
 
 /// Vector-Jacobian product of [`geometry`]: from dL/dxy and dL/dconic to the stored parameters.
-#[allow(clippy::needless_range_loop)] // index loops mirror the matrix formulas
 #[inline]
 pub fn geometry_vjp(pc: &ProjCam, g: &Geo, v_xy: [f32; 2], v_conic: [f32; 3]) -> GeoGrad {
+    let gl = GeoLanes {
+        qn: g.qn,
+        qlen: g.qlen,
+        r: g.r,
+        t: g.t,
+        txc: g.txc,
+        tyc: g.tyc,
+        clamped: g.clamped,
+        wcov: g.wcov,
+        cov2d: g.cov2d,
+        det: g.det,
+        xy: g.xy,
+        conic: g.conic,
+        rx: 0.0,
+        ry: 0.0,
+        ok: true,
+    };
+    let (mean, quat, log_scale) = geometry_vjp_lanes(pc, &gl, g.s, v_xy, v_conic);
+    GeoGrad {
+        mean,
+        quat,
+        log_scale,
+    }
+}
+
+/// [`geometry_vjp`] over [`Real`] lanes (the same operations, in the same order), from the
+/// projection's intermediates and the scales `s`: dL/dmean, dL/dquat, dL/dlog_scale.
+#[allow(clippy::needless_range_loop)] // index loops mirror the matrix formulas
+#[allow(clippy::type_complexity)]
+#[inline(always)]
+pub(crate) fn geometry_vjp_lanes<T: Real>(
+    pc: &ProjCam,
+    g: &GeoLanes<T>,
+    s: [T; 3],
+    v_xy: [T; 2],
+    v_conic: [T; 3],
+) -> ([T; 3], [T; 4], [T; 3]) {
+    let c = T::splat;
     let [c00, c01, c11] = g.cov2d;
-    let id = 1.0 / g.det;
+    let id = c(1.0) / g.det;
     let id2 = id * id;
     let [va, vb, vc] = v_conic;
     // conic = (c11, -c01, c00) / det
     let v00 = va * (-c11 * c11 * id2) + vb * (c01 * c11 * id2) + vc * (id - c00 * c11 * id2);
     let v11 = va * (id - c11 * c00 * id2) + vb * (c01 * c00 * id2) + vc * (-c00 * c00 * id2);
-    let v01 = va * (2.0 * c11 * c01 * id2)
-        + vb * (-id - 2.0 * c01 * c01 * id2)
-        + vc * (2.0 * c00 * c01 * id2);
+    let v01 = va * (c(2.0) * c11 * c01 * id2)
+        + vb * (-id - c(2.0) * c01 * c01 * id2)
+        + vc * (c(2.0) * c00 * c01 * id2);
     let tz = g.t[2];
     let (fx, fy) = (pc.fx, pc.fy);
-    let j0 = [fx / tz, 0.0, -fx * g.txc / (tz * tz)];
-    let j1 = [0.0, fy / tz, -fy * g.tyc / (tz * tz)];
+    let j0 = [c(fx) / tz, c(0.0), c(-fx) * g.txc / (tz * tz)];
+    let j1 = [c(0.0), c(fy) / tz, c(-fy) * g.tyc / (tz * tz)];
     let wj0 = mv(&g.wcov, j0);
     let wj1 = mv(&g.wcov, j1);
     // c00 = j0 W j0, c01 = j0 W j1, c11 = j1 W j1
-    let mut vj0 = [0.0f32; 3];
-    let mut vj1 = [0.0f32; 3];
+    let mut vj0 = [c(0.0); 3];
+    let mut vj1 = [c(0.0); 3];
     for i in 0..3 {
-        vj0[i] = 2.0 * v00 * wj0[i] + v01 * wj1[i];
-        vj1[i] = v01 * wj0[i] + 2.0 * v11 * wj1[i];
+        vj0[i] = c(2.0) * v00 * wj0[i] + v01 * wj1[i];
+        vj1[i] = v01 * wj0[i] + c(2.0) * v11 * wj1[i];
     }
-    let mut vw = [[0.0f32; 3]; 3];
+    let mut vw = [[c(0.0); 3]; 3];
     for (i, row) in vw.iter_mut().enumerate() {
         for (k, v) in row.iter_mut().enumerate() {
             *v = v00 * j0[i] * j0[k] + v01 * j0[i] * j1[k] + v11 * j1[i] * j1[k];
         }
     }
     // camera-space mean
-    let mut vt = [0.0f32; 3];
-    vt[0] += fx / tz * v_xy[0];
-    vt[1] += fy / tz * v_xy[1];
-    vt[2] += -(fx * g.t[0] * v_xy[0] + fy * g.t[1] * v_xy[1]) / (tz * tz);
+    let mut vt = [c(0.0); 3];
+    vt[0] = vt[0] + c(fx) / tz * v_xy[0];
+    vt[1] = vt[1] + c(fy) / tz * v_xy[1];
+    vt[2] = vt[2] + -(c(fx) * g.t[0] * v_xy[0] + c(fy) * g.t[1] * v_xy[1]) / (tz * tz);
     let tz2 = tz * tz;
     let tz3 = tz2 * tz;
-    vt[2] += -fx / tz2 * vj0[0] - fy / tz2 * vj1[1]
-        + 2.0 * fx * g.txc / tz3 * vj0[2]
-        + 2.0 * fy * g.tyc / tz3 * vj1[2];
-    let v_txc = -fx / tz2 * vj0[2];
-    let v_tyc = -fy / tz2 * vj1[2];
-    if g.clamped[0] {
-        vt[2] += v_txc * (g.txc / tz);
-    } else {
-        vt[0] += v_txc;
-    }
-    if g.clamped[1] {
-        vt[2] += v_tyc * (g.tyc / tz);
-    } else {
-        vt[1] += v_tyc;
-    }
-    let rvt = mt(&pc.rv);
+    vt[2] = vt[2]
+        + (c(-fx) / tz2 * vj0[0] - c(fy) / tz2 * vj1[1]
+            + c(2.0 * fx) * g.txc / tz3 * vj0[2]
+            + c(2.0 * fy) * g.tyc / tz3 * vj1[2]);
+    let v_txc = c(-fx) / tz2 * vj0[2];
+    let v_tyc = c(-fy) / tz2 * vj1[2];
+    // Clamped: through tz; else through tx (selects keep the untouched sum as it was).
+    vt[2] = T::select(g.clamped[0], vt[2] + v_txc * (g.txc / tz), vt[2]);
+    vt[0] = T::select(g.clamped[0], vt[0], vt[0] + v_txc);
+    vt[2] = T::select(g.clamped[1], vt[2] + v_tyc * (g.tyc / tz), vt[2]);
+    vt[1] = T::select(g.clamped[1], vt[1], vt[1] + v_tyc);
+    let rv: M3<T> = pc.rv.map(|row| row.map(c));
+    let rvt = mt(&rv);
     let v_mean = mv(&rvt, vt);
     // W = Rv cov Rv^T  =>  v_cov = Rv^T vW Rv
-    let vcov = mm(&mm(&rvt, &vw), &pc.rv);
+    let vcov = mm(&mm(&rvt, &vw), &rv);
     // cov = M M^T, M = R diag(s)  =>  v_M = (vcov + vcov^T) M
-    let mut vr = [[0.0f32; 3]; 3];
-    let mut vs = [0.0f32; 3];
+    let mut vr = [[c(0.0); 3]; 3];
+    let mut vs = [c(0.0); 3];
     for i in 0..3 {
         for j in 0..3 {
-            let mut acc = 0.0f32;
+            let mut acc = c(0.0);
             for k in 0..3 {
-                acc += (vcov[i][k] + vcov[k][i]) * g.r[k][j] * g.s[j];
+                acc = acc + (vcov[i][k] + vcov[k][i]) * g.r[k][j] * s[j];
             }
             // acc = v_M[i][j]
-            vr[i][j] = acc * g.s[j];
-            vs[j] += acc * g.r[i][j];
+            vr[i][j] = acc * s[j];
+            vs[j] = vs[j] + acc * g.r[i][j];
         }
     }
     let [w, x, y, z] = g.qn;
+    let two = c(2.0);
     let gq = [
-        2.0 * (-z * vr[0][1] + y * vr[0][2] + z * vr[1][0] - x * vr[1][2] - y * vr[2][0]
+        two * (-z * vr[0][1] + y * vr[0][2] + z * vr[1][0] - x * vr[1][2] - y * vr[2][0]
             + x * vr[2][1]),
-        2.0 * (y * vr[0][1] + z * vr[0][2] + y * vr[1][0] - 2.0 * x * vr[1][1] - w * vr[1][2]
+        two * (y * vr[0][1] + z * vr[0][2] + y * vr[1][0] - two * x * vr[1][1] - w * vr[1][2]
             + z * vr[2][0]
             + w * vr[2][1]
-            - 2.0 * x * vr[2][2]),
-        2.0 * (-2.0 * y * vr[0][0] + x * vr[0][1] + w * vr[0][2] + x * vr[1][0] + z * vr[1][2]
+            - two * x * vr[2][2]),
+        two * (-two * y * vr[0][0] + x * vr[0][1] + w * vr[0][2] + x * vr[1][0] + z * vr[1][2]
             - w * vr[2][0]
             + z * vr[2][1]
-            - 2.0 * y * vr[2][2]),
-        2.0 * (-2.0 * z * vr[0][0] - w * vr[0][1] + x * vr[0][2] + w * vr[1][0]
-            - 2.0 * z * vr[1][1]
+            - two * y * vr[2][2]),
+        two * (-two * z * vr[0][0] - w * vr[0][1] + x * vr[0][2] + w * vr[1][0]
+            - two * z * vr[1][1]
             + y * vr[1][2]
             + x * vr[2][0]
             + y * vr[2][1]),
     ];
     let dq = gq[0] * w + gq[1] * x + gq[2] * y + gq[3] * z;
-    let il = 1.0 / g.qlen;
+    let il = c(1.0) / g.qlen;
     let quat = [
         (gq[0] - w * dq) * il,
         (gq[1] - x * dq) * il,
         (gq[2] - y * dq) * il,
         (gq[3] - z * dq) * il,
     ];
-    GeoGrad {
-        mean: v_mean,
-        quat,
-        log_scale: [vs[0] * g.s[0], vs[1] * g.s[1], vs[2] * g.s[2]],
-    }
+    (v_mean, quat, [vs[0] * s[0], vs[1] * s[1], vs[2] * s[2]])
 }
