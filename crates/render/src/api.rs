@@ -58,8 +58,8 @@ pub struct ForwardState {
 impl Drop for ForwardState {
     /// Hands the large buffers to the buffer pool, so the next render reuses mapped memory.
     fn drop(&mut self) {
-        pool::SPLATS.give(std::mem::take(&mut self.splats));
-        pool::RADII.give(std::mem::take(&mut self.radii));
+        crate::splat::SPLATS.give(std::mem::take(&mut self.splats));
+        crate::splat::RADII.give(std::mem::take(&mut self.radii));
         pool::F32.give(std::mem::take(&mut self.t_final));
         pool::U32.give(std::mem::take(&mut self.last));
         self.bins.recycle();
@@ -369,7 +369,7 @@ pub fn backward(
                 }
             }
         });
-    pool::SLOTS.give(slots);
+    crate::backward::SLOTS.give(slots);
     // SAFETY: every Gaussian's outputs were written by `GradCtx::run` above.
     unsafe {
         Ok(Gradients {

@@ -28,6 +28,9 @@ pub struct SlotGrad {
     pub color: [f32; 3],
 }
 
+/// Per-intersection gradients of the backward blend, recycled between calls ([`pool`]).
+pub static SLOTS: pool::VecPool<SlotGrad> = pool::VecPool::new();
+
 /// Inputs of the backward blend shared by all tiles.
 pub struct BlendGrads<'a> {
     /// Splats of the forward pass.
@@ -54,7 +57,7 @@ pub struct BlendGrads<'a> {
 pub fn blend_backward(ctx: &BlendGrads) -> Vec<SlotGrad> {
     let bins = ctx.bins;
     // Every slot is written by its tile below, so the buffer starts uninitialised.
-    let mut slots = pool::SLOTS.take_uninit(bins.gids.len());
+    let mut slots = SLOTS.take_uninit(bins.gids.len());
     let mut parts: Vec<&mut [MaybeUninit<SlotGrad>]> = Vec::with_capacity(bins.n_tiles());
     let mut rest: &mut [MaybeUninit<SlotGrad>] = &mut slots;
     for t in 0..bins.n_tiles() {

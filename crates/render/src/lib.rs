@@ -23,6 +23,7 @@ pub mod ply;
 mod pool;
 mod prepare8;
 pub mod project;
+mod record;
 
 pub mod scene;
 pub mod sh;

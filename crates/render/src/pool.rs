@@ -6,21 +6,12 @@
 use std::mem::MaybeUninit;
 use std::sync::Mutex;
 
-use crate::backward::SlotGrad;
-use crate::splat::Splat;
-
-/// Splat records ([`crate::splat::prepare`]).
-pub static SPLATS: VecPool<Splat> = VecPool::new();
-/// Reference radii ([`crate::splat::prepare`]).
-pub static RADII: VecPool<[i32; 2]> = VecPool::new();
 /// Tile rectangles of the binning.
 pub static RECTS: VecPool<[u32; 4]> = VecPool::new();
 /// Sort keys, tile lists, per-pixel last indices.
 pub static U32: VecPool<u32> = VecPool::new();
 /// Per-pixel transmittance.
 pub static F32: VecPool<f32> = VecPool::new();
-/// Per-intersection gradients of the backward blend.
-pub static SLOTS: VecPool<SlotGrad> = VecPool::new();
 
 /// Most buffers one pool keeps; a returned buffer beyond that drops the smallest kept one.
 const MAX_KEPT: usize = 16;

@@ -12,7 +12,7 @@ use crate::cloud::{sigmoid, GaussianCloud};
 use crate::fastmath::{exp_f, ln_pos};
 use crate::lanes::{Real, F8, N};
 use crate::project::{geometry_lanes, ProjCam, ALPHA_MIN};
-use crate::splat::{box_lanes, lane_record, sh_color_lanes, Lane, Splat, EMPTY_BOX};
+use crate::record::{box_lanes, lane_record, sh_color_lanes, Lane, Splat, EMPTY_BOX};
 
 /// Gaussians per block.
 pub(crate) const LANES: usize = N;
@@ -129,65 +129,4 @@ fn sh_colors<const K: usize, const K3: usize>(
         }
     }
     sh_color_lanes(K, mean, pc.centre, &coeffs)
-}
-
-#[cfg(test)]
-mod tests {
-    use crate::cloud::GaussianCloud;
-    use crate::project::ProjCam;
-    use crate::scene::front_camera;
-    use crate::splat::{prepare, prepare_one};
-
-    /// Blocks of 8 give the same records, bit for bit, as the one-at-a-time path, for every SH
-    /// degree, given colours, and culled or unusable Gaussians among the lanes.
-    #[test]
-    fn blocks_match_one_at_a_time() {
-        let cam = front_camera(96, 80).unwrap();
-        let pc = ProjCam::new(&cam);
-        let mut seed = 7u64;
-        let mut rnd = || {
-            seed = seed
-                .wrapping_mul(6364136223846793005)
-                .wrapping_add(1442695040888963407);
-            ((seed >> 40) as f32 / (1u64 << 24) as f32) * 2.0 - 1.0
-        };
-        for degree in 0..=3u32 {
-            let mut cloud = GaussianCloud::new(degree);
-            let k3 = cloud.sh_k() * 3;
-            for i in 0..37 {
-                let mut mean = [0.5 * rnd(), 0.8 * rnd(), 0.3 * rnd()];
-                let mut log_scale = [-4.0 + rnd(), -4.0 + rnd(), -5.0 + rnd()];
-                let mut quat = [rnd(), rnd(), rnd(), rnd()];
-                let mut sh: Vec<f32> = (0..k3).map(|_| rnd()).collect();
-                match i % 9 {
-                    1 => mean[2] = -40.0,        // behind the camera
-                    2 => log_scale[0] = 200.0,   // overflowing scale
-                    3 => quat = [0.0; 4],        // no rotation
-                    4 => sh[0] = f32::NAN,       // unusable colour
-                    5 => mean[0] = 50.0,         // off screen
-                    6 => log_scale = [-30.0; 3], // tiny
-                    _ => {}
-                }
-                cloud.push(mean, quat, log_scale, 3.0 * rnd(), &sh).unwrap();
-            }
-            let colors: Vec<f32> = (0..cloud.len() * 3).map(|_| rnd()).collect();
-            for cols in [None, Some(&colors[..])] {
-                let p = prepare(&cloud, &pc, cols);
-                let seen = p.splats.iter().filter(|s| s.bbox[2] >= s.bbox[0]).count();
-                assert!(seen >= 10, "degree {degree}: only {seen} visible");
-                for i in 0..cloud.len() {
-                    let (s, r) = prepare_one(&cloud, &pc, cols, i);
-                    let bits = |s: &crate::splat::Splat| {
-                        let f = [s.xy[0], s.xy[1], s.conic[0], s.conic[1], s.conic[2]];
-                        let g = [
-                            s.opacity, s.s_cut, s.color[0], s.color[1], s.color[2], s.depth,
-                        ];
-                        (f.map(f32::to_bits), g.map(f32::to_bits), s.bbox)
-                    };
-                    assert_eq!(bits(&p.splats[i]), bits(&s), "degree {degree} gaussian {i}");
-                    assert_eq!(p.radii[i], r, "degree {degree} gaussian {i}");
-                }
-            }
-        }
-    }
 }

@@ -6,35 +6,17 @@ use rayon::prelude::*;
 
 use crate::cloud::{sigmoid, GaussianCloud};
 use crate::fastmath::{exp_f, ln_pos};
-use crate::lanes::Real;
 use crate::pool;
 use crate::prepare8::{prepare8, LANES};
 use crate::project::{geometry_core, ProjCam, ALPHA_MIN};
-use crate::sh;
+use crate::record::{lane_box, lane_record, Lane};
+pub use crate::record::{sh_color, Splat, EMPTY_BOX};
 use crate::uninit;
 
-/// Hot fields of one projected Gaussian, packed for the blending loops.
-#[derive(Clone, Copy, Debug, Default, PartialEq)]
-#[repr(C)]
-pub struct Splat {
-    /// Projected centre (pixels).
-    pub xy: [f32; 2],
-    /// Inverse 2D covariance (a, b, c): sigma = 0.5 (a dx^2 + c dy^2) + b dx dy.
-    pub conic: [f32; 3],
-    /// Activated opacity.
-    pub opacity: f32,
-    /// Sigma above which alpha is surely below 1/255 (cheap reject before `exp`).
-    pub s_cut: f32,
-    /// RGB colour.
-    pub color: [f32; 3],
-    /// View depth (camera z).
-    pub depth: f32,
-    /// Inclusive pixel box `[x0, y0, x1, y1]` of pixels it can reach; empty when `x1 < x0`.
-    pub bbox: [i32; 4],
-}
-
-/// Box of a culled splat.
-pub const EMPTY_BOX: [i32; 4] = [0, 0, -1, -1];
+/// Splat records of [`prepare`], recycled between calls ([`pool`]).
+pub static SPLATS: pool::VecPool<Splat> = pool::VecPool::new();
+/// Reference radii of [`prepare`], recycled between calls.
+pub static RADII: pool::VecPool<[i32; 2]> = pool::VecPool::new();
 
 /// Where per-Gaussian colours come from.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -53,52 +35,12 @@ pub struct Prepared {
     pub radii: Vec<[i32; 2]>,
 }
 
-/// Colour of Gaussian `i` from SH: max(SH(dir)+0.5, 0); NaN when the SH value is not finite.
-#[inline]
-pub fn sh_color(cloud: &GaussianCloud, i: usize, centre: [f32; 3]) -> [f32; 3] {
-    let k = cloud.sh_k();
-    sh_color_of(
-        k,
-        cloud.means[i],
-        centre,
-        &cloud.sh[i * k * 3..(i + 1) * k * 3],
-    )
-}
-
-/// [`sh_color`] from one Gaussian's `k * 3` coefficients, without branches.
-#[inline(always)]
-pub(crate) fn sh_color_of(k: usize, mean: [f32; 3], centre: [f32; 3], coeffs: &[f32]) -> [f32; 3] {
-    sh_color_lanes(k, mean, centre, coeffs)
-}
-
-/// [`sh_color`] over [`Real`] lanes (`coeffs[j]` holds coefficient `j` of every lane).
-#[inline(always)]
-pub(crate) fn sh_color_lanes<T: Real>(
-    k: usize,
-    mean: [T; 3],
-    centre: [f32; 3],
-    coeffs: &[T],
-) -> [T; 3] {
-    let (d, _) = sh::view_dir_lanes(mean, centre);
-    let mut b = [T::splat(0.0); 16];
-    sh::basis_lanes(d, k, &mut b);
-    let raw = sh::eval_raw_lanes(&b, k, coeffs);
-    // `max` would hide a NaN; keep it so the caller skips the splat.
-    let finite = raw[0].finite() & raw[1].finite() & raw[2].finite();
-    let (half, zero, nan) = (T::splat(0.5), T::splat(0.0), T::splat(f32::NAN));
-    [
-        T::select(finite, (raw[0] + half).max(zero), nan),
-        T::select(finite, (raw[1] + half).max(zero), nan),
-        T::select(finite, (raw[2] + half).max(zero), nan),
-    ]
-}
-
 /// Projects all Gaussians in parallel; `colors` (N*3) replaces SH colours when given.
 pub fn prepare(cloud: &GaussianCloud, pc: &ProjCam, colors: Option<&[f32]>) -> Prepared {
     let n = cloud.len();
     // `prepare_chunk` writes every record, so the (recycled) buffers start uninitialised.
-    let mut splats = pool::SPLATS.take_uninit(n);
-    let mut radii = pool::RADII.take_uninit(n);
+    let mut splats = SPLATS.take_uninit(n);
+    let mut radii = RADII.take_uninit(n);
     #[cfg(target_arch = "x86_64")]
     let fast =
         std::arch::is_x86_feature_detected!("avx2") && std::arch::is_x86_feature_detected!("fma");
@@ -196,84 +138,63 @@ pub(crate) fn prepare_one(
     lane_record(&lane, b, s_cut)
 }
 
-/// What the record of one Gaussian is made from (also the lanes of [`crate::prepare8`]).
-#[derive(Clone, Copy, Default)]
-pub(crate) struct Lane {
-    /// Kept by the projection ([`geometry_core`]'s flag).
-    pub ok: bool,
-    /// Projected centre (pixels).
-    pub xy: [f32; 2],
-    /// Inverse 2D covariance.
-    pub conic: [f32; 3],
-    /// View depth.
-    pub depth: f32,
-    /// 2D variances (cov2d diagonal).
-    pub var: [f32; 2],
-    /// Reference radii.
-    pub radii: [i32; 2],
-    /// RGB colour (NaN when the SH value is not finite).
-    pub color: [f32; 3],
-    /// Activated opacity.
-    pub opacity: f32,
-    /// ln(opacity / ALPHA_MIN) (libm; computed for every Gaussian, used when opacity >= ALPHA_MIN).
-    pub ln_o: f32,
-}
+#[cfg(test)]
+mod lane_tests {
+    use super::{prepare, prepare_one};
+    use crate::cloud::GaussianCloud;
+    use crate::project::ProjCam;
+    use crate::scene::front_camera;
 
-/// Pixel box and `s_cut` of a lane, without branches: `EMPTY_BOX` when it reaches no pixel.
-#[inline(always)]
-pub(crate) fn lane_box(pc: &ProjCam, l: &Lane) -> ([i32; 4], f32) {
-    let radii = [l.radii[0] as f32, l.radii[1] as f32];
-    let (b, has, s_cut) = box_lanes(pc, l.xy, l.var, radii, l.opacity, l.ln_o);
-    let b = [b[0] as i32, b[1] as i32, b[2] as i32, b[3] as i32];
-    (if has { b } else { EMPTY_BOX }, s_cut)
-}
-
-/// The box bounds `[x0, y0, x1, y1]` (floats), whether the splat reaches a pixel, and `s_cut`,
-/// over [`Real`] lanes; `radii` are the integer radii as floats.
-#[inline(always)]
-pub(crate) fn box_lanes<T: Real>(
-    pc: &ProjCam,
-    xy: [T; 2],
-    var: [T; 2],
-    radii: [T; 2],
-    opacity: T,
-    ln_o: T,
-) -> ([T; 4], T::Mask, T) {
-    let c = T::splat;
-    let (w, h) = (pc.w as i32, pc.h as i32);
-    // alpha = o exp(-s) >= 1/255  <=>  s <= ln(255 o); the margin keeps the test conservative in f32.
-    let s_max = ln_o + c(1e-3);
-    let ex = ((c(2.0) * s_max * var[0]).sqrt() * c(1.0001) + c(1e-3)).min(radii[0]);
-    let ey = ((c(2.0) * s_max * var[1]).sqrt() * c(1.0001) + c(1e-3)).min(radii[1]);
-    // Pixel j is sampled at j + 0.5.
-    let x0 = (xy[0] - ex - c(0.5)).ceil().max(c(0.0));
-    let x1 = (xy[0] + ex - c(0.5)).floor().min(c((w - 1) as f32));
-    let y0 = (xy[1] - ey - c(0.5)).ceil().max(c(0.0));
-    let y1 = (xy[1] + ey - c(0.5)).floor().min(c((h - 1) as f32));
-    let reach = opacity.ge(c(ALPHA_MIN));
-    let has = reach & x0.le(x1) & y0.le(y1);
-    ([x0, y0, x1, y1], has, T::select(reach, s_max, c(0.0)))
-}
-
-/// The record and reference radii of a lane (the culled record when it is not usable).
-#[inline(always)]
-pub(crate) fn lane_record(l: &Lane, bbox: [i32; 4], s_cut: f32) -> (Splat, [i32; 2]) {
-    let usable = l.ok && l.color.iter().all(|c| c.is_finite()) && l.opacity.is_finite();
-    if !usable {
-        let culled = Splat {
-            bbox: EMPTY_BOX,
-            ..Default::default()
+    /// Blocks of 8 give the same records, bit for bit, as the one-at-a-time path, for every SH
+    /// degree, given colours, and culled or unusable Gaussians among the lanes.
+    #[test]
+    fn blocks_match_one_at_a_time() {
+        let cam = front_camera(96, 80).unwrap();
+        let pc = ProjCam::new(&cam);
+        let mut seed = 7u64;
+        let mut rnd = || {
+            seed = seed
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            ((seed >> 40) as f32 / (1u64 << 24) as f32) * 2.0 - 1.0
         };
-        return (culled, [0, 0]);
+        for degree in 0..=3u32 {
+            let mut cloud = GaussianCloud::new(degree);
+            let k3 = cloud.sh_k() * 3;
+            for i in 0..37 {
+                let mut mean = [0.5 * rnd(), 0.8 * rnd(), 0.3 * rnd()];
+                let mut log_scale = [-4.0 + rnd(), -4.0 + rnd(), -5.0 + rnd()];
+                let mut quat = [rnd(), rnd(), rnd(), rnd()];
+                let mut sh: Vec<f32> = (0..k3).map(|_| rnd()).collect();
+                match i % 9 {
+                    1 => mean[2] = -40.0,        // behind the camera
+                    2 => log_scale[0] = 200.0,   // overflowing scale
+                    3 => quat = [0.0; 4],        // no rotation
+                    4 => sh[0] = f32::NAN,       // unusable colour
+                    5 => mean[0] = 50.0,         // off screen
+                    6 => log_scale = [-30.0; 3], // tiny
+                    _ => {}
+                }
+                cloud.push(mean, quat, log_scale, 3.0 * rnd(), &sh).unwrap();
+            }
+            let colors: Vec<f32> = (0..cloud.len() * 3).map(|_| rnd()).collect();
+            for cols in [None, Some(&colors[..])] {
+                let p = prepare(&cloud, &pc, cols);
+                let seen = p.splats.iter().filter(|s| s.bbox[2] >= s.bbox[0]).count();
+                assert!(seen >= 10, "degree {degree}: only {seen} visible");
+                for i in 0..cloud.len() {
+                    let (s, r) = prepare_one(&cloud, &pc, cols, i);
+                    let bits = |s: &super::Splat| {
+                        let f = [s.xy[0], s.xy[1], s.conic[0], s.conic[1], s.conic[2]];
+                        let g = [
+                            s.opacity, s.s_cut, s.color[0], s.color[1], s.color[2], s.depth,
+                        ];
+                        (f.map(f32::to_bits), g.map(f32::to_bits), s.bbox)
+                    };
+                    assert_eq!(bits(&p.splats[i]), bits(&s), "degree {degree} gaussian {i}");
+                    assert_eq!(p.radii[i], r, "degree {degree} gaussian {i}");
+                }
+            }
+        }
     }
-    let sp = Splat {
-        xy: l.xy,
-        conic: l.conic,
-        opacity: l.opacity,
-        s_cut,
-        color: l.color,
-        depth: l.depth,
-        bbox,
-    };
-    (sp, l.radii)
 }
