@@ -213,37 +213,6 @@ fn weight_errors_name_file_and_key() {
     ));
 }
 
-/// Timing of `distance` on 256x256 and 512x512 pairs (run with `--ignored --nocapture`).
-#[test]
-#[ignore = "timing; run with --ignored --nocapture"]
-fn timing() {
-    let lp = Lpips::load(weights_path()).expect("weights load");
-    for side in [256usize, 512] {
-        let n = side * side * 3;
-        let a: Vec<f32> = (0..n)
-            .map(|i| ((i * 7919) % 1000) as f32 / 1000.0)
-            .collect();
-        let b: Vec<f32> = (0..n)
-            .map(|i| ((i * 104729) % 1000) as f32 / 1000.0)
-            .collect();
-        let _ = lp.distance(&a, &b, side, side).expect("warm-up");
-        let reps = 5;
-        let t0 = std::time::Instant::now();
-        for _ in 0..reps {
-            let _ = lp.distance(&a, &b, side, side).expect("distance");
-        }
-        let dt = t0.elapsed().as_secs_f64() / reps as f64;
-        let t1 = std::time::Instant::now();
-        let _ = lp.distance_and_grad(&a, &b, side, side).expect("grad");
-        let dg = t1.elapsed().as_secs_f64();
-        println!(
-            "{side}x{side}: distance {:.1} ms, distance_and_grad {:.1} ms",
-            dt * 1e3,
-            dg * 1e3
-        );
-    }
-}
-
 #[test]
 fn lpips_is_send_and_sync() {
     fn check<T: Send + Sync>() {}
