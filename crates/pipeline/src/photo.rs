@@ -14,7 +14,9 @@ use avatar::pipeline::{reconstruct, reconstruct_imported, PhotoInput, Reconstruc
 use avatar::SampleOptions;
 use body::ShapeParams;
 use std::path::{Path, PathBuf};
-use vision::analyse::{analyse_photo_observed, AnalyseOptions, PhotoAnalysis, Stage};
+use vision::analyse::{
+    analyse_photo_observed, AnalyseOptions, GarmentLabels, PhotoAnalysis, Stage,
+};
 use vision::describe::DescriberChoice;
 use vision::segment::ColorModelSegmenter;
 
@@ -413,10 +415,11 @@ fn reconstruct_analysed<'m>(
     };
     // The canonical views are segmented the way the photo was.
     let colour = ColorModelSegmenter {
-        normalise_chroma: a.chroma_normalised,
+        normalise_chroma: a.labels_from == GarmentLabels::ChromaNormalised,
         ..Default::default()
     };
-    let segmenter: &dyn vision::segment::GarmentSegmenter = if a.garments_from_prior {
+    let segmenter: &dyn vision::segment::GarmentSegmenter = if a.labels_from == GarmentLabels::Prior
+    {
         &vision::segment::prior::PriorSegmenter
     } else {
         &colour

@@ -70,13 +70,8 @@ pub struct PhotoAnalysis {
     /// one, else the top), then a top worn over a lower garment. Empty when the person wears no
     /// garment the front end can find (a body-only avatar follows, and `warnings` says so).
     pub garments: Vec<GarmentDescription>,
-    /// The garment labels come from the body-part prior (the colour segmentation found none,
-    /// with and without its chroma normalised).
-    pub garments_from_prior: bool,
-    /// The garment labels come from the colour segmentation with its chroma normalised
-    /// ([`ColorModelSegmenter::normalise_chroma`]): the plain one found none (a greyscale or
-    /// washed-out photo).
-    pub chroma_normalised: bool,
+    /// Which segmentation the garment labels come from ([`segment_garments`]).
+    pub labels_from: GarmentLabels,
     /// Warnings of the parse and the fit, in that order.
     pub warnings: Vec<String>,
     /// Seconds per stage, in order.
@@ -231,6 +226,71 @@ pub fn garment_share(seg: &Segmentation, person_mask: &[f32]) -> f32 {
     garment as f32 / person.max(1) as f32
 }
 
+/// Which segmentation the garment labels come from ([`segment_garments`]).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum GarmentLabels {
+    /// The colour segmentation as it is.
+    Colour,
+    /// The colour segmentation with its chroma judged against the photo's own skin
+    /// ([`ColorModelSegmenter::normalise_chroma`]): the plain one found no garment (a
+    /// greyscale or washed-out photo).
+    ChromaNormalised,
+    /// The body-part prior inside the person mask: neither colour segmentation found a garment.
+    Prior,
+}
+
+/// The garment segmentation of `photo`, falling back in turn: `segmenter` as it is, the same
+/// with its chroma normalised, then the body-part prior, each taken when the one before labels
+/// under [`MIN_GARMENT_SHARE`] of the person as garment. `parts` is at the resolution of
+/// `frame` when there is one; the labels are at the photo's. Returns the labels, which
+/// segmentation gave them and a warning for each fallback taken.
+pub fn segment_garments(
+    segmenter: &ColorModelSegmenter,
+    photo: &RgbImage,
+    person_mask: &[f32],
+    parts: &PartMap,
+    frame: Option<&WorkingFrame>,
+) -> Result<(Segmentation, GarmentLabels, Vec<String>), VisionError> {
+    let run = |s: &ColorModelSegmenter| match frame {
+        Some(f) => s.segment_in_frame(photo, person_mask, parts, f),
+        None => s.segment(photo, person_mask, parts),
+    };
+    let plain = run(segmenter)?;
+    let share = garment_share(&plain, person_mask);
+    if share >= MIN_GARMENT_SHARE {
+        return Ok((plain, GarmentLabels::Colour, Vec::new()));
+    }
+    let normalised = run(&ColorModelSegmenter {
+        normalise_chroma: true,
+        ..segmenter.clone()
+    })?;
+    let retry_share = garment_share(&normalised, person_mask);
+    if retry_share >= MIN_GARMENT_SHARE {
+        let why = format!(
+            "the colour segmentation found almost no garment ({:.1} % of the person); with the \
+             chroma judged against the photo's own skin (a greyscale or washed-out photo) it \
+             finds {:.1} %",
+            100.0 * share,
+            100.0 * retry_share
+        );
+        return Ok((normalised, GarmentLabels::ChromaNormalised, vec![why]));
+    }
+    let why = format!(
+        "the colour segmentation found almost no garment ({:.1} % of the person; a greyscale or \
+         low-contrast photo, or clothes close to the background's colour): the garments come \
+         from the body-part prior inside the person mask",
+        100.0 * share
+    );
+    let prior = match frame {
+        Some(f) => {
+            let fg: Vec<bool> = person_mask.iter().map(|&m| m >= 0.5).collect();
+            f.expand_labels(&prior_segmentation(&f.shrink_mask(person_mask), parts), &fg)
+        }
+        None => prior_segmentation(person_mask, parts),
+    };
+    Ok((prior, GarmentLabels::Prior, vec![why]))
+}
+
 /// A top worn over a lower garment shows as at least this share of the person's pixels
 /// labelled upper garment; less is label noise (a belt, a hand, a sliver of shirt).
 pub const MIN_TOP_SHARE: f32 = 0.05;
@@ -330,55 +390,9 @@ fn analyse_parsed(
         .chain(&fit.warnings)
         .cloned()
         .collect();
-    let mut segmentation = match &frame {
-        Some(f) => segmenter.segment_in_frame(&photo, &parse.mask, &parts, f)?,
-        None => segmenter.segment(&photo, &parse.mask, &parts)?,
-    };
-    let mut share = garment_share(&segmentation, &parse.mask);
-    let mut chroma_normalised = false;
-    if share < MIN_GARMENT_SHARE {
-        // A greyscale or washed-out photo: judge skin against the photo's own colourfulness.
-        let normalised = ColorModelSegmenter {
-            normalise_chroma: true,
-            ..segmenter.clone()
-        };
-        let retry = match &frame {
-            Some(f) => normalised.segment_in_frame(&photo, &parse.mask, &parts, f)?,
-            None => normalised.segment(&photo, &parse.mask, &parts)?,
-        };
-        let retry_share = garment_share(&retry, &parse.mask);
-        if retry_share >= MIN_GARMENT_SHARE {
-            warnings.push(format!(
-                "the colour segmentation found almost no garment ({:.1} % of the person); with \
-                 the chroma judged against the photo's own skin (a greyscale or washed-out \
-                 photo) it finds {:.1} %",
-                100.0 * share,
-                100.0 * retry_share
-            ));
-            segmentation = retry;
-            share = retry_share;
-            chroma_normalised = true;
-        }
-    }
-    let garments_from_prior = share < MIN_GARMENT_SHARE;
-    if garments_from_prior {
-        warnings.push(format!(
-            "the colour segmentation found almost no garment ({:.1} % of the person; a \
-             greyscale or low-contrast photo, or clothes close to the background's colour): \
-             the garments come from the body-part prior inside the person mask",
-            100.0 * share
-        ));
-        segmentation = match &frame {
-            Some(f) => {
-                let fg: Vec<bool> = parse.mask.iter().map(|&m| m >= 0.5).collect();
-                f.expand_labels(
-                    &prior_segmentation(&f.shrink_mask(&parse.mask), &parts),
-                    &fg,
-                )
-            }
-            None => prior_segmentation(&parse.mask, &parts),
-        };
-    }
+    let (mut segmentation, labels_from, seg_warnings) =
+        segment_garments(&segmenter, &photo, &parse.mask, &parts, frame.as_ref())?;
+    warnings.extend(seg_warnings);
     mark("segmentation", &mut timings);
     observe(Stage::Segmented {
         photo: &photo,
@@ -469,8 +483,7 @@ fn analyse_parsed(
         frame,
         segmentation,
         garments,
-        garments_from_prior,
-        chroma_normalised,
+        labels_from,
         warnings,
         timings,
     })

@@ -2,17 +2,16 @@
 //! (simulated cloth, exact masks) under dim and coloured light, washed-out colour, greyscale
 //! and a busy background. Per look, how many garments get the right category and the right
 //! skirt-like decision, and that none takes a failure path (no garment found falls back to the
-//! body-part prior as `analyse` does). The part map and person mask are the subject's own, so
+//! body-part prior, `analyse`'s own chain). The part map and person mask are the subject's own, so
 //! this measures the colour segmentation and the description, not the person parse.
 
 use std::collections::BTreeMap;
 
 use common::rng::SplitMix64;
-use vision::analyse::{garment_share, MIN_GARMENT_SHARE};
+use vision::analyse::{segment_garments, GarmentLabels};
 use vision::describe::{GarmentDescriber, HeuristicDescriber};
 use vision::parts::part_map;
-use vision::segment::prior::prior_segmentation;
-use vision::segment::{ColorModelSegmenter, GarmentSegmenter};
+use vision::segment::ColorModelSegmenter;
 
 use synth::{GarmentKind, MakeOptions};
 
@@ -79,10 +78,6 @@ fn apply(look: Look, rgb: &mut image::RgbImage, person: &[f32], seed: u64) {
 #[test]
 fn garment_rules_under_photographic_looks() {
     let seg = ColorModelSegmenter::default();
-    let normalising = ColorModelSegmenter {
-        normalise_chroma: true,
-        ..Default::default()
-    };
     let desc = HeuristicDescriber::default();
     let mut opts = MakeOptions {
         frames: 1,
@@ -113,16 +108,10 @@ fn garment_rules_under_photographic_looks() {
                 apply(look, &mut rgb, &person, seed);
                 // The front end's chain: the colour model, the same with its chroma judged
                 // against the photo's own skin, the body-part prior.
-                let mut out = seg.segment(&rgb, &person, &parts).expect("segment");
-                let mut normalised = false;
-                if garment_share(&out, &person) < MIN_GARMENT_SHARE {
-                    out = normalising.segment(&rgb, &person, &parts).expect("segment");
-                    normalised = true;
-                }
-                let fallback = garment_share(&out, &person) < MIN_GARMENT_SHARE;
-                if fallback {
-                    out = prior_segmentation(&person, &parts);
-                }
+                let (out, from, _) =
+                    segment_garments(&seg, &rgb, &person, &parts, None).expect("segment");
+                let normalised = from == GarmentLabels::ChromaNormalised;
+                let fallback = from == GarmentLabels::Prior;
                 let t = tally.entry(format!("{look:?}")).or_default();
                 t[2] += fallback as usize;
                 t[3] += 1;
