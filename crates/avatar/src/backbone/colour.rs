@@ -7,6 +7,7 @@ use render::mesh::NO_FACE;
 
 use crate::imaging::bilinear3;
 use common::grid::PointGrid;
+use vision::parts::BodyPart;
 
 /// Inputs of the colouring.
 pub struct ColourInput<'a> {
@@ -64,13 +65,12 @@ fn regional_colour(
     sample: &dyn Fn(usize) -> [f32; 3],
 ) -> Option<[f32; 3]> {
     let g = inp.group[i];
-    if let Some(hair) = inp.hair.filter(|_| is_head_back(g)) {
+    if let Some(hair) = inp.hair.filter(|_| is_part(g, BodyPart::HeadBack)) {
         // The back of the head: hair the photo shows, wherever on the head it is.
-        let on_hair = |j: usize| {
-            let [x, y, _] = inp.uvz[j];
-            in_frame(inp, inp.uvz[j]) && hair[y as usize * inp.width + x as usize]
+        let on_hair = |j: usize| pixel_index(inp, inp.uvz[j]).is_some_and(|k| hair[k]);
+        let head = |j: usize| {
+            is_part(inp.group[j], BodyPart::HeadBack) || is_part(inp.group[j], BodyPart::Face)
         };
-        let head = |j: usize| is_head_back(inp.group[j]) || is_face(inp.group[j]);
         if let Some(c) = median_of_nearest(inp, grid, seen, i, sample, |j| head(j) && on_hair(j))
             .filter(|(n, _)| *n >= MIN_HAIR_NEIGHBOURS)
         {
@@ -140,37 +140,20 @@ pub const OWN_REACH_M: f32 = 0.24;
 /// seen part of their own region reaches: a neutral mid grey, not a neighbour's colour guessed.
 pub const NEUTRAL_FILL: [f32; 3] = [0.55, 0.55, 0.55];
 
-/// Whether Gaussian group `g` (body part x 3 + side, see `vertex_groups`) is a hand: hands
-/// outside the photo continue the arm's skin or sleeve rather than taking the neutral fill, as
-/// a grey hand would read as a glove (and would spoil the skin seeds the labelling's canonical
-/// views are segmented with).
-fn is_hand(g: u8) -> bool {
-    g / 3 == vision::parts::BodyPart::Hands as u8
+/// Whether Gaussian group `g` (body part x 3 + side, see `vertex_groups`) lies on `part`.
+fn is_part(g: u8, part: BodyPart) -> bool {
+    g / 3 == part as u8
 }
 
-/// Whether Gaussian group `g` is the back of the head.
-fn is_head_back(g: u8) -> bool {
-    g / 3 == vision::parts::BodyPart::HeadBack as u8
-}
-
-/// Whether Gaussian group `g` is the face.
-fn is_face(g: u8) -> bool {
-    g / 3 == vision::parts::BodyPart::Face as u8
-}
-
-/// Whether image position `p` lies inside the photo's frame.
-fn in_frame(inp: &ColourInput, p: [f32; 3]) -> bool {
+/// The photo pixel under image position `p` (`None` outside the photo's frame).
+fn pixel_index(inp: &ColourInput, p: [f32; 3]) -> Option<usize> {
     let [x, y, _] = p;
-    x >= 0.0 && y >= 0.0 && x < inp.width as f32 && y < inp.height as f32
+    (x >= 0.0 && y >= 0.0 && (x as usize) < inp.width && (y as usize) < inp.height)
+        .then(|| y as usize * inp.width + x as usize)
 }
 
 fn in_person(inp: &ColourInput, p: [f32; 3]) -> Option<usize> {
-    let [x, y, _] = p;
-    if !(x >= 0.0 && y >= 0.0 && (x as usize) < inp.width && (y as usize) < inp.height) {
-        return None;
-    }
-    let i = y as usize * inp.width + x as usize;
-    inp.person[i].then_some(i)
+    pixel_index(inp, p).filter(|&i| inp.person[i])
 }
 
 /// True when (x, y) and the pixels `r` away in the four directions are person pixels: colour
@@ -224,7 +207,10 @@ pub fn colour_gaussians(inp: &ColourInput) -> (Vec<[f32; 3]>, Vec<ColourSource>)
             // The grid clamps queries beyond the seen points' box into its border cells, so a
             // leg below a half-body photo finds the thigh's last seen row: check the distance.
             let own_within = own.is_some_and(|(_, d2)| d2 <= OWN_REACH_M * OWN_REACH_M);
-            if !own_within && !in_frame(inp, inp.uvz[i]) && !is_hand(g) {
+            // Hands outside the photo continue the arm's skin or sleeve: a grey hand would read
+            // as a glove (and spoil the skin seeds the labelling's canonical views use).
+            if !own_within && pixel_index(inp, inp.uvz[i]).is_none() && !is_part(g, BodyPart::Hands)
+            {
                 // A part the photo does not show: another region's colour would be a guess.
                 return (NEUTRAL_FILL, ColourSource::OutsidePhoto);
             }
