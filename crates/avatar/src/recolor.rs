@@ -218,13 +218,10 @@ pub fn recolor_avatar_with_residue(
     let before: Vec<(Vec<usize>, [f32; 3])> = chosen
         .iter()
         .map(|&k| {
-            let g = &avatar.garments[k];
-            let base = if g.gaussians.is_empty() {
-                [50.0, 0.0, 0.0]
-            } else {
-                base_lab(&g.gaussians)
-            };
-            (crate::tryon::garment_residue(body, avatar, k), base)
+            (
+                crate::tryon::garment_residue(body, avatar, k),
+                base_lab(&avatar.garments[k].gaussians),
+            )
         })
         .collect();
     let mut reports = recolor_avatar(avatar, layer, how)?;

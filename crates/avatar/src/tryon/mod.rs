@@ -329,10 +329,8 @@ fn without_residue(
         g.append(LayerData::of(dst, &r.gaussians));
     }
     let b = LayerData::of(dst, body);
-    let mut found = residue::find_residue(&b.look(), &g.look(), skin, opts);
-    // One Gaussian found by two of the cues is replaced once.
-    found.sort_unstable();
-    found.dedup();
+    // Ascending and each once (`find_residue`'s contract).
+    let found = residue::find_residue(&b.look(), &g.look(), skin, opts);
     if found.is_empty() {
         return Ok((body.clone(), 0));
     }
@@ -356,10 +354,7 @@ pub fn garment_residue(body: &CanonicalBody, avatar: &Avatar, k: usize) -> Vec<u
     let skin = fill::skin_colour(body, &avatar.body).unwrap_or(fill::DEFAULT_SKIN);
     let b = LayerData::of(body, &avatar.body);
     let g = LayerData::of(body, &garment.gaussians);
-    let mut found = residue::find_residue(&b.look(), &g.look(), skin, &ResidueOptions::default());
-    found.sort_unstable();
-    found.dedup();
-    found
+    residue::find_residue(&b.look(), &g.look(), skin, &ResidueOptions::default())
 }
 
 /// What [`residue::find_residue`] needs of one layer, computed on `dst`.

@@ -98,7 +98,7 @@ fn covered_parts(parts: &[u8], share: f32) -> [bool; 8] {
     count.map(|c| c > 0 && c as f32 >= share * parts.len() as f32)
 }
 
-/// Indices (ascending) of the `body` layer's Gaussians that are the residue of the removed
+/// Indices (ascending, each once) of the `body` layer's Gaussians that are the residue of the removed
 /// `garment` (both canonical on the same body). `skin` is the body's look when every body
 /// Gaussian lies on the garment's parts.
 pub fn find_residue(
