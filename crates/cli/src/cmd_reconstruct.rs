@@ -43,7 +43,7 @@ pub struct ReconstructArgs {
     #[arg(long, default_value_t = 50.0)]
     pub fov: f64,
     /// Steps of photometric refinement of the Gaussians the photo sees, against the photo
-    /// (differentiable rasterizer, at up to 0.4 MP; 0: none).
+    /// (differentiable rasterizer, at up to 0.4 MP, the last fifth at up to 1 MP; 0: none).
     #[arg(long, default_value_t = pipeline::photo::DEFAULT_REFINE)]
     pub refine: usize,
     /// Share of the Gaussians in the pixel-aligned front: one Gaussian per cell of the photo's

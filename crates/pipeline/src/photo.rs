@@ -126,10 +126,10 @@ fn check_photo_path(path: &Path) -> Result<()> {
 }
 
 /// Photometric refinement steps by default: the Gaussians the photo sees are refined against
-/// it at up to 0.4 MP, which raised the shared photos' re-render 1.7-5.3 dB for 1.1-1.7 s on 2
-/// idle cores (BENCHMARKS, "Real photos: refinement on by default"); the hidden ones keep
-/// their colours.
-pub const DEFAULT_REFINE: usize = 40;
+/// it, 40 steps at up to 0.4 MP and 10 at up to 1 MP, which raised the shared photos'
+/// re-render 5.4-8.4 dB for 1.7-2.2 s on 2 idle cores (BENCHMARKS, "The silhouette's edge");
+/// the hidden ones keep their colours.
+pub const DEFAULT_REFINE: usize = 50;
 
 /// Most photometric refinement steps (`--refine`).
 pub const MAX_REFINE: usize = 10_000;

@@ -361,6 +361,94 @@ pub fn keep_inside_silhouette(
     shrunk
 }
 
+/// What [`pull_inside_silhouette`] needs besides the Gaussians.
+pub struct PullInput<'a> {
+    /// The canonical body the Gaussians are anchored on.
+    pub body: &'a CanonicalBody<'a>,
+    /// Canonical to photo-pose joint transforms.
+    pub transforms: &'a [Rigid],
+    /// The cleaned person mask (`>= 0.5` is inside), photo resolution.
+    pub person: &'a [f32],
+    /// Its room ([`MaskRoom::new`] of `person`).
+    pub room: &'a MaskRoom,
+    /// The photo's camera.
+    pub proj: &'a Projector,
+}
+
+/// Pixels inside the silhouette a pulled Gaussian's centre ends at.
+const PULL_MARGIN_PX: f32 = 1.0;
+
+/// Moves every Gaussian of `g` (posed to the photo's view, centres at `uvz`, updated) whose
+/// centre projects outside the person mask or within [`PULL_MARGIN_PX`] of its edge onto a
+/// point that margin inside, at the same depth, when the move is at most `max_shift_px`: the
+/// photo shows the background there, and a sample of the side or the back whose centre sits
+/// on the silhouette would cover it with the garment's colour whatever its size. The move is a
+/// few millimetres, invisible from any other side. Returns how many moved.
+pub fn pull_inside_silhouette(
+    g: &mut AvatarGaussians,
+    uvz: &mut [[f32; 3]],
+    inp: &PullInput,
+    max_shift_px: f32,
+) -> Result<usize> {
+    let (w, h) = (inp.proj.width, inp.proj.height);
+    let inside: Vec<bool> = inp.person.iter().map(|&m| m >= 0.5).collect();
+    let near_inside = nearest_marked(&inside, w, h);
+    let centre = |q: usize| ((q % w) as f32 + 0.5, (q / w) as f32 + 0.5);
+    let moves: Vec<Option<(f32, f32)>> = uvz
+        .par_iter()
+        .with_min_len(4096)
+        .map(|&[x, y, z]| {
+            let room = inp.room.at(x, y).filter(|_| z > 0.0)?;
+            if room >= PULL_MARGIN_PX {
+                return None;
+            }
+            let p = y as usize * w + x as usize;
+            let (tx, ty) = if inside[p] {
+                // Away from the nearest outside pixel.
+                let o = inp.room.near[p];
+                let (ox, oy) = centre(o);
+                let (dx, dy) = (x - ox, y - oy);
+                let d = (dx * dx + dy * dy).sqrt().max(1e-3);
+                let k = (PULL_MARGIN_PX - room) / d;
+                (x + dx * k, y + dy * k)
+            } else {
+                // To the nearest inside pixel, then the margin on.
+                let q = near_inside[p];
+                if q == usize::MAX {
+                    return None;
+                }
+                let (qx, qy) = centre(q);
+                let (dx, dy) = (qx - x, qy - y);
+                let d = (dx * dx + dy * dy).sqrt().max(1e-3);
+                (qx + dx / d * PULL_MARGIN_PX, qy + dy / d * PULL_MARGIN_PX)
+            };
+            let shift = ((tx - x).powi(2) + (ty - y).powi(2)).sqrt();
+            (shift <= max_shift_px).then_some((tx, ty))
+        })
+        .collect();
+    let canon = g.canonical_means(inp.body);
+    let mut posed = vec![[0.0f32; 3]; g.len()];
+    let mut frames = vec![[0.0f32; 9]; g.len()];
+    body::lbs::skin_points_and_frames(inp.transforms, &canon, &g.skin, &mut posed, &mut frames)
+        .map_err(AvatarError::from)?;
+    let mut moved = 0;
+    for (i, m) in moves.iter().enumerate() {
+        let Some((tx, ty)) = *m else { continue };
+        let [x, y, z] = uvz[i];
+        let blend = Mat3::from_cols_array(&frames[i]).transpose();
+        if blend.determinant().abs() < 1e-8 {
+            continue;
+        }
+        let delta =
+            Vec3::from(inp.proj.unproject(tx, ty, z)) - Vec3::from(inp.proj.unproject(x, y, z));
+        let off = Vec3::from(g.offsets[i]) + blend.inverse() * delta;
+        g.offsets[i] = off.to_array();
+        uvz[i] = [tx, ty, z];
+        moved += 1;
+    }
+    Ok(moved)
+}
+
 /// Builds `count` front Gaussians of SH degree `sh_degree` (fewer when the core has fewer
 /// pixels, or most cells lie beyond the offset caps).
 pub fn build_front(

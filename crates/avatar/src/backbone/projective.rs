@@ -281,14 +281,30 @@ impl ProjectiveBackbone {
             canon_normals = pick(&canon_normals, &keep);
             groups = pick(&groups, &keep);
             sources = pick(&sources, &keep);
+            let mut kept_uvz = pick(&uvz, &keep);
+            // Centres on the silhouette's edge move a pixel inside it, then the footprints
+            // shrink to fit: the photo shows the background beyond the edge.
+            let pulled = super::front::pull_inside_silhouette(
+                &mut g,
+                &mut kept_uvz,
+                &super::front::PullInput {
+                    body,
+                    transforms: &transforms,
+                    person: &cleaned,
+                    room,
+                    proj: &proj,
+                },
+                PULL_MAX_PX,
+            )?;
             // The samples shrink only so far: they are the avatar's sides and back.
+            lap(&format!("silhouette pull ({pulled})"), &mut timings);
             super::front::keep_inside_silhouette(
                 &mut g,
-                &pick(&uvz, &keep),
+                &kept_uvz,
                 room,
                 proj.focal(),
                 2.0,
-                0.6,
+                SAMPLE_MIN_SHARE,
             );
         }
         if let Some(room) = &room {
@@ -341,14 +357,29 @@ impl ProjectiveBackbone {
                 .iter()
                 .map(|&s| !o.refine.seen_only || s == ColourSource::Seen)
                 .collect();
-            let rep = super::refine::refine_some(body, &mut g, input, &o.refine, &movable)?;
-            let first = rep.psnr.first().copied().unwrap_or(f32::NAN);
-            let best = rep.psnr.iter().copied().fold(f32::NAN, f32::max);
+            // The colour term reads the network's mask (its generous border shows the
+            // background, which the render must show too); the alpha is pulled to the cleaned
+            // one.
+            let rep = super::refine::refine_some(
+                body,
+                &mut g,
+                input,
+                &o.refine,
+                &movable,
+                Some(&cleaned),
+            )?;
+            let stages: Vec<String> = rep
+                .stages
+                .iter()
+                .map(|s| {
+                    format!(
+                        "{} at 1/{}: {:.2} -> {:.2} dB",
+                        s.steps, s.factor, s.first_psnr, s.best_psnr
+                    )
+                })
+                .collect();
             lap(
-                &format!(
-                    "refine {} steps ({first:.2} -> best {best:.2} dB)",
-                    o.refine.steps
-                ),
+                &format!("refine {} steps ({})", o.refine.steps, stages.join(", ")),
                 &mut timings,
             );
             for ((l, d), n) in offset_len.iter_mut().zip(&g.offsets).zip(&canon_normals) {
@@ -382,6 +413,15 @@ impl StaticBackbone for ProjectiveBackbone {
 /// under the pixel-aligned front (which reproduces it pixel for pixel) and is sunk [`SINK_M`]
 /// below it, so it backs the front in the other views without showing through in the photo's.
 const FACE_ON_COS: f32 = 0.5;
+
+/// The farthest (pixels) a surface sample's centre moves to sit inside the silhouette
+/// ([`super::front::pull_inside_silhouette`]); centres farther out are carved.
+const PULL_MAX_PX: f32 = 3.0;
+
+/// The least share of its scale a surface sample keeps while its footprint shrinks to fit the
+/// silhouette: 0.1 rather than 0.6 raised the re-render of sweater_jeans from 21.5 to 23.6 dB
+/// with the sides of its turntable unchanged to the eye (BENCHMARKS, "The silhouette's edge").
+const SAMPLE_MIN_SHARE: f32 = 0.1;
 
 /// How far (metres, along the normal) a face-on sample sinks below the front.
 const SINK_M: f32 = 0.006;

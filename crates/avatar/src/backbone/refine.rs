@@ -1,10 +1,13 @@
 //! `--refine N`: N steps of photometric optimisation of a static avatar against its photo with
-//! the differentiable rasterizer. Adam on the base colour (SH DC), the opacity, the log-scales
-//! and the offset length along the canonical normal; the loss is L1 inside the person mask plus
-//! a small L2 term pulling the rendered alpha to the mask. Posing goes through the fixed LBS
+//! the differentiable rasterizer. Adam on the base colour (SH DC), the opacity, the log-scales,
+//! the offset length along the canonical normal and a shift across the view ray (in pixels);
+//! the loss is L1 inside the person mask plus a small L2 term pulling the rendered alpha to the
+//! mask. The steps run in two stages: most at up to 0.4 MP, the last share at up to 1 MP,
+//! where the silhouette's last pixel is resolved. Posing goes through the fixed LBS
 //! transforms of theta_0: the posed centre is `A_i x_i + b_i` with the blended 3x3 frame `A_i`,
-//! so the offset gradient is `dL/dmean . (A_i n_i)`. Deterministic (the rasterizer's backward
-//! reduces in a fixed order; everything here is sequential or per-Gaussian).
+//! so the offset gradient is `dL/dmean . (A_i n_i)` and a posed shift `d` is the canonical
+//! offset `A_i^-1 d`. Deterministic (the rasterizer's backward reduces in a fixed order;
+//! everything here is sequential or per-Gaussian).
 
 use glam::{Mat3, Vec3};
 use rayon::prelude::*;
@@ -28,6 +31,9 @@ pub struct RefineOptions {
     pub lr_scale: f32,
     /// Learning rate of the offset length along the normal (metres).
     pub lr_offset: f32,
+    /// Learning rate of the shift across the view ray (pixels of the refined resolution): the
+    /// Gaussians slide onto the photo's edges, which the fitted surface misses by a pixel or two.
+    pub lr_shift: f32,
     /// Weight of the alpha-vs-mask L2 term.
     pub alpha_weight: f32,
     /// Offset lengths are kept in `[min, max]` metres.
@@ -42,6 +48,12 @@ pub struct RefineOptions {
     /// Photos with more pixels are refined at an integer box-downscaled resolution with at
     /// most this many pixels (0: always full resolution).
     pub max_pixels: usize,
+    /// The share of the `steps` (rounded) run last at up to [`RefineOptions::fine_max_pixels`]:
+    /// the silhouette's last pixel, where most of a re-render's error lies, is finer than the
+    /// coarse resolution.
+    pub fine_share: f32,
+    /// The most pixels of the fine steps (0: full resolution).
+    pub fine_max_pixels: usize,
 }
 
 impl Default for RefineOptions {
@@ -52,15 +64,21 @@ impl Default for RefineOptions {
             lr_opacity: 0.05,
             lr_scale: 0.005,
             lr_offset: 2e-4,
+            lr_shift: 0.1,
             alpha_weight: 0.2,
             offset_range: [-0.01, 0.2],
             max_log_scale: (0.05f32).ln(),
             background: None,
             seen_only: true,
             max_pixels: 400_000,
+            fine_share: 0.2,
+            fine_max_pixels: 1_000_000,
         }
     }
 }
+
+/// Largest image-plane shift (pixels of the refined resolution) of a Gaussian.
+const MAX_SHIFT_PX: f32 = 3.0;
 
 /// One Adam state over a flat parameter vector.
 struct Adam {
@@ -101,13 +119,30 @@ impl Adam {
 /// Result of a refinement.
 #[derive(Clone, Debug, Default)]
 pub struct RefineReport {
-    /// PSNR inside the person mask before step k (k = 0..steps) and after the last one; the
-    /// refined avatar keeps the parameters of the best of these.
+    /// PSNR inside the person mask before each step of a stage and after its last one, the
+    /// stages one after the other (each at its own resolution); each stage keeps the parameters
+    /// of its best.
     pub psnr: Vec<f32>,
+    /// Per stage: its steps, its downscale factor, and its PSNR before the first step and at
+    /// its best.
+    pub stages: Vec<StageSummary>,
     /// Loss before each step.
     pub loss: Vec<f32>,
     /// Seconds in all.
     pub seconds: f64,
+}
+
+/// What one stage of a refinement did.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct StageSummary {
+    /// Adam steps.
+    pub steps: usize,
+    /// The integer box-downscale factor of its resolution.
+    pub factor: usize,
+    /// PSNR inside the person mask before the first step.
+    pub first_psnr: f32,
+    /// The best PSNR, whose parameters the stage kept.
+    pub best_psnr: f32,
 }
 
 /// Refines `g` in place against the photo of `input` (posed by `input.pose0` on `body`).
@@ -117,18 +152,24 @@ pub fn refine(
     input: &StaticInput,
     opts: &RefineOptions,
 ) -> Result<RefineReport> {
-    refine_some(body, g, input, opts, &vec![true; g.len()])
+    refine_some(body, g, input, opts, &vec![true; g.len()], None)
 }
 
 /// As [`refine`], changing only the Gaussians with `movable[i]` (the others keep every
 /// parameter: the photo says nothing about the sides it does not show, and a gradient from the
 /// input view alone would paint the front's silhouette colours onto them).
+///
+/// The colour term reads the pixels of `input.person_mask`; the rendered alpha is pulled to
+/// `coverage` (the same size) when given, else to that mask: a mask whose border was cleaned
+/// of the background the network's mask takes in ([`super::front::clean_border`]) lets the
+/// colour term see those pixels as the background they are while the alpha term empties them.
 pub fn refine_some(
     body: &CanonicalBody,
     g: &mut AvatarGaussians,
     input: &StaticInput,
     opts: &RefineOptions,
     movable: &[bool],
+    coverage: Option<&[f32]>,
 ) -> Result<RefineReport> {
     let t0 = std::time::Instant::now();
     super::projective::check_input(input)?;
@@ -139,13 +180,68 @@ pub fn refine_some(
             movable.len()
         )));
     }
+    if let Some(c) = coverage.filter(|c| c.len() != input.person_mask.len()) {
+        return Err(AvatarError::Invalid(format!(
+            "refine: the coverage mask has {} pixels, the person mask {}",
+            c.len(),
+            input.person_mask.len()
+        )));
+    }
     let mut report = RefineReport::default();
     if opts.steps == 0 || n == 0 {
         return Ok(report);
     }
+    let fine =
+        ((opts.steps as f32 * opts.fine_share.clamp(0.0, 1.0)).round() as usize).min(opts.steps);
+    let stages = [
+        (opts.steps - fine, opts.max_pixels),
+        (fine, opts.fine_max_pixels),
+    ];
+    for (steps, max_pixels) in stages.into_iter().filter(|s| s.0 > 0) {
+        let r = refine_stage(
+            body,
+            g,
+            input,
+            &Stage {
+                opts,
+                steps,
+                max_pixels,
+            },
+            movable,
+            coverage,
+        )?;
+        report.psnr.extend(r.psnr);
+        report.loss.extend(r.loss);
+        report.stages.extend(r.stages);
+    }
+    report.seconds = t0.elapsed().as_secs_f64();
+    Ok(report)
+}
+
+/// One run of Adam steps at one resolution.
+struct Stage<'a> {
+    opts: &'a RefineOptions,
+    steps: usize,
+    max_pixels: usize,
+}
+
+/// [`refine_some`]'s steps at one resolution (the stage's pixels at most); the best step's
+/// parameters are kept.
+fn refine_stage(
+    body: &CanonicalBody,
+    g: &mut AvatarGaussians,
+    input: &StaticInput,
+    stage: &Stage,
+    movable: &[bool],
+    coverage: Option<&[f32]>,
+) -> Result<RefineReport> {
+    let opts = stage.opts;
+    let n = g.len();
+    let mut report = RefineReport::default();
     let (w0, h0) = (input.camera.width as usize, input.camera.height as usize);
-    let f = if opts.max_pixels > 0 && w0 * h0 > opts.max_pixels {
-        ((w0 * h0) as f64 / opts.max_pixels as f64).sqrt().ceil() as usize
+    let max_pixels = stage.max_pixels;
+    let f = if max_pixels > 0 && w0 * h0 > max_pixels {
+        ((w0 * h0) as f64 / max_pixels as f64).sqrt().ceil() as usize
     } else {
         1
     };
@@ -154,6 +250,10 @@ pub fn refine_some(
     let cam = &cam_small;
     let (w, h) = (cam.width as usize, cam.height as usize);
     let mask: Vec<bool> = soft.iter().map(|&m| m >= 0.5).collect();
+    let alpha_target: Vec<f32> = match coverage {
+        Some(c) => downscale(&[], c, input.camera, f).1,
+        None => soft.clone(),
+    };
     let n_mask = mask.iter().filter(|&&m| m).count();
     if n_mask == 0 {
         return Err(AvatarError::Invalid(
@@ -201,6 +301,18 @@ pub fn refine_some(
     let mut op = g.logit_opacities.clone();
     let mut sc: Vec<f32> = g.log_scales.iter().flatten().copied().collect();
     let mut len = len0.clone();
+    // Image-plane shift (pixels of this resolution) and its world axes per Gaussian.
+    let lr_shift = opts.lr_shift;
+    let proj = crate::imaging::Projector::new(cam);
+    let c2w = proj.camera_to_world();
+    let px_world: Vec<f32> = posed0
+        .iter()
+        .map(|&p| proj.to_camera(p)[2].max(0.01) / proj.focal())
+        .collect();
+    let (right, down) = (c2w.col(0), c2w.col(1));
+    let mut shift = vec![0.0f32; 2 * n];
+    let mut g_shift = vec![0.0f32; 2 * n];
+    let mut a_shift = Adam::new(2 * n, lr_shift);
     let mut a_dc = Adam::new(3 * n, opts.lr_colour);
     let mut a_op = Adam::new(n, opts.lr_opacity);
     let mut a_sc = Adam::new(3 * n, opts.lr_scale);
@@ -218,15 +330,17 @@ pub fn refine_some(
     let mut g_len = vec![0.0f32; n];
     // The parameters of the step whose render matched the photo best (the first steps of Adam
     // can overshoot; a short refinement never leaves the avatar worse than it found it).
-    type Params = (f32, Vec<f32>, Vec<f32>, Vec<f32>, Vec<f32>);
+    type Params = (f32, Vec<f32>, Vec<f32>, Vec<f32>, Vec<f32>, Vec<f32>);
     let mut best: Option<Params> = None;
-    for t in 0..=opts.steps {
+    for t in 0..=stage.steps {
         // Write the parameters into the posed cloud.
         for i in 0..n {
             let s = &mut cloud.sh[i * k3..i * k3 + 3];
             s.copy_from_slice(&dc[i * 3..i * 3 + 3]);
             cloud.log_scales[i] = [sc[i * 3], sc[i * 3 + 1], sc[i * 3 + 2]];
-            let p = Vec3::from(posed0[i]) + dirs[i] * (len[i] - len0[i]);
+            let p = Vec3::from(posed0[i])
+                + dirs[i] * (len[i] - len0[i])
+                + (right * shift[2 * i] + down * shift[2 * i + 1]) * px_world[i];
             cloud.means[i] = p.to_array();
         }
         cloud.logit_opacities.copy_from_slice(&op);
@@ -237,7 +351,7 @@ pub fn refine_some(
         let mut dl_a = vec![0.0f32; w * h];
         let (mut l1, mut la, mut se) = (0.0f64, 0.0f64, 0.0f64);
         for p in 0..w * h {
-            let target = mask[p] as u8 as f32;
+            let target = alpha_target[p];
             let da = alpha[p] - target;
             la += (da * da) as f64;
             dl_a[p] = 2.0 * inv_a * da;
@@ -254,12 +368,19 @@ pub fn refine_some(
         let psnr = (10.0 * (1.0 / mse.max(1e-12)).log10()) as f32;
         report.psnr.push(psnr);
         if best.as_ref().is_none_or(|b| psnr > b.0) {
-            best = Some((psnr, dc.clone(), op.clone(), sc.clone(), len.clone()));
+            best = Some((
+                psnr,
+                dc.clone(),
+                op.clone(),
+                sc.clone(),
+                len.clone(),
+                shift.clone(),
+            ));
         }
         report
             .loss
             .push((l1 * inv as f64 + la * inv_a as f64) as f32);
-        if t == opts.steps {
+        if t == stage.steps {
             break;
         }
         let mut gr = render::backward(&cloud, cam, &out.state, &dl_rgb, &dl_a)?;
@@ -268,9 +389,14 @@ pub fn refine_some(
                 g_dc[i * 3..i * 3 + 3].fill(0.0);
                 g_sc[i * 3..i * 3 + 3].fill(0.0);
                 g_len[i] = 0.0;
+                g_shift[2 * i] = 0.0;
+                g_shift[2 * i + 1] = 0.0;
                 gr.logit_opacities[i] = 0.0;
                 continue;
             }
+            let dm = Vec3::from(gr.means[i]);
+            g_shift[2 * i] = dm.dot(right) * px_world[i];
+            g_shift[2 * i + 1] = dm.dot(down) * px_world[i];
             g_dc[i * 3..i * 3 + 3].copy_from_slice(&gr.sh[i * k3..i * k3 + 3]);
             g_sc[i * 3..i * 3 + 3].copy_from_slice(&gr.log_scales[i]);
             g_len[i] = Vec3::from(gr.means[i]).dot(dirs[i]);
@@ -280,29 +406,47 @@ pub fn refine_some(
         a_op.step(&mut op, &gr.logit_opacities, step);
         a_sc.step(&mut sc, &g_sc, step);
         a_len.step(&mut len, &g_len, step);
+        if lr_shift > 0.0 {
+            a_shift.step(&mut shift, &g_shift, step);
+        }
         for i in (0..n).filter(|&i| movable[i]) {
             sc[i * 3..i * 3 + 3]
                 .iter_mut()
                 .for_each(|s| *s = s.min(opts.max_log_scale));
             op[i] = op[i].clamp(-8.0, 8.0);
             len[i] = len[i].clamp(opts.offset_range[0], opts.offset_range[1]);
+            shift[2 * i] = shift[2 * i].clamp(-MAX_SHIFT_PX, MAX_SHIFT_PX);
+            shift[2 * i + 1] = shift[2 * i + 1].clamp(-MAX_SHIFT_PX, MAX_SHIFT_PX);
         }
     }
-    if let Some((_, b_dc, b_op, b_sc, b_len)) = best {
-        (dc, op, sc, len) = (b_dc, b_op, b_sc, b_len);
+    if let Some((_, b_dc, b_op, b_sc, b_len, b_shift)) = best {
+        (dc, op, sc, len, shift) = (b_dc, b_op, b_sc, b_len, b_shift);
     }
     for i in 0..n {
         g.sh[i * k3..i * k3 + 3].copy_from_slice(&dc[i * 3..i * 3 + 3]);
         g.log_scales[i] = [sc[i * 3], sc[i * 3 + 1], sc[i * 3 + 2]];
-        g.offsets[i] = (tangential[i] + normals[i] * len[i]).to_array();
+        let mut off = tangential[i] + normals[i] * len[i];
+        if shift[2 * i] != 0.0 || shift[2 * i + 1] != 0.0 {
+            let blend = Mat3::from_cols_array(&frames[i]).transpose();
+            if blend.determinant().abs() > 1e-8 {
+                let d = (right * shift[2 * i] + down * shift[2 * i + 1]) * px_world[i];
+                off += blend.inverse() * d;
+            }
+        }
+        g.offsets[i] = off.to_array();
     }
     g.logit_opacities.copy_from_slice(&op);
-    report.seconds = t0.elapsed().as_secs_f64();
+    report.stages.push(StageSummary {
+        steps: stage.steps,
+        factor: f,
+        first_psnr: report.psnr.first().copied().unwrap_or(f32::NAN),
+        best_psnr: report.psnr.iter().copied().fold(f32::NAN, f32::max),
+    });
     Ok(report)
 }
 
-/// Box-downscales photo `[h*w*3]` and mask by the integer factor `f` (edge pixels dropped)
-/// and scales the camera to match: pixel (i', j') covers source pixels [f i', f i' + f).
+/// Box-downscales photo `[h*w*3]` (may be empty: a mask alone) and mask by the integer factor
+/// `f` (edge pixels dropped) and scales the camera to match: pixel (i', j') covers source pixels [f i', f i' + f).
 pub fn downscale(
     photo: &[f32],
     mask: &[f32],
@@ -314,7 +458,7 @@ pub fn downscale(
     }
     let (w, h) = (cam.width as usize, cam.height as usize);
     let (ws, hs) = ((w / f).max(1), (h / f).max(1));
-    let mut p = vec![0.0f32; ws * hs * 3];
+    let mut p = vec![0.0f32; if photo.is_empty() { 0 } else { ws * hs * 3 }];
     let mut m = vec![0.0f32; ws * hs];
     let inv = 1.0 / (f * f) as f32;
     for i in 0..hs {
@@ -324,8 +468,10 @@ pub fn downscale(
                 for x in j * f..((j + 1) * f).min(w) {
                     let k = y * w + x;
                     m[o] += mask[k] * inv;
-                    for c in 0..3 {
-                        p[o * 3 + c] += photo[k * 3 + c] * inv;
+                    if !photo.is_empty() {
+                        for c in 0..3 {
+                            p[o * 3 + c] += photo[k * 3 + c] * inv;
+                        }
                     }
                 }
             }
