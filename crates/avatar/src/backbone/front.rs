@@ -267,12 +267,10 @@ const CARVE_TOLERANCE_PX: f32 = 1.5;
 
 /// The indices of the Gaussians (centres at `uvz` in the photo's view) that the photo does not
 /// contradict: a centre that projects onto the background, farther than
-/// [`CARVE_TOLERANCE_PX`] from the person mask, lies on a ray the photo shows empty (a body fit
-/// wider than the person, the gap between an arm and the torso), and is carved away.
-pub fn uncontradicted(uvz: &[[f32; 3]], person: &[f32], proj: &Projector) -> Vec<usize> {
-    let (w, h) = (proj.width, proj.height);
-    let inside: Vec<bool> = person.iter().map(|&m| m >= 0.5).collect();
-    let near = nearest_marked(&inside, w, h);
+/// [`CARVE_TOLERANCE_PX`] from the person mask of `room`, lies on a ray the photo shows empty
+/// (a body fit wider than the person, the gap between an arm and the torso), and is carved away.
+pub fn uncontradicted(uvz: &[[f32; 3]], room: &MaskRoom) -> Vec<usize> {
+    let (w, h) = (room.width, room.height);
     let tol2 = CARVE_TOLERANCE_PX * CARVE_TOLERANCE_PX;
     (0..uvz.len())
         .filter(|&i| {
@@ -281,11 +279,11 @@ pub fn uncontradicted(uvz: &[[f32; 3]], person: &[f32], proj: &Projector) -> Vec
                 return true;
             }
             let p = y as usize * w + x as usize;
-            match near[p] {
+            match room.near_inside[p] {
                 usize::MAX => true,
                 q => {
                     let (dx, dy) = (x - (q % w) as f32 - 0.5, y - (q / w) as f32 - 0.5);
-                    inside[p] || dx * dx + dy * dy <= tol2
+                    !room.outside[p] || dx * dx + dy * dy <= tol2
                 }
             }
         })
@@ -296,7 +294,10 @@ pub fn uncontradicted(uvz: &[[f32; 3]], person: &[f32], proj: &Projector) -> Vec
 /// [`keep_inside_silhouette`] (computed once per mask).
 pub struct MaskRoom {
     outside: Vec<bool>,
+    /// Per pixel the nearest outside pixel.
     near: Vec<usize>,
+    /// Per pixel the nearest inside pixel.
+    near_inside: Vec<usize>,
     width: usize,
     height: usize,
 }
@@ -305,10 +306,15 @@ impl MaskRoom {
     /// The room of the mask `person` (`mask >= 0.5` is inside), `width` x `height`.
     pub fn new(person: &[f32], width: usize, height: usize) -> MaskRoom {
         let outside: Vec<bool> = person.iter().map(|&m| m < 0.5).collect();
-        let near = nearest_marked(&outside, width, height);
+        let inside: Vec<bool> = outside.iter().map(|&o| !o).collect();
+        let (near, near_inside) = rayon::join(
+            || nearest_marked(&outside, width, height),
+            || nearest_marked(&inside, width, height),
+        );
         MaskRoom {
             outside,
             near,
+            near_inside,
             width,
             height,
         }
@@ -367,9 +373,7 @@ pub struct PullInput<'a> {
     pub body: &'a CanonicalBody<'a>,
     /// Canonical to photo-pose joint transforms.
     pub transforms: &'a [Rigid],
-    /// The cleaned person mask (`>= 0.5` is inside), photo resolution.
-    pub person: &'a [f32],
-    /// Its room ([`MaskRoom::new`] of `person`).
+    /// The room of the cleaned person mask.
     pub room: &'a MaskRoom,
     /// The photo's camera.
     pub proj: &'a Projector,
@@ -390,9 +394,7 @@ pub fn pull_inside_silhouette(
     inp: &PullInput,
     max_shift_px: f32,
 ) -> Result<usize> {
-    let (w, h) = (inp.proj.width, inp.proj.height);
-    let inside: Vec<bool> = inp.person.iter().map(|&m| m >= 0.5).collect();
-    let near_inside = nearest_marked(&inside, w, h);
+    let w = inp.room.width;
     let centre = |q: usize| ((q % w) as f32 + 0.5, (q / w) as f32 + 0.5);
     let moves: Vec<Option<(f32, f32)>> = uvz
         .par_iter()
@@ -403,7 +405,7 @@ pub fn pull_inside_silhouette(
                 return None;
             }
             let p = y as usize * w + x as usize;
-            let (tx, ty) = if inside[p] {
+            let (tx, ty) = if !inp.room.outside[p] {
                 // Away from the nearest outside pixel.
                 let o = inp.room.near[p];
                 let (ox, oy) = centre(o);
@@ -413,7 +415,7 @@ pub fn pull_inside_silhouette(
                 (x + dx * k, y + dy * k)
             } else {
                 // To the nearest inside pixel, then the margin on.
-                let q = near_inside[p];
+                let q = inp.room.near_inside[p];
                 if q == usize::MAX {
                     return None;
                 }

@@ -274,7 +274,7 @@ impl ProjectiveBackbone {
                     offset_len[i] -= SINK_M;
                 }
             }
-            let keep = super::front::uncontradicted(&uvz, &cleaned, &proj);
+            let keep = super::front::uncontradicted(&uvz, room);
             front_count += g.len() - keep.len();
             g = g.select(&keep);
             offset_len = pick(&offset_len, &keep);
@@ -290,7 +290,6 @@ impl ProjectiveBackbone {
                 &super::front::PullInput {
                     body,
                     transforms: &transforms,
-                    person: &cleaned,
                     room,
                     proj: &proj,
                 },
