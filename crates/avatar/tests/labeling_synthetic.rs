@@ -260,6 +260,9 @@ fn labels_and_rerender_on_synthetic_subjects() {
     );
     // Refinement sees only the input view; the unseen back may lose a little, not much.
     assert!(rb >= back - 2.0, "back view after refine {rb} vs {back}");
+    // The unseen back, its hidden colours shaded by the light the seen side shows: 19.30 /
+    // 19.21 / 15.48 / 18.10 dB, mean 18.02 (14.68 before the shading; issue 21 asks 17).
+    assert!(back >= 17.5, "mean unseen back view PSNR {back}");
     let psnr = test.iter().map(|c| c.psnr_front).sum::<f32>() / test.len() as f32;
     assert!(psnr >= 23.0, "mean input-view PSNR {psnr}");
 }

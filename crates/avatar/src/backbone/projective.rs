@@ -232,6 +232,11 @@ impl ProjectiveBackbone {
         .unwrap_or_default();
         let mut vis = visible(&raster, &uvz);
         super::visibility::occluded_by_avatar(&mut vis, &uvz, &depth, proj.width, proj.height);
+        let posed_normals: Vec<[f32; 3]> = rots
+            .iter()
+            .zip(&canon_normals)
+            .map(|(r, n)| (*r * Vec3::from(*n)).normalize_or_zero().to_array())
+            .collect();
         let (colours, sources) = colour_gaussians(&ColourInput {
             photo: &photo,
             width: proj.width,
@@ -246,6 +251,7 @@ impl ProjectiveBackbone {
             offset_len: &offset_len,
             regional_back: o.regional_back,
             hair: input.hair_mask,
+            normals: Some(&posed_normals),
         });
         for (i, c) in colours.iter().enumerate() {
             g.set_base_colour(i, *c);

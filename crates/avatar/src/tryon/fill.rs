@@ -22,11 +22,12 @@ pub enum FillColour {
     Fixed([f32; 3]),
 }
 
-fn median3(cols: &mut [[f32; 3]]) -> Option<[f32; 3]> {
+/// The per-channel `q`-quantile of `cols`; None when empty.
+fn quantile3(cols: &mut [[f32; 3]], q: f32) -> Option<[f32; 3]> {
     if cols.is_empty() {
         return None;
     }
-    let m = cols.len() / 2;
+    let m = ((cols.len() as f32 * q) as usize).min(cols.len() - 1);
     Some([0, 1, 2].map(|c| {
         let mut v: Vec<f32> = cols.iter().map(|x| x[c]).collect();
         v.select_nth_unstable_by(m, |a, b| a.total_cmp(b));
@@ -34,8 +35,14 @@ fn median3(cols: &mut [[f32; 3]]) -> Option<[f32; 3]> {
     }))
 }
 
-/// The median colour of the body layer's skin Gaussians (arms and hands first, then the face);
-/// None when there are none.
+/// Share of the skin Gaussians darker, channel by channel, than the skin colour taken: the
+/// upper quartile, the lit side. The hidden side of the arms is shaded by the photo's light
+/// (`backbone::colour::ShadingFit`), so their median would mix in the shadow (on the synthetic
+/// trousers subject it fell 0.44 from the true skin albedo, against 0.35 before the shading).
+const SKIN_QUANTILE: f32 = 0.75;
+
+/// The lit colour of the body layer's skin Gaussians (arms and hands first, then the face; the
+/// per-channel [`SKIN_QUANTILE`]); None when there are none.
 pub fn skin_colour(body: &CanonicalBody, layer: &AvatarGaussians) -> Option<[f32; 3]> {
     let groups = vertex_groups(body.model);
     let part = |i: usize| {
@@ -51,7 +58,7 @@ pub fn skin_colour(body: &CanonicalBody, layer: &AvatarGaussians) -> Option<[f32
             .map(|i| layer.base_colour(i))
             .collect();
         if cols.len() >= 8 {
-            return median3(&mut cols);
+            return quantile3(&mut cols, SKIN_QUANTILE);
         }
     }
     None
