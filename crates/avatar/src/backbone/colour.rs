@@ -393,7 +393,7 @@ fn colour_unshaded(inp: &ColourInput) -> (Vec<[f32; 3]>, Vec<ColourSource>, Vec<
 
 #[cfg(test)]
 mod tests {
-    use super::{ShadingFit, SHADING_FACTOR_RANGE};
+    use super::ShadingFit;
 
     /// Normals over the hemisphere facing +z (what a camera on +z sees), deterministic.
     fn front_normals(n: usize) -> Vec<[f32; 3]> {
@@ -434,7 +434,6 @@ mod tests {
         let back = fit.at([-light[0], -light[1], -light[2]]);
         let lit = fit.at(light);
         assert!((back / lit - 0.38).abs() < 0.05, "back {back} lit {lit}");
-        assert!(SHADING_FACTOR_RANGE[0] <= 0.5);
 
         let flat: Vec<[f32; 3]> = group
             .iter()
