@@ -20,6 +20,68 @@ pub struct DebugNumbers {
     pub psnr_in_mask: f32,
     /// IoU of the re-render's alpha (> 0.5) with the person mask.
     pub silhouette_iou: f32,
+    /// The Gaussians in front on the person mask's border: their centres project inside the
+    /// mask within [`BORDER_BAND_PX`] of its outside, at most [`FRONT_TOLERANCE_M`] behind
+    /// the rendered depth there.
+    pub border_gaussians: usize,
+    /// How many of those have a base colour within [`BACKGROUND_DISTANCE`] of the photo's
+    /// background beside them (the mean of the outside pixels in their window): background
+    /// copied into the avatar.
+    pub border_background: usize,
+}
+
+/// Width (pixels) of the mask border whose Gaussians [`DebugNumbers::border_background`] checks.
+pub const BORDER_BAND_PX: usize = 3;
+
+/// How far (metres) behind the rendered depth a border Gaussian still counts as in front.
+pub const FRONT_TOLERANCE_M: f32 = 0.03;
+
+/// RGB distance (`[0, 1]`) below which a border Gaussian's colour is the background's.
+pub const BACKGROUND_DISTANCE: f32 = 0.12;
+
+/// Counts the background-coloured Gaussians on the mask's border (see [`DebugNumbers`]):
+/// `(border, background)`.
+fn border_background(
+    cloud: &GaussianCloud,
+    colours: &[[f32; 3]],
+    photo: &[f32],
+    mask: &[bool],
+    depth: &[f32],
+    cam: &render::Camera,
+) -> (usize, usize) {
+    let proj = crate::imaging::Projector::new(cam);
+    let (w, h) = (proj.width, proj.height);
+    let r = BORDER_BAND_PX as i64;
+    let (mut border, mut background) = (0, 0);
+    for (i, col) in colours.iter().enumerate() {
+        let Some([x, y, z]) = proj.project(cloud.means[i]) else {
+            continue;
+        };
+        let Some(p) = proj.pixel(x, y) else { continue };
+        if !mask[p] || !(z <= depth[p] + FRONT_TOLERANCE_M) {
+            continue;
+        }
+        let (px, py) = ((p % w) as i64, (p / w) as i64);
+        let (mut sum, mut k) = ([0.0f32; 3], 0);
+        for yy in (py - r).max(0)..=(py + r).min(h as i64 - 1) {
+            for xx in (px - r).max(0)..=(px + r).min(w as i64 - 1) {
+                let q = yy as usize * w + xx as usize;
+                if !mask[q] {
+                    (0..3).for_each(|c| sum[c] += photo[q * 3 + c]);
+                    k += 1;
+                }
+            }
+        }
+        if k == 0 {
+            continue;
+        }
+        border += 1;
+        let d2: f32 = (0..3).map(|c| (col[c] - sum[c] / k as f32).powi(2)).sum();
+        if d2 < BACKGROUND_DISTANCE * BACKGROUND_DISTANCE {
+            background += 1;
+        }
+    }
+    (border, background)
 }
 
 fn side_by_side(a: &image::RgbImage, b: &image::RgbImage) -> image::RgbImage {
@@ -57,14 +119,23 @@ pub fn rerender(
         &cam,
         &RenderOptions {
             background: bg,
+            want_depth: true,
             ..Default::default()
         },
     )?;
     let mask: Vec<bool> = person.iter().map(|&m| m >= 0.5).collect();
     let alpha: Vec<bool> = out.alpha.data.iter().map(|&a| a > 0.5).collect();
+    let photo_f = rgb_to_f32(photo);
+    let colours: Vec<[f32; 3]> = (0..layers.len()).map(|i| layers.base_colour(i)).collect();
+    let (border_gaussians, border_background) = match &out.depth {
+        Some(d) => border_background(&posed, &colours, &photo_f, &mask, &d.data, &cam),
+        None => (0, 0),
+    };
     let n = DebugNumbers {
-        psnr_in_mask: psnr_masked(&out.rgb.data, &rgb_to_f32(photo), &mask) as f32,
+        psnr_in_mask: psnr_masked(&out.rgb.data, &photo_f, &mask) as f32,
         silhouette_iou: vision::segment::mask_iou(&mask, &alpha),
+        border_gaussians,
+        border_background,
     };
     Ok((image_to_rgb(&out.rgb), n))
 }

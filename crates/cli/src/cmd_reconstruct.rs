@@ -121,6 +121,10 @@ pub fn run(a: ReconstructArgs) -> Result<()> {
             "re-render from the input camera: PSNR {:.2} dB inside the person mask, silhouette IoU {:.3}",
             n.psnr_in_mask, n.silhouette_iou
         );
+        eprintln!(
+            "mask border: {} of the {} Gaussians in front on it are background-coloured",
+            n.border_background, n.border_gaussians
+        );
     }
     for w in &made.analysis.warnings {
         eprintln!("warning: {w}");
