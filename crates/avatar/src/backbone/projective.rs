@@ -302,7 +302,6 @@ impl ProjectiveBackbone {
                 PULL_MAX_PX,
             )?;
             // The samples shrink only so far: they are the avatar's sides and back.
-            lap(&format!("silhouette pull ({pulled})"), &mut timings);
             super::front::keep_inside_silhouette(
                 &mut g,
                 &kept_uvz,
@@ -311,6 +310,7 @@ impl ProjectiveBackbone {
                 2.0,
                 SAMPLE_MIN_SHARE,
             );
+            lap(&format!("silhouette pull ({pulled})"), &mut timings);
         }
         if let Some(room) = &room {
             let mut front = super::front::build_front(
