@@ -1,8 +1,8 @@
 //! The shared real photos re-rendered from their own cameras with the default reconstruction
 //! (pixel-aligned front, silhouette pull, 50 refinement steps): PSNR inside the person mask
 //! and the silhouette IoU stay at what they reached (measured 2026-12-25, BENCHMARKS "Real
-//! photos: the silhouette's edge"): pleated_skirt 31.08 / 0.981, sweater_jeans 23.60 / 0.980,
-//! basketball_shorts 28.67 / 0.979, black_outfit 25.22 / 0.977. The floors sit 1 dB and 0.01
+//! photos: the silhouette's edge"): pleated_skirt 31.07 / 0.981, sweater_jeans 23.60 / 0.980,
+//! basketball_shorts 28.66 / 0.978, black_outfit 25.22 / 0.977. The floors sit 1 dB and 0.01
 //! under, so a regression of the edge handling fails while float noise across machines
 //! (refinement is deterministic for a given build) does not.
 

@@ -425,7 +425,10 @@ pub fn pull_inside_silhouette(
                 (qx + dx / d * PULL_MARGIN_PX, qy + dy / d * PULL_MARGIN_PX)
             };
             let shift = ((tx - x).powi(2) + (ty - y).powi(2)).sqrt();
-            (shift <= max_shift_px).then_some((tx, ty))
+            // Across a structure thinner than the margin (a finger) the move can land beyond
+            // its far edge: only a move that gains room is made.
+            let gains = inp.room.at(tx, ty).is_some_and(|r| r > room);
+            (shift <= max_shift_px && gains).then_some((tx, ty))
         })
         .collect();
     let canon = g.canonical_means(inp.body);
