@@ -127,7 +127,8 @@ fn check_photo_path(path: &Path) -> Result<()> {
 
 /// Photometric refinement steps by default: the Gaussians the photo sees are refined against
 /// it, 40 steps at up to 0.4 MP and 10 at up to 1 MP, which raised the shared photos'
-/// re-render 5.4-8.4 dB for 1.7-2.2 s on 2 idle cores (BENCHMARKS, "The silhouette's edge");
+/// re-render 5.6-9.3 dB over no refinement for about 2 s on 2 idle cores (BENCHMARKS, "The
+/// silhouette's edge");
 /// the hidden ones keep their colours.
 pub const DEFAULT_REFINE: usize = 50;
 

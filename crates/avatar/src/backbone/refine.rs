@@ -27,7 +27,9 @@ pub struct RefineOptions {
     pub lr_colour: f32,
     /// Learning rate of the logit opacities.
     pub lr_opacity: f32,
-    /// Learning rate of the log-scales.
+    /// Learning rate of the log-scales (0.04: the silhouette's Gaussians shrink to its hard
+    /// edge within the steps; 0.005 left the shared photos 0.2-1.1 dB lower, BENCHMARKS "The
+    /// silhouette's edge").
     pub lr_scale: f32,
     /// Learning rate of the offset length along the normal (metres).
     pub lr_offset: f32,
@@ -62,7 +64,7 @@ impl Default for RefineOptions {
             steps: 0,
             lr_colour: 0.02,
             lr_opacity: 0.05,
-            lr_scale: 0.005,
+            lr_scale: 0.04,
             lr_offset: 2e-4,
             lr_shift: 0.1,
             alpha_weight: 0.2,
