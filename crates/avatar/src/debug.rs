@@ -25,8 +25,8 @@ pub struct DebugNumbers {
     /// the rendered depth there.
     pub border_gaussians: usize,
     /// How many of those have a base colour within [`BACKGROUND_DISTANCE`] of the photo's
-    /// background beside them (the mean of the outside pixels in their window): background
-    /// copied into the avatar.
+    /// background beside them (the mean of the outside pixels in their window) and nearer it
+    /// than the person's pixels in that window: background copied into the avatar.
     pub border_background: usize,
 }
 
@@ -39,8 +39,8 @@ pub const FRONT_TOLERANCE_M: f32 = 0.03;
 /// RGB distance (`[0, 1]`) below which a border Gaussian's colour is the background's.
 pub const BACKGROUND_DISTANCE: f32 = 0.12;
 
-/// Counts the background-coloured Gaussians on the mask's border (see [`DebugNumbers`]):
-/// `(border, background)`.
+/// Counts the Gaussians in front on the mask's border and finds the background-coloured ones
+/// among them (see [`DebugNumbers`]): `(border, background indices)`.
 fn border_background(
     cloud: &GaussianCloud,
     colours: &[[f32; 3]],
@@ -48,11 +48,11 @@ fn border_background(
     mask: &[bool],
     depth: &[f32],
     cam: &render::Camera,
-) -> (usize, usize) {
+) -> (usize, Vec<usize>) {
     let proj = crate::imaging::Projector::new(cam);
     let (w, h) = (proj.width, proj.height);
     let r = BORDER_BAND_PX as i64;
-    let (mut border, mut background) = (0, 0);
+    let (mut border, mut background) = (0, Vec::new());
     for (i, col) in colours.iter().enumerate() {
         let Some([x, y, z]) = proj.project(cloud.means[i]) else {
             continue;
@@ -62,23 +62,33 @@ fn border_background(
             continue;
         }
         let (px, py) = ((p % w) as i64, (p / w) as i64);
-        let (mut sum, mut k) = ([0.0f32; 3], 0);
+        // Outside and inside pixels of the window: the background and the person beside it.
+        let (mut out_sum, mut out_k, mut in_sum, mut in_k) = ([0.0f32; 3], 0, [0.0f32; 3], 0);
         for yy in (py - r).max(0)..=(py + r).min(h as i64 - 1) {
             for xx in (px - r).max(0)..=(px + r).min(w as i64 - 1) {
                 let q = yy as usize * w + xx as usize;
-                if !mask[q] {
-                    (0..3).for_each(|c| sum[c] += photo[q * 3 + c]);
-                    k += 1;
-                }
+                let (sum, k) = if mask[q] {
+                    (&mut in_sum, &mut in_k)
+                } else {
+                    (&mut out_sum, &mut out_k)
+                };
+                (0..3).for_each(|c| sum[c] += photo[q * 3 + c]);
+                *k += 1;
             }
         }
-        if k == 0 {
+        if out_k == 0 {
             continue;
         }
         border += 1;
-        let d2: f32 = (0..3).map(|c| (col[c] - sum[c] / k as f32).powi(2)).sum();
-        if d2 < BACKGROUND_DISTANCE * BACKGROUND_DISTANCE {
-            background += 1;
+        let dist2 = |sum: &[f32; 3], k: usize| -> f32 {
+            (0..3).map(|c| (col[c] - sum[c] / k as f32).powi(2)).sum()
+        };
+        let d_bg = dist2(&out_sum, out_k);
+        // A dark garment beside a dark background is the garment: it must also be nearer the
+        // background than the person's pixels beside it.
+        let nearer_person = in_k > 0 && dist2(&in_sum, in_k) <= d_bg;
+        if d_bg < BACKGROUND_DISTANCE * BACKGROUND_DISTANCE && !nearer_person {
+            background.push(i);
         }
     }
     (border, background)
@@ -102,6 +112,17 @@ pub fn rerender(
     photo: &image::RgbImage,
     person: &[f32],
 ) -> Result<(image::RgbImage, DebugNumbers)> {
+    let (img, n, _) = rerender_with_border(r, photo, person)?;
+    Ok((img, n))
+}
+
+/// [`rerender`], with the posed layers and the indices of their background-coloured border
+/// Gaussians.
+fn rerender_with_border(
+    r: &Reconstruction,
+    photo: &image::RgbImage,
+    person: &[f32],
+) -> Result<(image::RgbImage, DebugNumbers, (GaussianCloud, Vec<usize>))> {
     let cam = r
         .avatar
         .camera
@@ -127,17 +148,17 @@ pub fn rerender(
     let alpha: Vec<bool> = out.alpha.data.iter().map(|&a| a > 0.5).collect();
     let photo_f = rgb_to_f32(photo);
     let colours: Vec<[f32; 3]> = (0..layers.len()).map(|i| layers.base_colour(i)).collect();
-    let (border_gaussians, border_background) = match &out.depth {
+    let (border_gaussians, flagged) = match &out.depth {
         Some(d) => border_background(&posed, &colours, &photo_f, &mask, &d.data, &cam),
-        None => (0, 0),
+        None => (0, Vec::new()),
     };
     let n = DebugNumbers {
         psnr_in_mask: psnr_masked(&out.rgb.data, &photo_f, &mask) as f32,
         silhouette_iou: vision::segment::mask_iou(&mask, &alpha),
         border_gaussians,
-        border_background,
+        border_background: flagged.len(),
     };
-    Ok((image_to_rgb(&out.rgb), n))
+    Ok((image_to_rgb(&out.rgb), n, (posed, flagged)))
 }
 
 /// Writes every debug picture into `dir`; returns the re-render numbers.
@@ -148,10 +169,40 @@ pub fn write_debug(
     dir: &Path,
 ) -> Result<DebugNumbers> {
     std::fs::create_dir_all(dir).map_err(|e| crate::AvatarError::io(dir, e))?;
-    let (rr, numbers) = rerender(r, photo, person)?;
+    let (rr, numbers, (posed_layers, flagged)) = rerender_with_border(r, photo, person)?;
     save_png(
         &side_by_side(photo, &rr),
         &dir.join("rerender_vs_photo.png"),
+    )?;
+    // The background-coloured border Gaussians in magenta over the faded avatar.
+    let k3 = posed_layers.sh_k() * 3;
+    let mut marks: Vec<[f32; 3]> = (0..posed_layers.len())
+        .map(|i| {
+            let dc = &posed_layers.sh[i * k3..i * k3 + 3];
+            [0, 1, 2].map(|c| 0.35 + 0.3 * crate::gaussians::dc_to_rgb(dc[c]))
+        })
+        .collect();
+    for &i in &flagged {
+        marks[i] = [1.0, 0.0, 1.0];
+    }
+    let cam0 = r
+        .avatar
+        .camera
+        .clone()
+        .unwrap_or_else(|| r.views[0].camera.clone());
+    let (c, cols) = with_colours(&posed_layers, &marks);
+    let img = render::render_colors(
+        &c,
+        &cols,
+        &cam0,
+        &RenderOptions {
+            background: [1.0; 3],
+            ..Default::default()
+        },
+    )?;
+    save_png(
+        &image_to_rgb(&img.rgb),
+        &dir.join("border_background_input_view.png"),
     )?;
     let g = &r.static_avatar.gaussians;
     let cam = r
