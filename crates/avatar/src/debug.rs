@@ -116,18 +116,29 @@ pub fn rerender(
     Ok((img, n))
 }
 
-/// [`rerender`], with the posed layers and the indices of their background-coloured border
-/// Gaussians.
+/// The photo's camera of a reconstruction (the first canonical view's without one).
+fn input_camera(r: &Reconstruction) -> render::Camera {
+    r.avatar
+        .camera
+        .clone()
+        .unwrap_or_else(|| r.views[0].camera.clone())
+}
+
+/// The saved layers posed for the re-render, their base colours and the indices of their
+/// background-coloured border Gaussians.
+struct BorderMarks {
+    posed: GaussianCloud,
+    colours: Vec<[f32; 3]>,
+    flagged: Vec<usize>,
+}
+
+/// [`rerender`], with the [`BorderMarks`].
 fn rerender_with_border(
     r: &Reconstruction,
     photo: &image::RgbImage,
     person: &[f32],
-) -> Result<(image::RgbImage, DebugNumbers, (GaussianCloud, Vec<usize>))> {
-    let cam = r
-        .avatar
-        .camera
-        .clone()
-        .unwrap_or_else(|| r.views[0].camera.clone());
+) -> Result<(image::RgbImage, DebugNumbers, BorderMarks)> {
+    let cam = input_camera(r);
     let tr = r.body.transforms_to(&r.avatar.pose0)?;
     let mut layers = r.avatar.body.clone();
     for g in &r.avatar.garments {
@@ -158,7 +169,15 @@ fn rerender_with_border(
         border_gaussians,
         border_background: flagged.len(),
     };
-    Ok((image_to_rgb(&out.rgb), n, (posed, flagged)))
+    Ok((
+        image_to_rgb(&out.rgb),
+        n,
+        BorderMarks {
+            posed,
+            colours,
+            flagged,
+        },
+    ))
 }
 
 /// Writes every debug picture into `dir`; returns the re-render numbers.
@@ -169,49 +188,13 @@ pub fn write_debug(
     dir: &Path,
 ) -> Result<DebugNumbers> {
     std::fs::create_dir_all(dir).map_err(|e| crate::AvatarError::io(dir, e))?;
-    let (rr, numbers, (posed_layers, flagged)) = rerender_with_border(r, photo, person)?;
+    let (rr, numbers, marks) = rerender_with_border(r, photo, person)?;
     save_png(
         &side_by_side(photo, &rr),
         &dir.join("rerender_vs_photo.png"),
     )?;
-    // The background-coloured border Gaussians in magenta over the faded avatar.
-    let k3 = posed_layers.sh_k() * 3;
-    let mut marks: Vec<[f32; 3]> = (0..posed_layers.len())
-        .map(|i| {
-            let dc = &posed_layers.sh[i * k3..i * k3 + 3];
-            [0, 1, 2].map(|c| 0.35 + 0.3 * crate::gaussians::dc_to_rgb(dc[c]))
-        })
-        .collect();
-    for &i in &flagged {
-        marks[i] = [1.0, 0.0, 1.0];
-    }
-    let cam0 = r
-        .avatar
-        .camera
-        .clone()
-        .unwrap_or_else(|| r.views[0].camera.clone());
-    let (c, cols) = with_colours(&posed_layers, &marks);
-    let img = render::render_colors(
-        &c,
-        &cols,
-        &cam0,
-        &RenderOptions {
-            background: [1.0; 3],
-            ..Default::default()
-        },
-    )?;
-    save_png(
-        &image_to_rgb(&img.rgb),
-        &dir.join("border_background_input_view.png"),
-    )?;
     let g = &r.static_avatar.gaussians;
-    let cam = r
-        .avatar
-        .camera
-        .clone()
-        .unwrap_or_else(|| r.views[0].camera.clone());
-    let tr = r.body.transforms_to(&r.avatar.pose0)?;
-    let (posed, _) = g.posed_cloud(&r.body, &tr)?;
+    let cam = input_camera(r);
     let white = RenderOptions {
         background: [1.0; 3],
         ..Default::default()
@@ -220,6 +203,23 @@ pub fn write_debug(
         background: [0.45, 0.5, 0.55],
         ..Default::default()
     };
+    // The background-coloured border Gaussians in magenta over the faded avatar.
+    let mut faded: Vec<[f32; 3]> = marks
+        .colours
+        .iter()
+        .map(|c| c.map(|v| 0.35 + 0.3 * v))
+        .collect();
+    for &i in &marks.flagged {
+        faded[i] = [1.0, 0.0, 1.0];
+    }
+    let cols: Vec<f32> = faded.iter().flatten().copied().collect();
+    let img = render::render_colors(&marks.posed, &cols, &cam, &white)?;
+    save_png(
+        &image_to_rgb(&img.rgb),
+        &dir.join("border_background_input_view.png"),
+    )?;
+    let tr = r.body.transforms_to(&r.avatar.pose0)?;
+    let (posed, _) = g.posed_cloud(&r.body, &tr)?;
     // Colour sources from the input camera: seen green, front copy yellow, nearest blue, grey none,
     // magenta the neutral fill outside the photo.
     let src: Vec<[f32; 3]> = r

@@ -1,7 +1,7 @@
 //! The shared real photos re-rendered from their own cameras with the default reconstruction
 //! (pixel-aligned front, silhouette pull, 50 refinement steps): PSNR inside the person mask
 //! and the silhouette IoU stay at what they reached (measured 2026-12-25, BENCHMARKS "Real
-//! photos: the silhouette's edge"): pleated_skirt 32.17 / 0.979, sweater_jeans 23.87 / 0.981,
+//! photos: the silhouette's edge"): pleated_skirt 32.18 / 0.979, sweater_jeans 23.87 / 0.981,
 //! basketball_shorts 28.85 / 0.980, black_outfit 25.89 / 0.977. The floors sit about 1 dB and
 //! 0.012 under, so a regression of the edge handling fails while float noise across machines
 //! (refinement is deterministic for a given build) does not.

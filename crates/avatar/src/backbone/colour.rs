@@ -111,11 +111,7 @@ fn median_of_nearest(
     let cols: Vec<[f32; 3]> = near.iter().map(|&(_, j)| sample(j)).collect();
     Some((
         cols.len(),
-        std::array::from_fn(|c| {
-            let mut v: Vec<f32> = cols.iter().map(|col| col[c]).collect();
-            v.sort_by(f32::total_cmp);
-            v[v.len() / 2]
-        }),
+        std::array::from_fn(|c| median(cols.iter().map(|col| col[c]).collect())),
     ))
 }
 
@@ -281,14 +277,14 @@ fn group_medians(cols: &[[f32; 3]], seen: &[bool], group: &[u8]) -> Vec<f32> {
         per[group[i] as usize].push(luminance(cols[i]));
     }
     per.into_iter()
-        .map(|mut v| {
-            if v.is_empty() {
-                return 0.0;
-            }
-            v.sort_by(f32::total_cmp);
-            v[v.len() / 2]
-        })
+        .map(|v| if v.is_empty() { 0.0 } else { median(v) })
         .collect()
+}
+
+/// The upper median of a non-empty list.
+fn median(mut v: Vec<f32>) -> f32 {
+    v.sort_by(f32::total_cmp);
+    v[v.len() / 2]
 }
 
 /// Shades the hidden copies (sources [`ColourSource::Front`] and [`ColourSource::Nearest`]) of

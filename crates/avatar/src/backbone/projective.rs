@@ -173,11 +173,7 @@ impl ProjectiveBackbone {
         let mut offset_len = vec![0.0f32; g.len()];
         if o.fit_offsets {
             let (posed, rots) = g.posed_cloud(body, &transforms)?;
-            let posed_normals: Vec<[f32; 3]> = rots
-                .iter()
-                .zip(&canon_normals)
-                .map(|(r, n)| (*r * Vec3::from(*n)).to_array())
-                .collect();
+            let posed_normals = posed_normals(&rots, &canon_normals);
             let canon = g.canonical_means(body);
             let runs = super::hull::RowRuns::new(&person, &raster.face_id, proj.width, proj.height);
             let hull_ok = hull_eligible(&groups, &canon, body);
@@ -232,11 +228,7 @@ impl ProjectiveBackbone {
         .unwrap_or_default();
         let mut vis = visible(&raster, &uvz);
         super::visibility::occluded_by_avatar(&mut vis, &uvz, &depth, proj.width, proj.height);
-        let posed_normals: Vec<[f32; 3]> = rots
-            .iter()
-            .zip(&canon_normals)
-            .map(|(r, n)| (*r * Vec3::from(*n)).normalize_or_zero().to_array())
-            .collect();
+        let posed_normals = posed_normals(&rots, &canon_normals);
         let (colours, sources) = colour_gaussians(&ColourInput {
             photo: &photo,
             width: proj.width,
@@ -430,6 +422,15 @@ const SAMPLE_MIN_SHARE: f32 = 0.1;
 
 /// How far (metres, along the normal) a face-on sample sinks below the front.
 const SINK_M: f32 = 0.006;
+
+/// The canonical normals turned by each Gaussian's posing rotation (unit, the rotations being
+/// orthonormal).
+fn posed_normals(rots: &[Mat3], canon: &[[f32; 3]]) -> Vec<[f32; 3]> {
+    rots.iter()
+        .zip(canon)
+        .map(|(r, n)| (*r * Vec3::from(*n)).to_array())
+        .collect()
+}
 
 /// The entries of `v` at `keep`, in that order.
 fn pick<T: Copy>(v: &[T], keep: &[usize]) -> Vec<T> {

@@ -253,7 +253,7 @@ fn refine_stage(
     let (w, h) = (cam.width as usize, cam.height as usize);
     let mask: Vec<bool> = soft.iter().map(|&m| m >= 0.5).collect();
     let alpha_target: Vec<f32> = match coverage {
-        Some(c) => downscale(&[], c, input.camera, f).1,
+        Some(c) => box_mask(c, w0, h0, f),
         None => soft.clone(),
     };
     let n_mask = mask.iter().filter(|&&m| m).count();
@@ -447,8 +447,8 @@ fn refine_stage(
     Ok(report)
 }
 
-/// Box-downscales photo `[h*w*3]` (may be empty: a mask alone) and mask by the integer factor
-/// `f` (edge pixels dropped) and scales the camera to match: pixel (i', j') covers source pixels [f i', f i' + f).
+/// Box-downscales photo `[h*w*3]` and mask by the integer factor `f` (edge pixels dropped)
+/// and scales the camera to match: pixel (i', j') covers source pixels [f i', f i' + f).
 pub fn downscale(
     photo: &[f32],
     mask: &[f32],
@@ -460,8 +460,7 @@ pub fn downscale(
     }
     let (w, h) = (cam.width as usize, cam.height as usize);
     let (ws, hs) = ((w / f).max(1), (h / f).max(1));
-    let mut p = vec![0.0f32; if photo.is_empty() { 0 } else { ws * hs * 3 }];
-    let mut m = vec![0.0f32; ws * hs];
+    let mut p = vec![0.0f32; ws * hs * 3];
     let inv = 1.0 / (f * f) as f32;
     for i in 0..hs {
         for j in 0..ws {
@@ -469,16 +468,14 @@ pub fn downscale(
             for y in i * f..((i + 1) * f).min(h) {
                 for x in j * f..((j + 1) * f).min(w) {
                     let k = y * w + x;
-                    m[o] += mask[k] * inv;
-                    if !photo.is_empty() {
-                        for c in 0..3 {
-                            p[o * 3 + c] += photo[k * 3 + c] * inv;
-                        }
+                    for c in 0..3 {
+                        p[o * 3 + c] += photo[k * 3 + c] * inv;
                     }
                 }
             }
         }
     }
+    let m = box_mask(mask, w, h, f);
     let s = 1.0 / f as f32;
     let c = render::Camera {
         width: ws as u32,
@@ -490,4 +487,25 @@ pub fn downscale(
         viewmat: cam.viewmat,
     };
     (p, m, c)
+}
+
+/// Box-downscales a one-channel `w x h` mask by the integer factor `f` as [`downscale`] does.
+pub fn box_mask(mask: &[f32], w: usize, h: usize, f: usize) -> Vec<f32> {
+    if f <= 1 {
+        return mask.to_vec();
+    }
+    let (ws, hs) = ((w / f).max(1), (h / f).max(1));
+    let mut m = vec![0.0f32; ws * hs];
+    let inv = 1.0 / (f * f) as f32;
+    for i in 0..hs {
+        for j in 0..ws {
+            let o = i * ws + j;
+            for y in i * f..((i + 1) * f).min(h) {
+                for x in j * f..((j + 1) * f).min(w) {
+                    m[o] += mask[y * w + x] * inv;
+                }
+            }
+        }
+    }
+    m
 }
