@@ -267,20 +267,31 @@ fn labels_and_rerender_on_synthetic_subjects() {
     assert!(psnr >= 23.0, "mean input-view PSNR {psnr}");
 }
 
-#[test]
-fn refine_raises_input_view_psnr() {
-    use avatar::backbone::refine::{refine, RefineOptions};
-    let syn = common::synthetic(200, GarmentKind::Skirt, 256);
-    let s = &syn.subject;
+/// The canonical body of a synthetic subject's shape.
+fn canonical_of(syn: &common::Synthetic) -> CanonicalBody<'static> {
     let model = body::builtin::builtin().unwrap();
-    let cb = CanonicalBody::new(model, &ShapeParams::Macro(s.spec.macro_sliders())).unwrap();
-    let input = StaticInput {
+    let shape = ShapeParams::Macro(syn.subject.spec.macro_sliders());
+    CanonicalBody::new(model, &shape).unwrap()
+}
+
+/// A synthetic subject's first frame as the backbone's input.
+fn input_view(syn: &common::Synthetic) -> StaticInput<'_> {
+    let s = &syn.subject;
+    StaticInput {
         photo: &syn.photo,
         person_mask: &syn.person,
         pose0: &s.poses[0],
         camera: &s.cameras[0],
         hair_mask: None,
-    };
+    }
+}
+
+#[test]
+fn refine_raises_input_view_psnr() {
+    use avatar::backbone::refine::{refine, RefineOptions};
+    let syn = common::synthetic(200, GarmentKind::Skirt, 256);
+    let cb = canonical_of(&syn);
+    let input = input_view(&syn);
     let mut sa = ProjectiveBackbone::default().build(&cb, &input).unwrap();
     let opts = RefineOptions {
         steps: 40,
@@ -308,6 +319,55 @@ fn refine_raises_input_view_psnr() {
     refine(&cb, &mut g2, &input, &opts).unwrap();
     assert_eq!(g2.sh, sa.gaussians.sh);
     assert_eq!(g2.offsets, sa.gaussians.offsets);
+}
+
+/// `refine_some` changes each Gaussian only as far as its freedom allows: a `Shape` one (a
+/// side or back Gaussian) keeps its colour while its footprint follows the photo, a `Fixed`
+/// one keeps everything.
+#[test]
+fn refine_keeps_the_colours_of_shape_only_gaussians() {
+    use avatar::backbone::refine::{refine_some, Freedom, RefineOptions};
+    let syn = common::synthetic(200, GarmentKind::Skirt, 256);
+    let cb = canonical_of(&syn);
+    let input = input_view(&syn);
+    let sa = ProjectiveBackbone::default().build(&cb, &input).unwrap();
+    let before = sa.gaussians.clone();
+    let mut g = sa.gaussians.clone();
+    let freedom: Vec<Freedom> = (0..g.len())
+        .map(|i| [Freedom::Free, Freedom::Shape, Freedom::Fixed][i % 3])
+        .collect();
+    let opts = RefineOptions {
+        steps: 10,
+        background: Some(synth::subject::BACKGROUND),
+        ..Default::default()
+    };
+    refine_some(&cb, &mut g, &input, &opts, &freedom, None).unwrap();
+    let k3 = g.sh_k() * 3;
+    let (mut colour_moved, mut shape_moved) = ([0usize; 3], [0usize; 3]);
+    for (i, f) in freedom.iter().enumerate() {
+        let slot = *f as usize;
+        if g.sh[i * k3..i * k3 + 3] != before.sh[i * k3..i * k3 + 3] {
+            colour_moved[slot] += 1;
+        }
+        if g.log_scales[i] != before.log_scales[i]
+            || g.logit_opacities[i] != before.logit_opacities[i]
+            || g.offsets[i] != before.offsets[i]
+        {
+            shape_moved[slot] += 1;
+        }
+    }
+    eprintln!("changed colours / shapes by freedom (fixed, shape, free): {colour_moved:?} / {shape_moved:?}");
+    assert_eq!(colour_moved[Freedom::Fixed as usize], 0);
+    assert_eq!(shape_moved[Freedom::Fixed as usize], 0);
+    assert_eq!(colour_moved[Freedom::Shape as usize], 0);
+    assert!(
+        shape_moved[Freedom::Shape as usize] > 100,
+        "{shape_moved:?}"
+    );
+    assert!(
+        colour_moved[Freedom::Free as usize] > 100,
+        "{colour_moved:?}"
+    );
 }
 
 /// The backbone's silhouette offsets never carry a Gaussian out of the person mask in the

@@ -42,8 +42,9 @@ pub struct ReconstructArgs {
     /// Prior vertical field of view of the photo's camera in degrees.
     #[arg(long, default_value_t = 50.0)]
     pub fov: f64,
-    /// Steps of photometric refinement of the Gaussians the photo sees, against the photo
-    /// (differentiable rasterizer, at up to 0.4 MP, the last fifth at up to 1 MP; 0: none).
+    /// Steps of photometric refinement against the photo (differentiable rasterizer, at up to
+    /// 0.4 MP, the last fifth at up to 1 MP; 0: none): the Gaussians the photo sees in every
+    /// parameter, the hidden ones in shape only (they end at the silhouette's edge).
     #[arg(long, default_value_t = pipeline::photo::DEFAULT_REFINE)]
     pub refine: usize,
     /// Share of the Gaussians in the pixel-aligned front: one Gaussian per cell of the photo's

@@ -1,10 +1,12 @@
 //! The shared real photos re-rendered from their own cameras with the default reconstruction
-//! (pixel-aligned front, silhouette pull, 50 refinement steps): PSNR inside the person mask
+//! (pixel-aligned front, silhouette pull, 50 refinement steps of the seen Gaussians and the
+//! hidden ones' shapes against the photo and its edge's matte): PSNR inside the person mask
 //! and the silhouette IoU stay at what they reached (measured 2026-12-25, BENCHMARKS "Real
-//! photos: the silhouette's edge"): pleated_skirt 32.18 / 0.979, sweater_jeans 23.87 / 0.981,
-//! basketball_shorts 28.85 / 0.980, black_outfit 25.89 / 0.977. The floors sit about 1 dB and
-//! 0.012 under, so a regression of the edge handling fails while float noise across machines
-//! (refinement is deterministic for a given build) does not.
+//! photos: the hidden Gaussians' shapes and the matte"): pleated_skirt 33.04 / 0.977,
+//! sweater_jeans 26.97 / 0.974, basketball_shorts 28.99 / 0.972, black_outfit 26.10 / 0.968.
+//! The floors sit about 1 dB and 0.012 under (black_outfit's 0.5 dB), so a regression of the
+//! edge handling fails while float noise across machines (refinement is deterministic for a
+//! given build, but AVX2 and AVX-512 kernels round differently) does not.
 
 use pipeline::photo::{reconstruct_photo, ReconstructOptions};
 use pipeline::Models;
@@ -21,10 +23,10 @@ fn shared_photos_rerender_like_their_photos() {
     let models = Models::load().expect("models");
     let opts = ReconstructOptions::default();
     for (name, psnr_floor) in [
-        ("pleated_skirt.png", 31.1),
-        ("sweater_jeans.png", 22.8),
-        ("basketball_shorts.png", 27.8),
-        ("black_outfit.jpg", 24.8),
+        ("pleated_skirt.png", 32.0),
+        ("sweater_jeans.png", 26.0),
+        ("basketball_shorts.png", 28.0),
+        ("black_outfit.jpg", 25.6),
     ] {
         let made = reconstruct_photo(&models, &photos.join(name), &opts, &|_| {}).expect(name);
         let (_, n) = avatar::debug::rerender(
@@ -43,7 +45,7 @@ fn shared_photos_rerender_like_their_photos() {
             n.psnr_in_mask
         );
         assert!(
-            n.silhouette_iou >= 0.965,
+            n.silhouette_iou >= 0.955,
             "{name}: IoU {}",
             n.silhouette_iou
         );

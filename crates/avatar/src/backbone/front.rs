@@ -225,13 +225,12 @@ fn nearest_marked(marked: &[bool], w: usize, h: usize) -> Vec<usize> {
 /// background seen through the mask's soft edge.
 const BACKGROUND_DISTANCE: f32 = 0.12;
 
-/// The person mask with its border cleaned of background: a pixel of the mask within `band`
-/// pixels of its outside whose colour is within [`BACKGROUND_DISTANCE`] of the nearest outside
+/// The person mask (its [`MaskRoom`] `room`) with its border cleaned of background: a pixel
+/// of the mask within `band` pixels of its outside whose colour is within [`BACKGROUND_DISTANCE`] of the nearest outside
 /// pixel's is set to 0. The network's mask is soft and a few pixels generous; copying those
 /// pixels would put background-coloured Gaussians along every silhouette.
-pub fn clean_border(photo: &[f32], person: &[f32], w: usize, h: usize, band: f32) -> Vec<f32> {
-    let outside: Vec<bool> = person.iter().map(|&m| m < 0.5).collect();
-    let near = nearest_marked(&outside, w, h);
+pub fn clean_border(photo: &[f32], person: &[f32], room: &MaskRoom, band: f32) -> Vec<f32> {
+    let (near, w) = (&room.near, room.width);
     let band2 = band * band;
     person
         .par_iter()
@@ -293,13 +292,14 @@ pub fn uncontradicted(uvz: &[[f32; 3]], room: &MaskRoom) -> Vec<usize> {
 /// The distance from each pixel to the outside of a person mask, for
 /// [`keep_inside_silhouette`] (computed once per mask).
 pub struct MaskRoom {
-    outside: Vec<bool>,
+    /// Per pixel: outside the mask.
+    pub(super) outside: Vec<bool>,
     /// Per pixel the nearest outside pixel.
-    near: Vec<usize>,
+    pub(super) near: Vec<usize>,
     /// Per pixel the nearest inside pixel.
-    near_inside: Vec<usize>,
-    width: usize,
-    height: usize,
+    pub(super) near_inside: Vec<usize>,
+    pub(super) width: usize,
+    pub(super) height: usize,
 }
 
 impl MaskRoom {

@@ -6,6 +6,7 @@ pub mod colour;
 pub mod front;
 pub mod hull;
 pub mod import;
+pub mod matte;
 pub mod projective;
 pub mod refine;
 pub mod scales;

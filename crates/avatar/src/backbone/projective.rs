@@ -128,7 +128,8 @@ impl ProjectiveBackbone {
                 pw,
             ))
         .max(2.0);
-        let cleaned = super::front::clean_border(&photo, input.person_mask, pw, ph, band);
+        let network_room = super::front::MaskRoom::new(input.person_mask, pw, ph);
+        let cleaned = super::front::clean_border(&photo, input.person_mask, &network_room, band);
         let model = body.model;
         let mut timings = Vec::new();
         let mut lap = {
@@ -350,21 +351,21 @@ impl ProjectiveBackbone {
             );
         }
         if o.refine.steps > 0 {
-            let movable: Vec<bool> = sources
+            use super::refine::Freedom;
+            let freedom: Vec<Freedom> = sources
                 .iter()
-                .map(|&s| !o.refine.seen_only || s == ColourSource::Seen)
+                .map(|&s| match s {
+                    ColourSource::Seen => Freedom::Free,
+                    _ if o.refine.seen_only => Freedom::Shape,
+                    _ => Freedom::Free,
+                })
                 .collect();
             // The colour term reads the network's mask (its generous border shows the
-            // background, which the render must show too); the alpha is pulled to the cleaned
-            // one.
-            let rep = super::refine::refine_some(
-                body,
-                &mut g,
-                input,
-                &o.refine,
-                &movable,
-                Some(&cleaned),
-            )?;
+            // background, which the render must show too); the alpha is pulled to the matte
+            // of its edge.
+            let matte = super::matte::matte_border(&photo, input.person_mask, &network_room);
+            let rep =
+                super::refine::refine_some(body, &mut g, input, &o.refine, &freedom, Some(&matte))?;
             let stages: Vec<String> = rep
                 .stages
                 .iter()

@@ -44,8 +44,8 @@ pub struct RefineOptions {
     pub max_log_scale: f32,
     /// Render background; `None`: the photo's mean colour outside the person mask.
     pub background: Option<[f32; 3]>,
-    /// Refine only the Gaussians the photo sees (the backbone's visibility); the hidden ones
-    /// keep their parameters.
+    /// Refine the colours of only the Gaussians the photo sees (the backbone's visibility);
+    /// the hidden ones keep their colours and follow the photo in shape only.
     pub seen_only: bool,
     /// Photos with more pixels are refined at an integer box-downscaled resolution with at
     /// most this many pixels (0: always full resolution).
@@ -154,12 +154,24 @@ pub fn refine(
     input: &StaticInput,
     opts: &RefineOptions,
 ) -> Result<RefineReport> {
-    refine_some(body, g, input, opts, &vec![true; g.len()], None)
+    refine_some(body, g, input, opts, &vec![Freedom::Free; g.len()], None)
 }
 
-/// As [`refine`], changing only the Gaussians with `movable[i]` (the others keep every
-/// parameter: the photo says nothing about the sides it does not show, and a gradient from the
-/// input view alone would paint the front's silhouette colours onto them).
+/// What the refinement may change of one Gaussian.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Freedom {
+    /// Nothing: every parameter stays.
+    Fixed,
+    /// Everything but the colour: a side or back Gaussian that the photo shows only at the
+    /// silhouette, where its footprint must end at the photo's edge. The photo says nothing
+    /// about its colour, and a gradient from the input view alone would paint the front's
+    /// silhouette colours onto the sides it does not show.
+    Shape,
+    /// Every parameter.
+    Free,
+}
+
+/// As [`refine`], changing each Gaussian as far as its `freedom` allows.
 ///
 /// The colour term reads the pixels of `input.person_mask`; the rendered alpha is pulled to
 /// `coverage` (the same size) when given, else to that mask: a mask whose border was cleaned
@@ -170,16 +182,16 @@ pub fn refine_some(
     g: &mut AvatarGaussians,
     input: &StaticInput,
     opts: &RefineOptions,
-    movable: &[bool],
+    freedom: &[Freedom],
     coverage: Option<&[f32]>,
 ) -> Result<RefineReport> {
     let t0 = std::time::Instant::now();
     super::projective::check_input(input)?;
     let n = g.len();
-    if movable.len() != n {
+    if freedom.len() != n {
         return Err(AvatarError::Invalid(format!(
-            "refine: {n} Gaussians but {} movable flags",
-            movable.len()
+            "refine: {n} Gaussians but {} freedom flags",
+            freedom.len()
         )));
     }
     if let Some(c) = coverage.filter(|c| c.len() != input.person_mask.len()) {
@@ -209,7 +221,7 @@ pub fn refine_some(
                 steps,
                 max_pixels,
             },
-            movable,
+            freedom,
             coverage,
         )?;
         report.psnr.extend(r.psnr);
@@ -234,7 +246,7 @@ fn refine_stage(
     g: &mut AvatarGaussians,
     input: &StaticInput,
     stage: &Stage,
-    movable: &[bool],
+    freedom: &[Freedom],
     coverage: Option<&[f32]>,
 ) -> Result<RefineReport> {
     let opts = stage.opts;
@@ -387,7 +399,7 @@ fn refine_stage(
         }
         let mut gr = render::backward(&cloud, cam, &out.state, &dl_rgb, &dl_a)?;
         for i in 0..n {
-            if !movable[i] {
+            if freedom[i] == Freedom::Fixed {
                 g_dc[i * 3..i * 3 + 3].fill(0.0);
                 g_sc[i * 3..i * 3 + 3].fill(0.0);
                 g_len[i] = 0.0;
@@ -402,6 +414,9 @@ fn refine_stage(
             g_dc[i * 3..i * 3 + 3].copy_from_slice(&gr.sh[i * k3..i * k3 + 3]);
             g_sc[i * 3..i * 3 + 3].copy_from_slice(&gr.log_scales[i]);
             g_len[i] = Vec3::from(gr.means[i]).dot(dirs[i]);
+            if freedom[i] == Freedom::Shape {
+                g_dc[i * 3..i * 3 + 3].fill(0.0);
+            }
         }
         let step = t + 1;
         a_dc.step(&mut dc, &g_dc, step);
@@ -411,7 +426,7 @@ fn refine_stage(
         if lr_shift > 0.0 {
             a_shift.step(&mut shift, &g_shift, step);
         }
-        for i in (0..n).filter(|&i| movable[i]) {
+        for i in (0..n).filter(|&i| freedom[i] != Freedom::Fixed) {
             sc[i * 3..i * 3 + 3]
                 .iter_mut()
                 .for_each(|s| *s = s.min(opts.max_log_scale));
