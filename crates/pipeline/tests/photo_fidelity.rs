@@ -1,9 +1,10 @@
 //! The shared real photos re-rendered from their own cameras with the default reconstruction
-//! (pixel-aligned front, silhouette pull, 50 refinement steps of the seen Gaussians and the
-//! hidden ones' shapes against the photo and its edge's matte): PSNR inside the person mask
+//! (pixel-aligned front, silhouette pull, 50 refinement steps of the seen Gaussians and of the
+//! shapes of the hidden ones at the silhouette, against the photo and its edge's matte): PSNR
+//! inside the person mask
 //! and the silhouette IoU stay at what they reached (measured 2026-12-25, BENCHMARKS "Real
-//! photos: the hidden Gaussians' shapes and the matte"): pleated_skirt 33.04 / 0.977,
-//! sweater_jeans 26.97 / 0.974, basketball_shorts 28.99 / 0.972, black_outfit 26.10 / 0.968.
+//! photos: the hidden Gaussians' shapes and the matte"): pleated_skirt 32.79 / 0.978,
+//! sweater_jeans 26.77 / 0.975, basketball_shorts 29.03 / 0.975, black_outfit 26.08 / 0.973.
 //! The floors sit about 1 dB and 0.012 under (black_outfit's 0.5 dB), so a regression of the
 //! edge handling fails while float noise across machines (refinement is deterministic for a
 //! given build, but AVX2 and AVX-512 kernels round differently) does not.

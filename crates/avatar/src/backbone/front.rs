@@ -322,7 +322,7 @@ impl MaskRoom {
 
     /// Pixels from image point (x, y) to the nearest outside pixel's centre: 0 outside the
     /// mask, `None` off the image or when the mask has no outside.
-    fn at(&self, x: f32, y: f32) -> Option<f32> {
+    pub(super) fn at(&self, x: f32, y: f32) -> Option<f32> {
         let w = self.width;
         if !(x >= 0.0 && y >= 0.0 && (x as usize) < w && (y as usize) < self.height) {
             return None;

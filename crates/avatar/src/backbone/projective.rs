@@ -351,15 +351,17 @@ impl ProjectiveBackbone {
             );
         }
         if o.refine.steps > 0 {
-            use super::refine::Freedom;
-            let freedom: Vec<Freedom> = sources
-                .iter()
-                .map(|&s| match s {
-                    ColourSource::Seen => Freedom::Free,
-                    _ if o.refine.seen_only => Freedom::Shape,
-                    _ => Freedom::Free,
-                })
-                .collect();
+            let freedom = refine_freedom(
+                &g,
+                &sources,
+                o.refine.seen_only,
+                &EdgeView {
+                    body,
+                    transforms: &transforms,
+                    proj: &proj,
+                    room: &network_room,
+                },
+            )?;
             // The colour term reads the network's mask (its generous border shows the
             // background, which the render must show too); the alpha is pulled to the matte
             // of its edge.
@@ -436,6 +438,45 @@ fn posed_normals(rots: &[Mat3], canon: &[[f32; 3]]) -> Vec<[f32; 3]> {
 /// The entries of `v` at `keep`, in that order.
 fn pick<T: Copy>(v: &[T], keep: &[usize]) -> Vec<T> {
     keep.iter().map(|&i| v[i]).collect()
+}
+
+/// Pixels from the person mask's edge (either side) within which a hidden Gaussian's centre
+/// lets the refinement change its shape: there its footprint can spill over the silhouette.
+const HIDDEN_EDGE_PX: f32 = 4.0;
+
+/// Where the photo's person mask lies for [`refine_freedom`].
+struct EdgeView<'a> {
+    body: &'a CanonicalBody<'a>,
+    transforms: &'a [body::kinematics::Rigid],
+    proj: &'a Projector,
+    room: &'a super::front::MaskRoom,
+}
+
+/// What the refinement may change of each Gaussian: the seen ones everything; with
+/// `seen_only` a hidden one only its shape, and only where its centre projects within
+/// [`HIDDEN_EDGE_PX`] of the mask's edge (elsewhere nothing: Adam would move a Gaussian the
+/// photo barely reaches by whole steps, fading the insides of a flared skirt).
+fn refine_freedom(
+    g: &crate::gaussians::AvatarGaussians,
+    sources: &[ColourSource],
+    seen_only: bool,
+    view: &EdgeView,
+) -> Result<Vec<super::refine::Freedom>> {
+    use super::refine::Freedom;
+    let (posed, _) = g.posed_cloud(view.body, view.transforms)?;
+    let uvz = project_all(view.proj, &posed.means);
+    Ok(sources
+        .iter()
+        .zip(&uvz)
+        .map(|(&s, &[x, y, z])| match s {
+            ColourSource::Seen => Freedom::Free,
+            _ if !seen_only => Freedom::Free,
+            _ => match view.room.at(x, y).filter(|_| z > 0.0) {
+                Some(d) if d < HIDDEN_EDGE_PX => Freedom::Shape,
+                _ => Freedom::Fixed,
+            },
+        })
+        .collect())
 }
 
 /// Width of the mask border checked for background ([`super::front::clean_border`]), as a
