@@ -30,69 +30,8 @@ pub struct DebugNumbers {
     pub border_background: usize,
 }
 
-/// Width (pixels) of the mask border whose Gaussians [`DebugNumbers::border_background`] checks.
-pub const BORDER_BAND_PX: usize = 3;
-
-/// How far (metres) behind the rendered depth a border Gaussian still counts as in front.
-pub const FRONT_TOLERANCE_M: f32 = 0.03;
-
-/// RGB distance (`[0, 1]`) below which a border Gaussian's colour is the background's.
-pub const BACKGROUND_DISTANCE: f32 = 0.12;
-
-/// Counts the Gaussians in front on the mask's border and finds the background-coloured ones
-/// among them (see [`DebugNumbers`]): `(border, background indices)`.
-fn border_background(
-    cloud: &GaussianCloud,
-    colours: &[[f32; 3]],
-    photo: &[f32],
-    mask: &[bool],
-    depth: &[f32],
-    cam: &render::Camera,
-) -> (usize, Vec<usize>) {
-    let proj = crate::imaging::Projector::new(cam);
-    let (w, h) = (proj.width, proj.height);
-    let r = BORDER_BAND_PX as i64;
-    let (mut border, mut background) = (0, Vec::new());
-    for (i, col) in colours.iter().enumerate() {
-        let Some([x, y, z]) = proj.project(cloud.means[i]) else {
-            continue;
-        };
-        let Some(p) = proj.pixel(x, y) else { continue };
-        if !mask[p] || !(z <= depth[p] + FRONT_TOLERANCE_M) {
-            continue;
-        }
-        let (px, py) = ((p % w) as i64, (p / w) as i64);
-        // Outside and inside pixels of the window: the background and the person beside it.
-        let (mut out_sum, mut out_k, mut in_sum, mut in_k) = ([0.0f32; 3], 0, [0.0f32; 3], 0);
-        for yy in (py - r).max(0)..=(py + r).min(h as i64 - 1) {
-            for xx in (px - r).max(0)..=(px + r).min(w as i64 - 1) {
-                let q = yy as usize * w + xx as usize;
-                let (sum, k) = if mask[q] {
-                    (&mut in_sum, &mut in_k)
-                } else {
-                    (&mut out_sum, &mut out_k)
-                };
-                (0..3).for_each(|c| sum[c] += photo[q * 3 + c]);
-                *k += 1;
-            }
-        }
-        if out_k == 0 {
-            continue;
-        }
-        border += 1;
-        let dist2 = |sum: &[f32; 3], k: usize| -> f32 {
-            (0..3).map(|c| (col[c] - sum[c] / k as f32).powi(2)).sum()
-        };
-        let d_bg = dist2(&out_sum, out_k);
-        // A dark garment beside a dark background is the garment: it must also be nearer the
-        // background than the person's pixels beside it.
-        let nearer_person = in_k > 0 && dist2(&in_sum, in_k) <= d_bg;
-        if d_bg < BACKGROUND_DISTANCE * BACKGROUND_DISTANCE && !nearer_person {
-            background.push(i);
-        }
-    }
-    (border, background)
-}
+use crate::backbone::border::border_background;
+pub use crate::backbone::border::{BACKGROUND_DISTANCE, BORDER_BAND_PX, FRONT_TOLERANCE_M};
 
 fn side_by_side(a: &image::RgbImage, b: &image::RgbImage) -> image::RgbImage {
     let mut out = image::RgbImage::new(a.width() + b.width(), a.height().max(b.height()));

@@ -394,6 +394,7 @@ fn reconstruct_analysed<'m>(
             },
             front_share: opts.front_share,
             regional_back: true,
+            drop_border_background: true,
             ..Default::default()
         },
     };

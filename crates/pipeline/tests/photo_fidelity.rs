@@ -1,13 +1,15 @@
 //! The shared real photos re-rendered from their own cameras with the default reconstruction
 //! (pixel-aligned front, silhouette pull, 50 refinement steps of the seen Gaussians and of the
-//! shapes of the hidden ones at the silhouette, against the photo and its edge's matte): PSNR
-//! inside the person mask
-//! and the silhouette IoU stay at what they reached (measured 2026-12-25, BENCHMARKS "Real
-//! photos: the hidden Gaussians' shapes and the matte"): pleated_skirt 32.79 / 0.978,
-//! sweater_jeans 26.77 / 0.975, basketball_shorts 29.03 / 0.975, black_outfit 26.08 / 0.973.
-//! The floors sit about 1 dB and 0.012 under (black_outfit's 0.5 dB), so a regression of the
-//! edge handling fails while float noise across machines (refinement is deterministic for a
-//! given build, but AVX2 and AVX-512 kernels round differently) does not.
+//! shapes of the hidden ones at the silhouette, against the photo and its edge's matte, the
+//! background-coloured Gaussians on the mask's border dropped after each stage): PSNR inside
+//! the person mask and the silhouette IoU stay at what they reached (measured 2026-12-25,
+//! BENCHMARKS "Real photos: the hidden Gaussians' shapes, the matte and the border"):
+//! pleated_skirt 32.08 / 0.975, sweater_jeans 26.47 / 0.975, basketball_shorts 28.69 / 0.972,
+//! black_outfit 25.87 / 0.972, with no background-coloured Gaussian left on any border. The
+//! floors sit about 1 dB and 0.015 under, so a regression of the edge handling fails while
+//! float noise across machines (refinement is deterministic for a given build, but AVX2 and
+//! AVX-512 kernels round differently) does not; at most 1 % of the border Gaussians may be
+//! background-coloured.
 
 use pipeline::photo::{reconstruct_photo, ReconstructOptions};
 use pipeline::Models;
@@ -24,10 +26,10 @@ fn shared_photos_rerender_like_their_photos() {
     let models = Models::load().expect("models");
     let opts = ReconstructOptions::default();
     for (name, psnr_floor) in [
-        ("pleated_skirt.png", 32.0),
-        ("sweater_jeans.png", 26.0),
-        ("basketball_shorts.png", 28.0),
-        ("black_outfit.jpg", 25.6),
+        ("pleated_skirt.png", 31.1),
+        ("sweater_jeans.png", 25.5),
+        ("basketball_shorts.png", 27.7),
+        ("black_outfit.jpg", 24.9),
     ] {
         let made = reconstruct_photo(&models, &photos.join(name), &opts, &|_| {}).expect(name);
         let (_, n) = avatar::debug::rerender(
@@ -44,6 +46,12 @@ fn shared_photos_rerender_like_their_photos() {
             n.psnr_in_mask >= psnr_floor,
             "{name}: PSNR {}",
             n.psnr_in_mask
+        );
+        assert!(
+            n.border_background * 100 <= n.border_gaussians,
+            "{name}: {} of {} border Gaussians background-coloured",
+            n.border_background,
+            n.border_gaussians
         );
         assert!(
             n.silhouette_iou >= 0.955,

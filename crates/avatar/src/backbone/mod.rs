@@ -2,6 +2,7 @@
 //! Gaussians. The projective backbone is the default; PLY import brings in a 3DGS avatar made
 //! elsewhere (e.g. LHM) with the pose and shape it was made in.
 
+pub mod border;
 pub mod colour;
 pub mod front;
 pub mod hull;

@@ -41,6 +41,10 @@ pub struct ProjectiveOptions {
     /// ([`super::colour::ColourInput::regional_back`]); off by default (the synthetic sets),
     /// on in the photo pipeline.
     pub regional_back: bool,
+    /// Drop the Gaussians in front on the person mask's border whose colour is the
+    /// background's beside them ([`super::border::border_background`]) after each stage of
+    /// the refinement; off by default (the synthetic sets), on in the photo pipeline.
+    pub drop_border_background: bool,
 }
 
 impl Default for ProjectiveOptions {
@@ -54,6 +58,7 @@ impl Default for ProjectiveOptions {
             refine: Default::default(),
             front_share: 0.0,
             regional_back: false,
+            drop_border_background: false,
         }
     }
 }
@@ -350,36 +355,59 @@ impl ProjectiveBackbone {
                 &mut timings,
             );
         }
-        if o.refine.steps > 0 {
-            let freedom = refine_freedom(
-                &g,
-                &sources,
-                o.refine.seen_only,
-                &EdgeView {
+        // The colour term reads the network's mask (its generous border shows the background,
+        // which the render must show too); the alpha is pulled to the matte of its edge.
+        let matte = super::matte::matte_border(&photo, input.person_mask, &network_room);
+        let (coarse, fine) = o.refine.split_stages();
+        let mut stage_notes = Vec::new();
+        for stage in [coarse, fine] {
+            if stage.steps > 0 {
+                let freedom = refine_freedom(
+                    &g,
+                    &sources,
+                    o.refine.seen_only,
+                    &EdgeView {
+                        body,
+                        transforms: &transforms,
+                        proj: &proj,
+                        room: &network_room,
+                    },
+                )?;
+                let rep = super::refine::refine_some(
                     body,
-                    transforms: &transforms,
-                    proj: &proj,
-                    room: &network_room,
-                },
-            )?;
-            // The colour term reads the network's mask (its generous border shows the
-            // background, which the render must show too); the alpha is pulled to the matte
-            // of its edge.
-            let matte = super::matte::matte_border(&photo, input.person_mask, &network_room);
-            let rep =
-                super::refine::refine_some(body, &mut g, input, &o.refine, &freedom, Some(&matte))?;
-            let stages: Vec<String> = rep
-                .stages
-                .iter()
-                .map(|s| {
+                    &mut g,
+                    input,
+                    &stage,
+                    &freedom,
+                    Some(&matte),
+                )?;
+                stage_notes.extend(rep.stages.iter().map(|s| {
                     format!(
                         "{} at 1/{}: {:.2} -> {:.2} dB",
                         s.steps, s.factor, s.first_psnr, s.best_psnr
                     )
-                })
-                .collect();
+                }));
+            }
+            if o.drop_border_background {
+                // After each stage: the fine steps fill what the first drop leaves, and paint
+                // some of the background again where the network's mask is generous.
+                let flagged = border_background_of(&g, body, &transforms, input, &photo)?;
+                let keep = complement(&flagged, g.len());
+                g = g.select(&keep);
+                offset_len = pick(&offset_len, &keep);
+                canon_normals = pick(&canon_normals, &keep);
+                groups = pick(&groups, &keep);
+                sources = pick(&sources, &keep);
+                stage_notes.push(format!("{} background-coloured dropped", flagged.len()));
+            }
+        }
+        if o.refine.steps > 0 || o.drop_border_background {
             lap(
-                &format!("refine {} steps ({})", o.refine.steps, stages.join(", ")),
+                &format!(
+                    "refine {} steps ({})",
+                    o.refine.steps,
+                    stage_notes.join(", ")
+                ),
                 &mut timings,
             );
             for ((l, d), n) in offset_len.iter_mut().zip(&g.offsets).zip(&canon_normals) {
@@ -436,8 +464,43 @@ fn posed_normals(rots: &[Mat3], canon: &[[f32; 3]]) -> Vec<[f32; 3]> {
 }
 
 /// The entries of `v` at `keep`, in that order.
+/// The indices below `n` not in `dropped`.
+fn complement(dropped: &[usize], n: usize) -> Vec<usize> {
+    let mut gone = vec![false; n];
+    dropped.iter().for_each(|&i| gone[i] = true);
+    (0..n).filter(|&i| !gone[i]).collect()
+}
+
 fn pick<T: Copy>(v: &[T], keep: &[usize]) -> Vec<T> {
     keep.iter().map(|&i| v[i]).collect()
+}
+
+/// The Gaussians of `g` in front on the person mask's border whose colour is the background's
+/// beside them ([`super::border::border_background`]), seen from the photo's camera.
+fn border_background_of(
+    g: &crate::gaussians::AvatarGaussians,
+    body: &CanonicalBody,
+    transforms: &[body::kinematics::Rigid],
+    input: &StaticInput,
+    photo: &[f32],
+) -> Result<Vec<usize>> {
+    let (posed, _) = g.posed_cloud(body, transforms)?;
+    let out = render::render(
+        &posed,
+        input.camera,
+        &render::RenderOptions {
+            want_depth: true,
+            ..Default::default()
+        },
+    )?;
+    let Some(depth) = &out.depth else {
+        return Ok(Vec::new());
+    };
+    let colours: Vec<[f32; 3]> = (0..g.len()).map(|i| g.base_colour(i)).collect();
+    let mask: Vec<bool> = input.person_mask.iter().map(|&m| m >= 0.5).collect();
+    let (_, flagged) =
+        super::border::border_background(&posed, &colours, photo, &mask, &depth.data, input.camera);
+    Ok(flagged)
 }
 
 /// Pixels from the person mask's edge (either side) within which a hidden Gaussian's centre

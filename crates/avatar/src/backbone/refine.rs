@@ -79,6 +79,31 @@ impl Default for RefineOptions {
     }
 }
 
+impl RefineOptions {
+    /// How many of the steps run at the fine resolution ([`RefineOptions::fine_share`]).
+    pub fn fine_steps(&self) -> usize {
+        ((self.steps as f32 * self.fine_share.clamp(0.0, 1.0)).round() as usize).min(self.steps)
+    }
+
+    /// These settings split into the coarse stage's and the fine stage's, each run on its own
+    /// (Adam restarts at each stage either way).
+    pub fn split_stages(&self) -> (RefineOptions, RefineOptions) {
+        let fine = self.fine_steps();
+        (
+            RefineOptions {
+                steps: self.steps - fine,
+                fine_share: 0.0,
+                ..self.clone()
+            },
+            RefineOptions {
+                steps: fine,
+                fine_share: 1.0,
+                ..self.clone()
+            },
+        )
+    }
+}
+
 /// Largest image-plane shift (pixels of the refined resolution) of a Gaussian.
 const MAX_SHIFT_PX: f32 = 3.0;
 
@@ -205,8 +230,7 @@ pub fn refine_some(
     if opts.steps == 0 || n == 0 {
         return Ok(report);
     }
-    let fine =
-        ((opts.steps as f32 * opts.fine_share.clamp(0.0, 1.0)).round() as usize).min(opts.steps);
+    let fine = opts.fine_steps();
     let stages = [
         (opts.steps - fine, opts.max_pixels),
         (fine, opts.fine_max_pixels),
@@ -523,4 +547,22 @@ pub fn box_mask(mask: &[f32], w: usize, h: usize, f: usize) -> Vec<f32> {
         }
     }
     m
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn stages_split_the_steps() {
+        let o = RefineOptions {
+            steps: 50,
+            ..Default::default()
+        };
+        let (coarse, fine) = o.split_stages();
+        assert_eq!((coarse.steps, fine.steps), (40, 10));
+        assert_eq!((coarse.fine_steps(), fine.fine_steps()), (0, 10));
+        let none = RefineOptions::default().split_stages();
+        assert_eq!((none.0.steps, none.1.steps), (0, 0));
+    }
 }
