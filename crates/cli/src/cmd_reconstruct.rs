@@ -27,7 +27,8 @@ pub struct ReconstructArgs {
     /// Write debug pictures here.
     #[arg(long)]
     pub debug_dir: Option<PathBuf>,
-    /// Number of Gaussians (projective backbone; not with --import-ply).
+    /// Number of Gaussians (projective backbone; not with --import-ply), less the few on the
+    /// silhouette that took the background's colour in the refinement and are dropped.
     #[arg(long, default_value_t = 40_000, conflicts_with = "import_ply")]
     pub gaussians: usize,
     /// Random seed of the sampling (projective backbone; not with --import-ply).

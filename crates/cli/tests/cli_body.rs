@@ -158,7 +158,12 @@ fn demo_writes_its_outputs() {
     assert_eq!(av.garments.len(), 1);
     let n_garment = av.garments[0].gaussians.len();
     let n_body = av.body.len();
-    assert_eq!(n_body + n_garment, 5000);
+    // The 5,000 asked for, less the few on the silhouette that took the background's colour in
+    // the refinement (under 2 %).
+    assert!(
+        (4900..=5000).contains(&(n_body + n_garment)),
+        "{n_body} + {n_garment} Gaussians"
+    );
     assert!(
         n_garment > 250 && n_garment < 2500,
         "garment layer {n_garment} of 5000"

@@ -74,7 +74,12 @@ fn reconstructs_a_synthetic_subject_and_the_avatar_loads() {
     assert!(s.contains("garment layer"), "{s}");
     let model = body::builtin::builtin().unwrap();
     let a = avatar::Avatar::load(&out, model).unwrap();
-    assert_eq!(a.total(), 8000);
+    // The 8,000 asked for, less the few on the silhouette that took the background's colour.
+    assert!(
+        (7840..=8000).contains(&a.total()),
+        "{} Gaussians",
+        a.total()
+    );
     assert_eq!(a.garments.len(), 1);
     assert!(!a.garments[0].gaussians.is_empty() && !a.body.is_empty());
     let pngs = files_in(&dbg);
@@ -106,7 +111,7 @@ fn reconstructs_a_synthetic_subject_and_the_avatar_loads() {
     assert!(o.status.success(), "{s}");
     assert!(s.contains("imported PLY"), "{s}");
     let b = avatar::Avatar::load(&out2, model).unwrap();
-    assert_eq!(b.total(), 8000);
+    assert_eq!(b.total(), a.total());
     assert!(!b.garments[0].gaussians.is_empty());
 }
 
