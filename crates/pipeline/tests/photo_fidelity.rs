@@ -4,8 +4,8 @@
 //! background-coloured Gaussians on the mask's border dropped after each stage): PSNR inside
 //! the person mask and the silhouette IoU stay at what they reached (measured 2026-12-25,
 //! BENCHMARKS "Real photos: the hidden Gaussians' shapes, the matte and the border"):
-//! pleated_skirt 32.08 / 0.975, sweater_jeans 26.47 / 0.975, basketball_shorts 28.69 / 0.972,
-//! black_outfit 25.87 / 0.972, with no background-coloured Gaussian left on any border. The
+//! pleated_skirt 32.45 / 0.974, sweater_jeans 27.71 / 0.970, basketball_shorts 28.72 / 0.972,
+//! black_outfit 26.15 / 0.972, with 0-2 background-coloured Gaussians left on a border. The
 //! floors sit about 1 dB and 0.015 under, so a regression of the edge handling fails while
 //! float noise across machines (refinement is deterministic for a given build, but AVX2 and
 //! AVX-512 kernels round differently) does not; at most 1 % of the border Gaussians may be
@@ -26,10 +26,10 @@ fn shared_photos_rerender_like_their_photos() {
     let models = Models::load().expect("models");
     let opts = ReconstructOptions::default();
     for (name, psnr_floor) in [
-        ("pleated_skirt.png", 31.1),
-        ("sweater_jeans.png", 25.5),
+        ("pleated_skirt.png", 31.4),
+        ("sweater_jeans.png", 26.7),
         ("basketball_shorts.png", 27.7),
-        ("black_outfit.jpg", 24.9),
+        ("black_outfit.jpg", 25.1),
     ] {
         let made = reconstruct_photo(&models, &photos.join(name), &opts, &|_| {}).expect(name);
         let (_, n) = avatar::debug::rerender(

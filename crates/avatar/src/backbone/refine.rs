@@ -34,7 +34,9 @@ pub struct RefineOptions {
     /// Learning rate of the offset length along the normal (metres).
     pub lr_offset: f32,
     /// Learning rate of the shift across the view ray (pixels of the refined resolution): the
-    /// Gaussians slide onto the photo's edges, which the fitted surface misses by a pixel or two.
+    /// Gaussians slide onto the photo's edges, which the fitted surface misses by a pixel or two
+    /// (0.3: 0.1 left the shared photos 0.1-1.2 dB lower, 0.5 was no better; BENCHMARKS "The
+    /// hidden Gaussians' shapes, the matte and the border").
     pub lr_shift: f32,
     /// Weight of the alpha-vs-mask L2 term.
     pub alpha_weight: f32,
@@ -66,7 +68,7 @@ impl Default for RefineOptions {
             lr_opacity: 0.05,
             lr_scale: 0.04,
             lr_offset: 2e-4,
-            lr_shift: 0.1,
+            lr_shift: 0.3,
             alpha_weight: 0.2,
             offset_range: [-0.01, 0.2],
             max_log_scale: (0.05f32).ln(),
