@@ -70,3 +70,50 @@ pub fn border_background(
     }
     (border, background)
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A point at depth `z` in front of the test camera that projects onto pixel `(x, y)`.
+    fn on_pixel(x: f32, y: f32, z: f32) -> [f32; 3] {
+        [
+            (x + 0.5 - 16.0) * z / 32.0,
+            (y + 0.5 - 16.0) * z / 32.0,
+            z - 2.0,
+        ]
+    }
+
+    #[test]
+    fn flags_only_background_colours_in_front_on_the_border() {
+        let (w, h) = (32usize, 32usize);
+        let cam = render::Camera::look_at(
+            [0.0, 0.0, -2.0],
+            [0.0; 3],
+            [0.0, -1.0, 0.0],
+            32,
+            32,
+            32.0,
+            32.0,
+        )
+        .unwrap();
+        // The left half is the person (dark blue), the right half a white background.
+        let mask: Vec<bool> = (0..w * h).map(|i| i % w < 16).collect();
+        let person = [0.1f32, 0.1, 0.4];
+        let photo: Vec<f32> = mask
+            .iter()
+            .flat_map(|&m| if m { person } else { [1.0; 3] })
+            .collect();
+        let depth = vec![2.0f32; w * h];
+        let mut cloud = GaussianCloud::new(0);
+        cloud.means = vec![
+            on_pixel(15.0, 16.0, 2.0), // on the border, white: flagged
+            on_pixel(15.0, 16.0, 2.0), // on the border, the person's colour
+            on_pixel(5.0, 16.0, 2.0),  // white, but far inside
+            on_pixel(15.0, 16.0, 2.5), // white, on the border but behind the surface
+        ];
+        let colours = [[1.0f32; 3], person, [1.0; 3], [1.0; 3]];
+        let (border, flagged) = border_background(&cloud, &colours, &photo, &mask, &depth, &cam);
+        assert_eq!((border, flagged), (2, vec![0]));
+    }
+}
