@@ -4,12 +4,12 @@
 //! background-coloured Gaussians on the mask's border dropped after each stage): PSNR inside
 //! the person mask and the silhouette IoU stay at what they reached (measured 2026-12-25,
 //! BENCHMARKS "Real photos: the hidden Gaussians' shapes, the matte and the border"):
-//! pleated_skirt 32.45 / 0.974, sweater_jeans 27.71 / 0.970, basketball_shorts 28.72 / 0.972,
-//! black_outfit 26.15 / 0.972, with 0-2 background-coloured Gaussians left on a border. The
+//! pleated_skirt 32.44 / 0.974, sweater_jeans 27.70 / 0.970, basketball_shorts 28.69 / 0.972,
+//! black_outfit 26.15 / 0.972, with no background-coloured Gaussian left on a border. The
 //! floors sit about 1 dB and 0.015 under, so a regression of the edge handling fails while
 //! float noise across machines (refinement is deterministic for a given build, but AVX2 and
-//! AVX-512 kernels round differently) does not; at most 1 % of the border Gaussians may be
-//! background-coloured.
+//! AVX-512 kernels round differently) does not; the drop repeats until none is left, so
+//! none may be.
 
 use pipeline::photo::{reconstruct_photo, ReconstructOptions};
 use pipeline::Models;
@@ -48,7 +48,7 @@ fn shared_photos_rerender_like_their_photos() {
             n.psnr_in_mask
         );
         assert!(
-            n.border_background * 100 <= n.border_gaussians,
+            n.border_background == 0,
             "{name}: {} of {} border Gaussians background-coloured",
             n.border_background,
             n.border_gaussians

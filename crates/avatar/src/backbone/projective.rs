@@ -391,14 +391,22 @@ impl ProjectiveBackbone {
             if o.drop_border_background {
                 // After each stage: the fine steps fill what the first drop leaves, and paint
                 // some of the background again where the network's mask is generous.
-                let flagged = border_background_of(&g, body, &transforms, input, &photo)?;
-                let keep = complement(&flagged, g.len());
-                g = g.select(&keep);
-                offset_len = pick(&offset_len, &keep);
-                canon_normals = pick(&canon_normals, &keep);
-                groups = pick(&groups, &keep);
-                sources = pick(&sources, &keep);
-                stage_notes.push(format!("{} background-coloured dropped", flagged.len()));
+                // A dropped Gaussian can uncover another behind it: a few passes.
+                let mut dropped = 0;
+                for _ in 0..DROP_PASSES {
+                    let flagged = border_background_of(&g, body, &transforms, input, &photo)?;
+                    if flagged.is_empty() {
+                        break;
+                    }
+                    dropped += flagged.len();
+                    let keep = complement(&flagged, g.len());
+                    g = g.select(&keep);
+                    offset_len = pick(&offset_len, &keep);
+                    canon_normals = pick(&canon_normals, &keep);
+                    groups = pick(&groups, &keep);
+                    sources = pick(&sources, &keep);
+                }
+                stage_notes.push(format!("{dropped} background-coloured dropped"));
             }
         }
         if o.refine.steps > 0 || o.drop_border_background {
@@ -474,6 +482,9 @@ fn complement(dropped: &[usize], n: usize) -> Vec<usize> {
 fn pick<T: Copy>(v: &[T], keep: &[usize]) -> Vec<T> {
     keep.iter().map(|&i| v[i]).collect()
 }
+
+/// Most rounds of dropping the border's background-coloured Gaussians after a stage.
+const DROP_PASSES: usize = 3;
 
 /// The Gaussians of `g` in front on the person mask's border whose colour is the background's
 /// beside them ([`super::border::border_background`]), seen from the photo's camera.
