@@ -9,7 +9,8 @@ pub const BORDER_BAND_PX: usize = 3;
 /// How far (metres) behind the rendered depth a border Gaussian still counts as in front.
 pub const FRONT_TOLERANCE_M: f32 = 0.03;
 
-/// RGB distance (`[0, 1]`) below which a border Gaussian's colour is the background's.
+/// RGB distance (`[0, 1]`) below which a border Gaussian's colour, or a border pixel's
+/// ([`super::front::clean_border`]), is the background's.
 pub const BACKGROUND_DISTANCE: f32 = 0.12;
 
 /// Counts the Gaussians in front on the mask's border and finds the background-coloured ones

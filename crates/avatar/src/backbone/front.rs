@@ -20,6 +20,8 @@ use crate::gaussians::{orthonormal, rgb_to_dc, AvatarGaussians};
 use crate::imaging::Projector;
 use body::kinematics::Rigid;
 
+use super::border::BACKGROUND_DISTANCE;
+
 /// Mask value from which a pixel counts as surely the person (front cells and their colours).
 pub const CORE_MASK: f32 = 0.75;
 
@@ -221,14 +223,12 @@ fn nearest_marked(marked: &[bool], w: usize, h: usize) -> Vec<usize> {
     near
 }
 
-/// Colour distance (RGB, `[0, 1]`) below which a pixel near the mask's border is taken for the
-/// background seen through the mask's soft edge.
-const BACKGROUND_DISTANCE: f32 = 0.12;
-
 /// The person mask (its [`MaskRoom`] `room`) with its border cleaned of background: a pixel
-/// of the mask within `band` pixels of its outside whose colour is within [`BACKGROUND_DISTANCE`] of the nearest outside
-/// pixel's is set to 0. The network's mask is soft and a few pixels generous; copying those
-/// pixels would put background-coloured Gaussians along every silhouette.
+/// of the mask within `band` pixels of its outside whose colour is within
+/// [`BACKGROUND_DISTANCE`] of the nearest outside pixel's (the same bound by which a border
+/// Gaussian counts as background-coloured) is set to 0. The network's mask is soft and a few
+/// pixels generous; copying those pixels would put background-coloured Gaussians along every
+/// silhouette.
 pub fn clean_border(photo: &[f32], person: &[f32], room: &MaskRoom, band: f32) -> Vec<f32> {
     let (near, w) = (&room.near, room.width);
     let band2 = band * band;

@@ -471,7 +471,6 @@ fn posed_normals(rots: &[Mat3], canon: &[[f32; 3]]) -> Vec<[f32; 3]> {
         .collect()
 }
 
-/// The entries of `v` at `keep`, in that order.
 /// The indices below `n` not in `dropped`.
 fn complement(dropped: &[usize], n: usize) -> Vec<usize> {
     let mut gone = vec![false; n];
@@ -479,6 +478,7 @@ fn complement(dropped: &[usize], n: usize) -> Vec<usize> {
     (0..n).filter(|&i| !gone[i]).collect()
 }
 
+/// The entries of `v` at `keep`, in that order.
 fn pick<T: Copy>(v: &[T], keep: &[usize]) -> Vec<T> {
     keep.iter().map(|&i| v[i]).collect()
 }

@@ -501,22 +501,6 @@ pub fn downscale(
     }
     let (w, h) = (cam.width as usize, cam.height as usize);
     let (ws, hs) = ((w / f).max(1), (h / f).max(1));
-    let mut p = vec![0.0f32; ws * hs * 3];
-    let inv = 1.0 / (f * f) as f32;
-    for i in 0..hs {
-        for j in 0..ws {
-            let o = i * ws + j;
-            for y in i * f..((i + 1) * f).min(h) {
-                for x in j * f..((j + 1) * f).min(w) {
-                    let k = y * w + x;
-                    for c in 0..3 {
-                        p[o * 3 + c] += photo[k * 3 + c] * inv;
-                    }
-                }
-            }
-        }
-    }
-    let m = box_mask(mask, w, h, f);
     let s = 1.0 / f as f32;
     let c = render::Camera {
         width: ws as u32,
@@ -527,28 +511,37 @@ pub fn downscale(
         cy: cam.cy * s,
         viewmat: cam.viewmat,
     };
-    (p, m, c)
+    (box_down(photo, w, h, 3, f), box_mask(mask, w, h, f), c)
 }
 
 /// Box-downscales a one-channel `w x h` mask by the integer factor `f` as [`downscale`] does.
 pub fn box_mask(mask: &[f32], w: usize, h: usize, f: usize) -> Vec<f32> {
+    box_down(mask, w, h, 1, f)
+}
+
+/// Box-downscales an interleaved `w x h` image of `channels` channels by the integer factor
+/// `f` (edge pixels dropped).
+fn box_down(src: &[f32], w: usize, h: usize, channels: usize, f: usize) -> Vec<f32> {
     if f <= 1 {
-        return mask.to_vec();
+        return src.to_vec();
     }
     let (ws, hs) = ((w / f).max(1), (h / f).max(1));
-    let mut m = vec![0.0f32; ws * hs];
+    let mut out = vec![0.0f32; ws * hs * channels];
     let inv = 1.0 / (f * f) as f32;
     for i in 0..hs {
         for j in 0..ws {
-            let o = i * ws + j;
+            let o = (i * ws + j) * channels;
             for y in i * f..((i + 1) * f).min(h) {
                 for x in j * f..((j + 1) * f).min(w) {
-                    m[o] += mask[y * w + x] * inv;
+                    let k = (y * w + x) * channels;
+                    for c in 0..channels {
+                        out[o + c] += src[k + c] * inv;
+                    }
                 }
             }
         }
     }
-    m
+    out
 }
 
 #[cfg(test)]
