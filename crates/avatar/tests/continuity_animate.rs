@@ -23,14 +23,25 @@ fn seam_closing_moves_only_inner_thigh_gaussians_of_skirts() {
     let rec = initialise_garment(&body, &mut g, None, &opts).unwrap();
     assert!(rec.seam_closed && !rec.skin_requeried);
     let after = g.gaussians.canonical_means(&body);
+    // The originals come first; bridging copies (of Gaussians the map would stretch past 2x)
+    // are appended.
+    assert_eq!(after.len(), before.len() + rec.bridged);
+    assert!(rec.bridged > 50, "only {} bridging copies", rec.bridged);
+    let g0 = &av.garments[0].gaussians;
     let mut moved = 0;
-    for (a, b) in before.iter().zip(&after) {
+    for (i, (a, b)) in before.iter().zip(&after).enumerate() {
         let d = (0..3).map(|c| (a[c] - b[c]).abs()).fold(0.0f32, f32::max);
         if d > 0.0 {
             moved += 1;
-            // Only x changes, toward the mid-plane, never across it.
+            // Only x changes, never across the mid-plane; one not split into copies moves
+            // toward it.
             assert!((a[1] - b[1]).abs() < 1e-5 && (a[2] - b[2]).abs() < 1e-5);
-            assert!(b[0].abs() <= a[0].abs() + 1e-6 && a[0] * b[0] >= 0.0);
+            assert!(a[0] * b[0] >= 0.0);
+            let k = geom.stretch(*a).clamp(0.25, 4.0);
+            let sx = avatar::continuity::bridge::sigma_x(g0.quats[i], g0.log_scales[i]);
+            if avatar::continuity::bridge::bridge(k, sx).count == 1 {
+                assert!(b[0].abs() <= a[0].abs() + 1e-6);
+            }
             // Inner-thigh: below the crotch and between the leg's centre line and the mid-plane.
             assert!(a[1] < geom.crotch_y, "moved a Gaussian above the crotch");
             let side = if a[0] >= 0.0 { 0 } else { 1 };
@@ -45,6 +56,16 @@ fn seam_closing_moves_only_inner_thigh_gaussians_of_skirts() {
         }
     }
     assert_eq!(moved, rec.moved);
+    // Every copy sits beside a moved original at the same height and depth, on the same side.
+    for c in &after[before.len()..] {
+        assert!(
+            before.iter().zip(&after).any(|(a, b)| a != b
+                && (b[1] - c[1]).abs() < 1e-5
+                && (b[2] - c[2]).abs() < 1e-5
+                && b[0] * c[0] >= 0.0),
+            "copy {c:?} has no moved parent"
+        );
+    }
     assert!(moved > 200, "only {moved} moved");
     assert!(rec.max_shift > 0.05, "max shift {}", rec.max_shift);
     // The gap closes: some garment Gaussian now lies within 1 cm of the mid-plane half-way
@@ -214,6 +235,7 @@ fn seam_closing_stretches_the_moved_gaussians_and_requery_keeps_surface_weights_
     const ON_BODY: f32 = 0.01;
     const OFF_BODY: f32 = 0.04;
     let (mut widened, mut kept, mut to_field) = (0, 0, 0);
+    let mut split = 0;
     for i in 0..means.len() {
         let k = geom.stretch(means[i]).clamp(0.25, 4.0);
         let (a, b) = (
@@ -224,10 +246,18 @@ fn seam_closing_stretches_the_moved_gaussians_and_requery_keeps_surface_weights_
             assert_eq!(g.gaussians.quats[i], g0.quats[i]);
             assert_eq!(g.gaussians.log_scales[i], g0.log_scales[i]);
         } else {
-            // Only the x extent changes, by the slope of the seam map.
-            assert!((b.x_axis.x - k * k * a.x_axis.x).abs() <= 1e-3 * a.x_axis.x + 1e-9);
+            // Only the x extent changes: by the slope of the seam map, or, where that would
+            // pass 2x (or 4 cm), by the bridging copies' share of it.
+            let plan = avatar::continuity::bridge::bridge(k, a.x_axis.x.sqrt());
+            let kx = plan.stretch;
+            assert!(kx <= 2.0 + 1e-6 || plan.count == 1 && k <= 2.0 + 1e-6);
+            assert!((b.x_axis.x - kx * kx * a.x_axis.x).abs() <= 1e-3 * a.x_axis.x + 1e-9);
             assert!((b.y_axis.y - a.y_axis.y).abs() <= 1e-3 * a.y_axis.y + 1e-9);
-            widened += (k > 1.2) as usize;
+            // Issue 21: no Gaussian is stretched beyond 2x, nor widened past 4 cm.
+            assert!(b.x_axis.x <= 4.0 * a.x_axis.x * (1.0 + 1e-3), "row {i}: {k}");
+            assert!(b.x_axis.x.sqrt() <= 0.04f32.max(a.x_axis.x.sqrt()) * (1.0 + 1e-3));
+            widened += (kx > 1.2) as usize;
+            split += (plan.count > 1) as usize;
         }
         let row = |s: &body::SkinWeights| {
             let r = s.offsets[i] as usize..s.offsets[i + 1] as usize;
@@ -256,8 +286,8 @@ fn seam_closing_stretches_the_moved_gaussians_and_requery_keeps_surface_weights_
         }
     }
     assert!(
-        widened > 100,
-        "only {widened} Gaussians widened across the legs"
+        widened > 100 && split > 20,
+        "only {widened} Gaussians widened across the legs, {split} split into copies"
     );
     assert!(
         kept > 500 && to_field > 100,

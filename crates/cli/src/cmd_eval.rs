@@ -144,8 +144,14 @@ fn continuity(a: ContinuityArgs) -> Result<()> {
             let base = rows[0].1.split_fraction;
             println!("motion {m}:");
             println!(
-                "  {:<16} {:>14} {:>14} {:>13} {:>12}",
-                "variant", "split_fraction", "vs baseline", "garment_psnr", "garment_ssim"
+                "  {:<16} {:>14} {:>14} {:>13} {:>12} {:>8} {:>9}",
+                "variant",
+                "split_fraction",
+                "vs baseline",
+                "garment_psnr",
+                "garment_ssim",
+                "needles",
+                "garment_n"
             );
             for (v, r) in rows {
                 let red = if base > 0.0 {
@@ -154,12 +160,14 @@ fn continuity(a: ContinuityArgs) -> Result<()> {
                     "-".into()
                 };
                 println!(
-                    "  {:<16} {:>14.4} {:>14} {:>13.2} {:>12.4}",
+                    "  {:<16} {:>14.4} {:>14} {:>13.2} {:>12.4} {:>8} {:>9}",
                     v.name(),
                     r.split_fraction,
                     red,
                     r.garment_psnr,
-                    r.garment_ssim
+                    r.garment_ssim,
+                    r.needles,
+                    r.garment_gaussians
                 );
             }
         }

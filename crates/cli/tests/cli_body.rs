@@ -256,6 +256,16 @@ fn check_continuity_values(path: &std::path::Path) {
         field(&json["all"]["baseline"], "split_fraction"),
     );
     assert!(full <= base, "full splits {full}, the baseline {base}");
+    // Issue 21: the closing bridges the gap with copies instead of needles (the 4x stretch
+    // left 5 in this run's setting, 146 on `eval continuity`'s two kick subjects), so none is
+    // left; the copies are counted.
+    let needles = field(&json["all"]["full"], "needles");
+    assert_eq!(needles, 0.0, "the closing left {needles} needles");
+    assert!(
+        field(&json["all"]["full"], "garment_gaussians")
+            > field(&json["all"]["no_seam_closing"], "garment_gaussians"),
+        "no bridging copies were added"
+    );
 }
 
 /// The `v x y z` lines of an OBJ file.

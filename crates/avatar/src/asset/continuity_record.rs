@@ -46,4 +46,9 @@ pub struct ContinuityRecord {
     pub moved: usize,
     /// Largest seam-closing displacement in metres.
     pub max_shift: f32,
+    /// Bridging copies the closing added (Gaussians its map would have stretched past 2x
+    /// along x are split into rows of copies; `continuity::bridge`). 0 in files written before
+    /// the copies existed.
+    #[serde(default)]
+    pub bridged: usize,
 }

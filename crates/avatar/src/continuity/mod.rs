@@ -5,6 +5,7 @@
 //! Non-skirt-like garments keep their positions and weights. Which steps ran is recorded in the
 //! asset ([`ContinuityRecord`], stored in the file header), so ablations can switch them off.
 
+pub mod bridge;
 pub mod requery;
 pub mod seam;
 
@@ -18,10 +19,69 @@ use crate::error::{AvatarError, Result};
 pub use requery::{blend_weights, requery_weights};
 pub use seam::{close_seam, stretch_gaussian_x, SeamGeometry};
 
-/// Bounds of the x-stretch applied to the Gaussians that seam closing moves.
+/// Bounds of the seam map's slope that the moved Gaussians' x-extent follows (beyond
+/// [`bridge::MAX_CHILD_STRETCH`] it is covered by bridging copies, not by one stretch).
 const MIN_STRETCH: f32 = 0.25;
 /// See [`MIN_STRETCH`].
 const MAX_STRETCH: f32 = 4.0;
+
+/// Moves every garment Gaussian to its closed centre (`closed`, from `means`) and gives its
+/// x-extent the seam map's slope there; where that slope would stretch it past
+/// [`bridge::MAX_CHILD_STRETCH`] (or past [`bridge::MAX_CHILD_SIGMA_X`]), the Gaussian becomes
+/// a row of copies along x ([`bridge::bridge`]) appended to `g`. Copies that would cross the
+/// mid-plane are left out (the other leg's side covers it). Returns, for every Gaussian of the
+/// grown `g`, its source centre (a copy's is its parent's) and its closed centre.
+fn close_with_bridges(
+    g: &mut crate::gaussians::AvatarGaussians,
+    geom: &SeamGeometry,
+    means: &[[f32; 3]],
+    closed: &[[f32; 3]],
+) -> Result<(Vec<[f32; 3]>, Vec<[f32; 3]>)> {
+    let n = means.len();
+    let mut sources = means.to_vec();
+    let mut placed = closed.to_vec();
+    let (mut parents, mut copies) = (Vec::new(), Vec::new());
+    for i in 0..n {
+        let k = geom.stretch(means[i]).clamp(MIN_STRETCH, MAX_STRETCH);
+        if k == 1.0 {
+            continue;
+        }
+        let plan = bridge::bridge(k, bridge::sigma_x(g.quats[i], g.log_scales[i]));
+        let (q, s) = stretch_gaussian_x(g.quats[i], g.log_scales[i], plan.stretch);
+        g.quats[i] = q;
+        g.log_scales[i] = s;
+        let side = means[i][0].signum();
+        let mut first = true;
+        for j in 0..plan.count {
+            let mut p = closed[i];
+            p[0] += plan.offset(j);
+            // The copies that would cross the mid-plane (or all but one on it) are left out;
+            // the one pointing away from the mid-plane is always kept.
+            if plan.count > 1 && p[0] * side <= 0.0 {
+                continue;
+            }
+            if first {
+                placed[i] = p;
+                first = false;
+            } else {
+                parents.push(i);
+                copies.push(p);
+            }
+        }
+    }
+    let extra = g.select(&parents);
+    g.extend(&extra)?;
+    for (&i, &p) in parents.iter().zip(&copies) {
+        sources.push(means[i]);
+        placed.push(p);
+    }
+    for (o, (a, b)) in g.offsets.iter_mut().zip(sources.iter().zip(&placed)) {
+        for c in 0..3 {
+            o[c] += b[c] - a[c];
+        }
+    }
+    Ok((sources, placed))
+}
 
 /// The diffused skinning field of `body`'s shape in the Da-pose, from the on-disk cache
 /// (`body::skinning_field::cache_dir()`) when present, else built and cached.
@@ -63,6 +123,7 @@ pub fn initialise_garment(
         skin_requeried: false,
         moved: 0,
         max_shift: 0.0,
+        bridged: 0,
     };
     if !skirt_like || g.is_empty() {
         garment.continuity = Some(rec.clone());
@@ -70,33 +131,22 @@ pub fn initialise_garment(
     }
     let means = g.canonical_means(body);
     let geom = SeamGeometry::new(body, &means);
-    let closed = if opts.seam_closing {
+    // `sources[i]`: the pre-closing centre of Gaussian i (a bridging copy's is its parent's).
+    let (sources, closed) = if opts.seam_closing {
         let closed = close_seam(&geom, &means);
-        // The map stretches the garment's inner-thigh band across the gap: the
-        // Gaussians' extent along x follows its slope, so the closed garment stays covered.
-        for (i, p) in means.iter().enumerate() {
-            let k = geom.stretch(*p).clamp(MIN_STRETCH, MAX_STRETCH);
-            if k != 1.0 {
-                let (q, s) = stretch_gaussian_x(g.quats[i], g.log_scales[i], k);
-                g.quats[i] = q;
-                g.log_scales[i] = s;
-            }
-        }
-        for ((o, a), b) in g.offsets.iter_mut().zip(&means).zip(&closed) {
-            let d = [b[0] - a[0], b[1] - a[1], b[2] - a[2]];
-            let len = (d[0] * d[0] + d[1] * d[1] + d[2] * d[2]).sqrt();
+        for (a, b) in means.iter().zip(&closed) {
+            let len = common::grid::dist2(*a, *b).sqrt();
             if len > 0.0 {
                 rec.moved += 1;
                 rec.max_shift = rec.max_shift.max(len);
             }
-            for c in 0..3 {
-                o[c] += d[c];
-            }
         }
+        let (sources, closed) = close_with_bridges(g, &geom, &means, &closed)?;
+        rec.bridged = sources.len() - means.len();
         rec.seam_closed = true;
-        closed
+        (sources, closed)
     } else {
-        means.clone()
+        (means.clone(), means.clone())
     };
     if opts.skin_requery {
         let owned;
@@ -108,7 +158,7 @@ pub fn initialise_garment(
             }
         };
         let queried = requery_weights(field, &closed, &g.quats, &g.log_scales)?;
-        let b: Vec<f32> = field_share(body, &geom, &means, &closed)
+        let b: Vec<f32> = field_share(body, &geom, &sources, &closed)
             .iter()
             .map(|x| x * MAX_FIELD_SHARE)
             .collect();

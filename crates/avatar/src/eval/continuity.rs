@@ -130,6 +130,12 @@ pub struct Row {
     pub garment_ssim: f64,
     /// Frames measured.
     pub frames: usize,
+    /// Needles: garment Gaussians the continuity initialisation left wider than 4 cm
+    /// (x-sigma) along x, having widened them (BENCHMARKS' streak measure; a bridging copy
+    /// wider than that counts too), summed over the cases.
+    pub needles: usize,
+    /// Garment Gaussians after the initialisation, summed over the cases.
+    pub garment_gaussians: usize,
     #[serde(skip)]
     split_hits: u64,
     #[serde(skip)]
@@ -153,6 +159,8 @@ impl Row {
         self.ssim_sum += o.ssim_sum;
         self.ssim_n += o.ssim_n;
         self.frames += o.frames;
+        self.needles += o.needles;
+        self.garment_gaussians += o.garment_gaussians;
         self.finish();
     }
 
@@ -164,6 +172,9 @@ impl Row {
     }
 }
 
+/// x-sigma above which a Gaussian the initialisation widened counts as a needle (m).
+pub const NEEDLE_SIGMA_X: f32 = 0.04;
+
 /// The renderable layers of one variant: one merged set of Gaussians (body + garment).
 pub fn variant_gaussians(
     body: &CanonicalBody,
@@ -171,14 +182,30 @@ pub fn variant_gaussians(
     field: &body::skinning_field::SkinningField,
     v: Variant,
 ) -> Result<AvatarGaussians> {
+    Ok(variant_layers(body, avatar, field, v)?.0)
+}
+
+/// [`variant_gaussians`] with the row's geometry counts (needles and garment Gaussians;
+/// only `needles` and `garment_gaussians` are set).
+fn variant_layers(
+    body: &CanonicalBody,
+    avatar: &Avatar,
+    field: &body::skinning_field::SkinningField,
+    v: Variant,
+) -> Result<(AvatarGaussians, Row)> {
+    let mut counts = Row::default();
     if v == Variant::Baseline {
-        return monolithic(body, avatar);
+        counts.garment_gaussians = avatar.garments.iter().map(|g| g.gaussians.len()).sum();
+        return Ok((monolithic(body, avatar)?, counts));
     }
     let mut layer = avatar.body.clone();
     let mut garments = AvatarGaussians::default();
     for g in &avatar.garments {
+        let before = x_sigmas(&g.gaussians);
         let mut g = g.clone();
         initialise_garment(body, &mut g, Some(field), &v.continuity())?;
+        counts.needles += count_needles(&before, &x_sigmas(&g.gaussians));
+        counts.garment_gaussians += g.gaussians.len();
         garments.extend(&g.gaussians)?;
     }
     if v != Variant::NoComposition && !garments.is_empty() {
@@ -190,7 +217,38 @@ pub fn variant_gaussians(
         layer.skin = comp.blend_skin(&layer.skin, &garments.skin, body.model.num_joints());
     }
     layer.extend(&garments)?;
-    Ok(layer)
+    Ok((layer, counts))
+}
+
+/// Relative rounding of an x-sigma that went through the covariance re-factorisation
+/// (`continuity::stretch_gaussian_x` returns f32 rotations and log-scales, ~1e-6 relative);
+/// a copy stretched to exactly [`NEEDLE_SIGMA_X`] is not a needle.
+const F32_SHAPE_ROUNDING: f32 = 1e-4;
+
+/// Every Gaussian's x-sigma.
+fn x_sigmas(g: &AvatarGaussians) -> Vec<f32> {
+    g.quats
+        .iter()
+        .zip(&g.log_scales)
+        .map(|(&q, &s)| crate::continuity::bridge::sigma_x(q, s))
+        .collect()
+}
+
+/// Needles among `after` (x-sigmas after the initialisation; `before` holds the original
+/// Gaussians', which come first in `after`, any bridging copies after them): wider than
+/// [`NEEDLE_SIGMA_X`] and widened. A bridging copy has its parent's shape, so it is a needle
+/// when a needle among the originals has its x-sigma.
+fn count_needles(before: &[f32], after: &[f32]) -> usize {
+    let n = before.len().min(after.len());
+    let widened: Vec<u32> = (0..n)
+        .filter(|&i| after[i] > NEEDLE_SIGMA_X * (1.0 + F32_SHAPE_ROUNDING) && after[i] > 1.001 * before[i])
+        .map(|i| after[i].to_bits())
+        .collect();
+    let copies = after[n..]
+        .iter()
+        .filter(|s| widened.contains(&s.to_bits()))
+        .count();
+    widened.len() + copies
 }
 
 /// The region between the legs in one view: the crotch row and, per image row below it, the
@@ -329,14 +387,14 @@ pub fn run_variant(
     opts: &ContinuityEvalOptions,
     frame: &mut ViewFrameSink,
 ) -> Result<Row> {
-    let g = variant_gaussians(body, avatar, field, v)?;
+    let (g, counts) = variant_layers(body, avatar, field, v)?;
     let crotch = vision::parts::crotch_vertex(body.model)
         .ok_or_else(|| AvatarError::Invalid("body model has no crotch vertex".into()))?;
     let ropts = RenderOptions {
         background: case.background,
         ..Default::default()
     };
-    let mut row = Row::default();
+    let mut row = counts;
     for (k, pose) in case.poses.iter().enumerate().skip(opts.skip) {
         let tr = body.transforms_to(pose)?;
         let (cloud, _) = g.posed_cloud(body, &tr)?;
