@@ -254,7 +254,10 @@ fn seam_closing_stretches_the_moved_gaussians_and_requery_keeps_surface_weights_
             assert!((b.x_axis.x - kx * kx * a.x_axis.x).abs() <= 1e-3 * a.x_axis.x + 1e-9);
             assert!((b.y_axis.y - a.y_axis.y).abs() <= 1e-3 * a.y_axis.y + 1e-9);
             // Issue 21: no Gaussian is stretched beyond 2x, nor widened past 4 cm.
-            assert!(b.x_axis.x <= 4.0 * a.x_axis.x * (1.0 + 1e-3), "row {i}: {k}");
+            assert!(
+                b.x_axis.x <= 4.0 * a.x_axis.x * (1.0 + 1e-3),
+                "row {i}: {k}"
+            );
             assert!(b.x_axis.x.sqrt() <= 0.04f32.max(a.x_axis.x.sqrt()) * (1.0 + 1e-3));
             widened += (kx > 1.2) as usize;
             split += (plan.count > 1) as usize;

@@ -139,3 +139,55 @@ fn shoes_segmented_as_the_lower_garment_do_not_change_its_category() {
     }
     assert!(tested >= 2);
 }
+
+/// A dress of one coloured fabric whose bodice lies in the shade (the synthetic subjects'
+/// dresses: bodice 0.60-0.72 of the skirt's brightness, Lab distance 18-30, BENCHMARKS "one
+/// fabric under uneven light") is a dress; the same colours over trousers stay two garments
+/// (a tracksuit is not a jumpsuit), and so do a shade too deep for light alone (a factor
+/// over 2) and grey garments, whose chromaticity every grey shares.
+#[test]
+fn one_coloured_fabric_in_the_shade_is_one_dress_only_over_a_skirt() {
+    let specs = standard_set(200, 320).expect("specs");
+    let base = |kind: LowerKind| {
+        let mut spec = specs
+            .iter()
+            .find(|s| s.lower == kind && !s.back_view)
+            .expect("a spec of the kind")
+            .clone();
+        spec.pattern = Pattern::Solid;
+        spec
+    };
+    let desc = HeuristicDescriber::default();
+    let case = |kind: LowerKind, upper: [u8; 3], lower: [u8; 3]| {
+        let mut spec = base(kind);
+        spec.upper = upper;
+        spec.lower_rgb = lower;
+        spec.lower_rgb2 = lower;
+        let s = render_subject(&spec).expect("render");
+        let d = desc.describe(&s.rgb, &s.truth, &s.parts).expect("describe");
+        (
+            desc.is_one_piece(&s.rgb, &s.truth, &s.parts),
+            desc.same_fabric_shaded(&s.rgb, &s.truth),
+            d.category,
+        )
+    };
+    let green = [46u8, 141, 67];
+    let shaded = green.map(|c| (c as f32 * 0.62).round() as u8);
+    // Over a skirt: a dress, though the Lab rules alone keep the two apart.
+    let (lab_rule, shaded_rule, cat) = case(LowerKind::Skirt, shaded, green);
+    assert!(!lab_rule && shaded_rule, "{lab_rule} {shaded_rule}");
+    assert_eq!(cat, "dress");
+    // Over trousers: two garments.
+    let (_, shaded_rule, cat) = case(LowerKind::Trousers, shaded, green);
+    assert!(shaded_rule);
+    assert_eq!(cat, "trousers");
+    // A shade deeper than light makes (a factor of 3): a top and a skirt.
+    let deep = green.map(|c| (c as f32 / 3.0).round() as u8);
+    let (_, shaded_rule, cat) = case(LowerKind::Skirt, deep, green);
+    assert!(!shaded_rule);
+    assert_eq!(cat, "skirt");
+    // Greys of the same chromaticity: left to the Lab rules, which keep them apart.
+    let (lab_rule, shaded_rule, cat) = case(LowerKind::Skirt, [70, 70, 72], [125, 125, 129]);
+    assert!(!lab_rule && !shaded_rule);
+    assert_eq!(cat, "skirt");
+}

@@ -160,11 +160,15 @@ fn garment_rules_under_photographic_looks() {
 /// The measured (category right, skirt-like right) counts per look, out of 10 (2026-12-22;
 /// the rules and the generator are deterministic, so these are exact). Before the chroma
 /// retry, greyscale gave 2 / 8 (every one from the body-part prior) and the washed-out look
-/// 6 / 9. The plain look's misses are the two dresses (read as skirt and shorts).
+/// 6 / 9. The plain look's misses were the two dresses (read as skirt and shorts); since the
+/// shaded-fabric rule (2026-12-25) one of them is a dress in the plain, busy and warm looks
+/// (Plain and Busy were 8, Warm 8), the other's skirt-like decision fails.
 fn floor(look: &str) -> (usize, usize) {
     match look {
-        "Plain" | "Busy" | "LowSaturation" => (8, 9),
-        "Dim" | "Warm" => (8, 10),
+        "Plain" | "Busy" => (9, 9),
+        "LowSaturation" => (8, 9),
+        "Warm" => (10, 10),
+        "Dim" => (8, 10),
         "Grey" => (7, 8),
         _ => (10, 10),
     }

@@ -83,7 +83,13 @@ mod tests {
 
     #[test]
     fn large_stretches_split_into_copies_that_cover_the_footprint() {
-        for (k, s) in [(2.01f32, 0.01f32), (3.0, 0.012), (4.0, 0.02), (4.0, 0.032), (3.5, 0.05)] {
+        for (k, s) in [
+            (2.01f32, 0.01f32),
+            (3.0, 0.012),
+            (4.0, 0.02),
+            (4.0, 0.032),
+            (3.5, 0.05),
+        ] {
             let b = bridge(k, s);
             assert!(b.count >= 2, "k {k} s {s}: {b:?}");
             assert!(b.stretch <= MAX_CHILD_STRETCH + 1e-6 && b.stretch >= 1.0);
@@ -92,10 +98,17 @@ mod tests {
             // The row's 2-sigma envelope covers the stretched Gaussian's.
             let child = b.stretch * s;
             let reach = b.offset(b.count - 1) + 2.0 * child;
-            assert!(reach >= 2.0 * k * s - 1e-6, "k {k} s {s}: {reach} < {}", 2.0 * k * s);
+            assert!(
+                reach >= 2.0 * k * s - 1e-6,
+                "k {k} s {s}: {reach} < {}",
+                2.0 * k * s
+            );
             // Neighbours overlap: two child sigmas apart.
             assert!((b.offset(1) - b.offset(0) - 2.0 * child).abs() < 1e-6);
-            assert!((b.offset(0) + b.offset(b.count - 1)).abs() < 1e-6, "centred");
+            assert!(
+                (b.offset(0) + b.offset(b.count - 1)).abs() < 1e-6,
+                "centred"
+            );
         }
         // k = 4 at 2 cm: three copies stretched 2x, 8 cm apart.
         let b = bridge(4.0, 0.02);

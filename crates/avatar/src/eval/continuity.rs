@@ -241,7 +241,9 @@ fn x_sigmas(g: &AvatarGaussians) -> Vec<f32> {
 fn count_needles(before: &[f32], after: &[f32]) -> usize {
     let n = before.len().min(after.len());
     let widened: Vec<u32> = (0..n)
-        .filter(|&i| after[i] > NEEDLE_SIGMA_X * (1.0 + F32_SHAPE_ROUNDING) && after[i] > 1.001 * before[i])
+        .filter(|&i| {
+            after[i] > NEEDLE_SIGMA_X * (1.0 + F32_SHAPE_ROUNDING) && after[i] > 1.001 * before[i]
+        })
         .map(|i| after[i].to_bits())
         .collect();
     let copies = after[n..]

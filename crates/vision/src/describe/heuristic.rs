@@ -34,6 +34,19 @@ pub struct HeuristicDescriber {
     /// One colour model: neither region's pixels are worse explained (mean log-likelihood,
     /// nats) by the other region's mixture than by their own by more than this.
     pub one_model_nats: f32,
+    /// One fabric under uneven light: the top and the lower garment also count as one garment
+    /// when both are coloured (Lab chroma at least this), their mean colours have nearly the
+    /// same chromaticity ([`Self::shaded_chromaticity`]) and differ in brightness by at most
+    /// [`Self::shaded_brightness`] (a bodice in the shade of the arms and the bust, a skirt in
+    /// the light). Grey, black and white garments are left to the Lab rules: every black top
+    /// and black pair of trousers has the same chromaticity.
+    pub shaded_min_chroma: f32,
+    /// Largest distance between the two regions' mean chromaticities (r, g, b over their sum)
+    /// for [`Self::shaded_min_chroma`]'s rule.
+    pub shaded_chromaticity: f32,
+    /// Largest brightness ratio (either way) between the two regions for
+    /// [`Self::shaded_min_chroma`]'s rule.
+    pub shaded_brightness: f32,
     /// Lower garments reaching below the knee are shorts (over leg wear) when the thigh and
     /// the shin parts differ in mean colour by more than this (Lab).
     pub shorts_delta_e: f32,
@@ -52,6 +65,9 @@ impl Default for HeuristicDescriber {
             hem_split: 0.4,
             hangs_off: 0.6,
             one_model_nats: 2.0,
+            shaded_min_chroma: 8.0,
+            shaded_chromaticity: 0.045,
+            shaded_brightness: 2.0,
             shorts_delta_e: 15.0,
             working_long_side: WORKING_LONG_SIDE,
         }
@@ -148,9 +164,28 @@ impl HeuristicDescriber {
         }
     }
 
-    /// True when the top and the lower garment form one garment: they touch along the waist
-    /// and have the same colour, or the lower garment covers 3/4 of the torso.
+    /// True when the top and the lower garment form one garment: they touch along the waist,
+    /// have the same colour and no band of something else separates them at the waist, or the
+    /// lower garment covers 3/4 of the torso.
     pub fn is_one_piece(&self, rgb: &image::RgbImage, seg: &Segmentation, parts: &PartMap) -> bool {
+        self.one_piece_with(rgb, seg, parts, false)
+    }
+
+    /// [`Self::is_one_piece`] for a skirt-like lower garment: a dress may also be one coloured
+    /// fabric under uneven light ([`Self::same_fabric_shaded`]). A top and trousers of one
+    /// colour stay two garments unless the Lab rules join them (a tracksuit is not a
+    /// jumpsuit).
+    pub fn is_dress(&self, rgb: &image::RgbImage, seg: &Segmentation, parts: &PartMap) -> bool {
+        self.one_piece_with(rgb, seg, parts, true)
+    }
+
+    fn one_piece_with(
+        &self,
+        rgb: &image::RgbImage,
+        seg: &Segmentation,
+        parts: &PartMap,
+        shaded: bool,
+    ) -> bool {
         let (w, h) = (seg.width, seg.height);
         let torso = parts.count(BodyPart::Torso).max(1);
         let lower_on_torso = (0..w * h)
@@ -180,9 +215,36 @@ impl HeuristicDescriber {
             (Some(u), Some(l)) => delta_e(u, l) < self.dress_delta_e,
             _ => false,
         };
-        same_mean
-            && self.model_gap(rgb, seg) < self.one_model_nats
-            && waist_band(rgb, seg, parts).is_none_or(|b| !b.boundary)
+        let one_colour = (same_mean && self.model_gap(rgb, seg) < self.one_model_nats)
+            || (shaded && self.same_fabric_shaded(rgb, seg));
+        one_colour && waist_band(rgb, seg, parts).is_none_or(|b| !b.boundary)
+    }
+
+    /// The rule of [`Self::shaded_min_chroma`]: the top and the lower garment are one coloured
+    /// fabric under uneven light (same chromaticity, brightness within a factor).
+    pub fn same_fabric_shaded(&self, rgb: &image::RgbImage, seg: &Segmentation) -> bool {
+        let (Some(u), Some(l)) = (
+            mean_rgb(rgb, seg, SegLabel::Upper),
+            mean_rgb(rgb, seg, SegLabel::Lower),
+        ) else {
+            return false;
+        };
+        let chroma = |c: [f32; 3]| {
+            let lab = rgb8_to_lab(c.map(|v| v.round().clamp(0.0, 255.0) as u8));
+            lab[1].hypot(lab[2])
+        };
+        let (su, sl) = (u.iter().sum::<f32>(), l.iter().sum::<f32>());
+        if su <= 0.0 || sl <= 0.0 {
+            return false;
+        }
+        let dist = (0..3)
+            .map(|c| (u[c] / su - l[c] / sl).powi(2))
+            .sum::<f32>()
+            .sqrt();
+        let ratio = su.max(sl) / su.min(sl);
+        chroma(u).min(chroma(l)) >= self.shaded_min_chroma
+            && dist <= self.shaded_chromaticity
+            && ratio <= self.shaded_brightness
     }
 
     /// How much worse (mean log-likelihood, nats) the upper and lower garment pixels are
@@ -496,7 +558,12 @@ impl HeuristicDescriber {
             ("top", false, vec![SegLabel::Upper])
         } else {
             let ev = self.bridge_evidence(seg, parts);
-            let one_piece = upper > 0 && self.is_one_piece(rgb, seg, parts);
+            let one_piece = upper > 0
+                && if ev.skirt_like {
+                    self.is_dress(rgb, seg, parts)
+                } else {
+                    self.is_one_piece(rgb, seg, parts)
+                };
             // A leg garment whose hem is knee length or shorter (the length classes' "knee"
             // reaches to the upper shin: long basketball and board shorts) is shorts; cropped
             // trousers reach mid-calf ("midi") or lower.
@@ -829,6 +896,21 @@ fn top_row_width(seg: &Segmentation, label: SegLabel) -> usize {
         Some(y) => count((y + 3).min(seg.height - 1)),
         None => 0,
     }
+}
+
+/// Mean sRGB colour (0-255) of the pixels labelled `label`.
+fn mean_rgb(rgb: &image::RgbImage, seg: &Segmentation, label: SegLabel) -> Option<[f32; 3]> {
+    let mut s = [0.0f64; 3];
+    let mut n = 0usize;
+    for (p, &l) in rgb.pixels().zip(&seg.labels) {
+        if l == label {
+            for d in 0..3 {
+                s[d] += p.0[d] as f64;
+            }
+            n += 1;
+        }
+    }
+    (n > 0).then(|| s.map(|v| (v / n as f64) as f32))
 }
 
 /// Mean Lab colour of the pixels labelled `label`.
