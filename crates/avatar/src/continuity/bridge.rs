@@ -33,8 +33,9 @@ impl Bridge {
 
 /// The copies that cover a Gaussian of x-sigma `sigma_x` (m) which the seam map stretches by
 /// `k` along x. Copies are two of their own x-sigmas apart (a copy's neighbour still gives
-/// 0.61 of its peak opacity half-way), and the row's 2-sigma envelope reaches at least the
-/// stretched Gaussian's: `(count - 1) s' + 2 s' >= 2 k sigma_x` with `s' = stretch sigma_x`.
+/// 0.61 of its peak opacity half-way), and the row's 2-sigma envelope is the stretched
+/// Gaussian's: `(count - 1) s' + 2 s' = 2 k sigma_x` with `s' = stretch sigma_x` (more only
+/// where the 8-copy cap or the 1x floor binds).
 pub fn bridge(k: f32, sigma_x: f32) -> Bridge {
     if !(k > 1.0) || !sigma_x.is_finite() || sigma_x <= 0.0 {
         return Bridge {
@@ -44,8 +45,8 @@ pub fn bridge(k: f32, sigma_x: f32) -> Bridge {
         };
     }
     let length_cap = (MAX_CHILD_SIGMA_X / sigma_x).max(1.0);
-    let stretch = k.min(MAX_CHILD_STRETCH).min(length_cap);
-    let count = ((2.0 * k / stretch - 1.0 - 1e-4).ceil() as usize).clamp(1, MAX_CHILDREN);
+    let most = k.min(MAX_CHILD_STRETCH).min(length_cap);
+    let count = ((2.0 * k / most - 1.0 - 1e-4).ceil() as usize).clamp(1, MAX_CHILDREN);
     if count == 1 {
         return Bridge {
             count,
@@ -53,6 +54,10 @@ pub fn bridge(k: f32, sigma_x: f32) -> Bridge {
             spacing: 0.0,
         };
     }
+    // The fewest copies that stay within `most`, each stretched just enough that the row's
+    // envelope, (count + 1) stretch sigma_x, is the stretched Gaussian's 2 k sigma_x: no wider
+    // (the copies would cover background the stretched Gaussian did not).
+    let stretch = (2.0 * k / (count as f32 + 1.0)).max(1.0);
     Bridge {
         count,
         stretch,
