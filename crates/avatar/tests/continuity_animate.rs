@@ -1,6 +1,7 @@
 //! Continuity init (seam closing, skin re-query), composition and the animator.
 
 use avatar::animate::fixture::skirt_avatar;
+use avatar::continuity::seam::SINK_M;
 use avatar::continuity::{initialise_garment, skinning_field, ContinuityOptions, SeamGeometry};
 use avatar::{Animator, AnimatorOptions, CanonicalBody, GarmentResidual};
 use body::motion::resolve_motion;
@@ -33,9 +34,14 @@ fn seam_closing_moves_only_inner_thigh_gaussians_of_skirts() {
         let d = (0..3).map(|c| (a[c] - b[c]).abs()).fold(0.0f32, f32::max);
         if d > 0.0 {
             moved += 1;
-            // Only x changes, never across the mid-plane; one not split into copies moves
-            // toward it.
-            assert!((a[1] - b[1]).abs() < 1e-5 && (a[2] - b[2]).abs() < 1e-5);
+            // y stays; z sinks up to 2 cm toward the leg centre line's depth, never past it;
+            // x never crosses the mid-plane, and one not split into copies moves toward it.
+            assert!((a[1] - b[1]).abs() < 1e-5);
+            let side = if a[0] >= 0.0 { 0 } else { 1 };
+            let zc = geom.centre_z(side, a[1]);
+            let sank = (a[2] - b[2]).abs();
+            assert!(sank <= SINK_M + 1e-5, "sank {sank}");
+            assert!((b[2] - zc).abs() <= (a[2] - zc).abs() + 1e-5 && (b[2] - zc) * (a[2] - zc) >= -1e-9);
             assert!(a[0] * b[0] >= 0.0);
             let k = geom.stretch(*a).clamp(0.25, 4.0);
             let sx = avatar::continuity::bridge::sigma_x(g0.quats[i], g0.log_scales[i]);
@@ -66,6 +72,13 @@ fn seam_closing_moves_only_inner_thigh_gaussians_of_skirts() {
             "copy {c:?} has no moved parent"
         );
     }
+    // The panels' moved Gaussians sink: some moved Gaussian 3 cm or more in front of its leg's
+    // centre line lies the full 2 cm deeper than it was.
+    let sunk = before.iter().zip(&after).filter(|(a, b)| {
+        let zc = geom.centre_z(if a[0] >= 0.0 { 0 } else { 1 }, a[1]);
+        a != b && a[2] - zc >= 0.03 && (a[2] - b[2] - SINK_M).abs() < 1e-5
+    });
+    assert!(sunk.count() > 20, "no front panel Gaussian sank");
     assert!(moved > 200, "only {moved} moved");
     assert!(rec.max_shift > 0.05, "max shift {}", rec.max_shift);
     // The gap closes: some garment Gaussian now lies within 1 cm of the mid-plane half-way

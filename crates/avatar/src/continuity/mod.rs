@@ -28,7 +28,8 @@ const MAX_STRETCH: f32 = 4.0;
 /// Moves every garment Gaussian to its closed centre (`closed`, from `means`) and gives its
 /// x-extent the seam map's slope there; where that slope would stretch it past
 /// [`bridge::MAX_CHILD_STRETCH`] (or past [`bridge::MAX_CHILD_SIGMA_X`]), the Gaussian becomes
-/// a row of copies along x ([`bridge::bridge`]) appended to `g`. Copies that would cross the
+/// a row of copies along x ([`bridge::bridge`]) appended to `g`. Every moved Gaussian and copy
+/// sinks toward the leg's centre depth ([`SeamGeometry::sink`]). Copies that would cross the
 /// mid-plane are left out (the other leg's side covers it). Returns, for every Gaussian of the
 /// grown `g`, its source centre (a copy's is its parent's) and its closed centre.
 fn close_with_bridges(
@@ -43,7 +44,8 @@ fn close_with_bridges(
     let (mut parents, mut copies) = (Vec::new(), Vec::new());
     for i in 0..n {
         let k = geom.stretch(means[i]).clamp(MIN_STRETCH, MAX_STRETCH);
-        if k == 1.0 {
+        let moved = geom.gamma(means[i]) > 0.0;
+        if k == 1.0 && !moved {
             continue;
         }
         let plan = bridge::bridge(k, bridge::sigma_x(g.quats[i], g.log_scales[i]));
@@ -59,6 +61,9 @@ fn close_with_bridges(
             // the one pointing away from the mid-plane is always kept.
             if plan.count > 1 && p[0] * side <= 0.0 {
                 continue;
+            }
+            if moved {
+                p = geom.sink(p);
             }
             if first {
                 placed[i] = p;

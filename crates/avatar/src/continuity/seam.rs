@@ -13,7 +13,8 @@
 //! continuity`: kick split +38 % vs the baseline, -91 % with them kept; BENCHMARKS.md).
 //! That is gamma = 1 - target / |x|,
 //! 1 at the seam and falling to 0 at the leg's centre line, times a smooth ramp that is 0 above
-//! the crotch and 1 a few centimetres below it.
+//! the crotch and 1 a few centimetres below it. Every Gaussian the map moves also sinks
+//! [`SINK_M`] toward the leg centre line's depth ([`SeamGeometry::sink`]).
 
 use crate::canonical::CanonicalBody;
 
@@ -25,6 +26,13 @@ const BIN: f32 = 0.02;
 const RAMP: f32 = 0.04;
 /// Where the leg's inner surface lands, as a fraction of the centre line's |x|.
 const EPS: f32 = 0.015;
+/// How far (m) the closing sinks a moved Gaussian toward the leg centre line's depth. The
+/// closing lands the flared skirts' front and back panel Gaussians on the panel nearer the
+/// mid-plane, where they blended with its own and smeared its texture; 2 cm behind it they
+/// are hidden until the legs part. Measured (BENCHMARKS, "the closing's sink"): Table 3 full
+/// PSNR A 19.2594 / 19.3028 / 19.3109 and B 17.4093 / 17.4722 / 17.4846 at 0 / 2 / 3 cm, the
+/// kick's split 9.1 / 9.3 / 10.0 % of the baseline's (5 cm: 10.2 %).
+pub const SINK_M: f32 = 0.02;
 
 /// The seam geometry of one body and garment.
 #[derive(Clone, Debug, PartialEq)]
@@ -110,6 +118,33 @@ impl SeamGeometry {
         } else {
             seg(k, a)
         }
+    }
+
+    /// z (depth) of the leg centre line on `side` (0 left, 1 right) at height `y`.
+    pub fn centre_z(&self, side: usize, y: f32) -> f32 {
+        let [h, k, a] = self.legs[side];
+        let seg = |p: [f32; 3], q: [f32; 3]| {
+            let t = if (q[1] - p[1]).abs() > 1e-6 {
+                ((y - p[1]) / (q[1] - p[1])).clamp(0.0, 1.0)
+            } else {
+                0.0
+            };
+            p[2] + t * (q[2] - p[2])
+        };
+        if y >= k[1] {
+            seg(h, k)
+        } else {
+            seg(k, a)
+        }
+    }
+
+    /// `p` moved [`SINK_M`] along z toward the leg centre line's depth (no farther than that
+    /// depth): where the closing lands a front or back panel Gaussian, it lies behind the
+    /// panel instead of on it.
+    pub fn sink(&self, p: [f32; 3]) -> [f32; 3] {
+        let side = if p[0] >= 0.0 { 0 } else { 1 };
+        let dz = p[2] - self.centre_z(side, p[1]);
+        [p[0], p[1], p[2] - dz.signum() * SINK_M.min(dz.abs())]
     }
 
     /// Inner extent of the garment on `side` at height `y` (infinite where none was seen).
