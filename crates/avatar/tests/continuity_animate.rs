@@ -41,7 +41,9 @@ fn seam_closing_moves_only_inner_thigh_gaussians_of_skirts() {
             let zc = geom.centre_z(side, a[1]);
             let sank = (a[2] - b[2]).abs();
             assert!(sank <= SINK_M + 1e-5, "sank {sank}");
-            assert!((b[2] - zc).abs() <= (a[2] - zc).abs() + 1e-5 && (b[2] - zc) * (a[2] - zc) >= -1e-9);
+            assert!(
+                (b[2] - zc).abs() <= (a[2] - zc).abs() + 1e-5 && (b[2] - zc) * (a[2] - zc) >= -1e-9
+            );
             assert!(a[0] * b[0] >= 0.0);
             let k = geom.stretch(*a).clamp(0.25, 4.0);
             let sx = avatar::continuity::bridge::sigma_x(g0.quats[i], g0.log_scales[i]);

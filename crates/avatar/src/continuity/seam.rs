@@ -102,8 +102,9 @@ impl SeamGeometry {
         g
     }
 
-    /// |x| of the leg centre line on `side` (0 left, 1 right) at height `y`.
-    pub fn centre_x(&self, side: usize, y: f32) -> f32 {
+    /// The point of the leg centre line on `side` (0 left, 1 right) at height `y` (hip ->
+    /// knee -> ankle polyline, clamped to its ends).
+    fn centre_point(&self, side: usize, y: f32) -> [f32; 3] {
         let [h, k, a] = self.legs[side];
         let seg = |p: [f32; 3], q: [f32; 3]| {
             let t = if (q[1] - p[1]).abs() > 1e-6 {
@@ -111,7 +112,7 @@ impl SeamGeometry {
             } else {
                 0.0
             };
-            (p[0] + t * (q[0] - p[0])).abs()
+            [0, 1, 2].map(|c| p[c] + t * (q[c] - p[c]))
         };
         if y >= k[1] {
             seg(h, k)
@@ -120,22 +121,14 @@ impl SeamGeometry {
         }
     }
 
+    /// |x| of the leg centre line on `side` (0 left, 1 right) at height `y`.
+    pub fn centre_x(&self, side: usize, y: f32) -> f32 {
+        self.centre_point(side, y)[0].abs()
+    }
+
     /// z (depth) of the leg centre line on `side` (0 left, 1 right) at height `y`.
     pub fn centre_z(&self, side: usize, y: f32) -> f32 {
-        let [h, k, a] = self.legs[side];
-        let seg = |p: [f32; 3], q: [f32; 3]| {
-            let t = if (q[1] - p[1]).abs() > 1e-6 {
-                ((y - p[1]) / (q[1] - p[1])).clamp(0.0, 1.0)
-            } else {
-                0.0
-            };
-            p[2] + t * (q[2] - p[2])
-        };
-        if y >= k[1] {
-            seg(h, k)
-        } else {
-            seg(k, a)
-        }
+        self.centre_point(side, y)[2]
     }
 
     /// `p` moved [`SINK_M`] along z toward the leg centre line's depth (no farther than that
