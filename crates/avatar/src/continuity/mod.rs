@@ -37,7 +37,7 @@ fn close_with_bridges(
     geom: &SeamGeometry,
     means: &[[f32; 3]],
     closed: &[[f32; 3]],
-) -> Result<(Vec<[f32; 3]>, Vec<[f32; 3]>)> {
+) -> Result<Closed> {
     let n = means.len();
     let mut sources = means.to_vec();
     let mut placed = closed.to_vec();
@@ -85,7 +85,16 @@ fn close_with_bridges(
             o[c] += b[c] - a[c];
         }
     }
-    Ok((sources, placed))
+    Ok(Closed { sources, placed })
+}
+
+/// Where [`close_with_bridges`] put a garment's Gaussians, one entry per Gaussian of the grown
+/// garment.
+struct Closed {
+    /// The pre-closing centre (a bridging copy's is its parent's).
+    sources: Vec<[f32; 3]>,
+    /// The closed centre.
+    placed: Vec<[f32; 3]>,
 }
 
 /// The diffused skinning field of `body`'s shape in the Da-pose, from the on-disk cache
@@ -146,7 +155,8 @@ pub fn initialise_garment(
                 rec.max_shift = rec.max_shift.max(len);
             }
         }
-        let (sources, closed) = close_with_bridges(g, &geom, &means, &closed)?;
+        let Closed { sources, placed } = close_with_bridges(g, &geom, &means, &closed)?;
+        let closed = placed;
         rec.bridged = sources.len() - means.len();
         rec.seam_closed = true;
         (sources, closed)

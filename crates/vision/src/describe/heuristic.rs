@@ -900,28 +900,27 @@ fn top_row_width(seg: &Segmentation, label: SegLabel) -> usize {
 
 /// Mean sRGB colour (0-255) of the pixels labelled `label`.
 fn mean_rgb(rgb: &image::RgbImage, seg: &Segmentation, label: SegLabel) -> Option<[f32; 3]> {
-    let mut s = [0.0f64; 3];
-    let mut n = 0usize;
-    for (p, &l) in rgb.pixels().zip(&seg.labels) {
-        if l == label {
-            for d in 0..3 {
-                s[d] += p.0[d] as f64;
-            }
-            n += 1;
-        }
-    }
-    (n > 0).then(|| s.map(|v| (v / n as f64) as f32))
+    mean_of(rgb, seg, label, |p| p.map(f32::from))
 }
 
 /// Mean Lab colour of the pixels labelled `label`.
 fn mean_lab(rgb: &image::RgbImage, seg: &Segmentation, label: SegLabel) -> Option<[f32; 3]> {
+    mean_of(rgb, seg, label, rgb8_to_lab)
+}
+
+/// Mean of `f` over the pixels labelled `label`.
+fn mean_of(
+    rgb: &image::RgbImage,
+    seg: &Segmentation,
+    label: SegLabel,
+    f: impl Fn([u8; 3]) -> [f32; 3],
+) -> Option<[f32; 3]> {
     let mut s = [0.0f64; 3];
     let mut n = 0usize;
     for (p, &l) in rgb.pixels().zip(&seg.labels) {
         if l == label {
-            let c = rgb8_to_lab(p.0);
-            for d in 0..3 {
-                s[d] += c[d] as f64;
+            for (acc, v) in s.iter_mut().zip(f(p.0)) {
+                *acc += v as f64;
             }
             n += 1;
         }
