@@ -187,12 +187,12 @@ pub fn run_export(a: ExportArgs) -> Result<()> {
     let models = Models::load()?;
     let av = Avatar::load(&a.avatar, models.body)
         .with_context(|| format!("reading {}", a.avatar.display()))?;
-    export_file(&models, &av, &opts, &a.output)?;
+    let written = export_file(&models, &av, &opts, &a.output)?;
     println!(
         "wrote {} ({}, {} Gaussians{})",
         a.output.display(),
         format.extension(),
-        av.body.len() + av.garments.iter().map(|g| g.gaussians.len()).sum::<usize>(),
+        written,
         match (&opts.drive, opts.frame) {
             (Some(d), Some(k)) => format!(", motion {} frame {k}", d.motion),
             (Some(d), None) if format == ExportFormat::Glb =>

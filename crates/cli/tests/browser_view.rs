@@ -150,18 +150,26 @@ fn glb_validates_and_loads_in_three_and_spz_renders_like_ply_in_spark() {
             .arg(&web),
     );
     let glb = web.join("a.glb");
-    run_ok(
+    let said = run_ok(
         forwardrobe()
             .args(["export", a, "--format", "glb", "--motion", "walk", "-o"])
             .arg(&glb),
     );
+    // The 6,000 Gaussians and the seam closing's bridging copies of the skirt.
+    let written: u64 = said
+        .split("(glb, ")
+        .nth(1)
+        .and_then(|t| t.split(' ').next())
+        .and_then(|n| n.parse().ok())
+        .unwrap_or_else(|| panic!("no Gaussian count in {said:?}"));
+    assert!(written > 6000, "{said}");
     let report = node(&driver, &["validate", glb.to_str().unwrap()]);
     assert_eq!(report["errors"], 0, "{report}");
     assert_eq!(report["warnings"], 0, "{report}");
     let loaded = node(&driver, &["gltf", web.to_str().unwrap(), "a.glb"]);
     assert_eq!(loaded["title"], "ready", "{loaded}");
     let r = &loaded["result"];
-    assert_eq!(r["points"], 6000, "{loaded}");
+    assert_eq!(r["points"], written, "{loaded}");
     assert_eq!(r["bones"], 55, "{loaded}");
     assert_eq!(r["animations"], 1, "{loaded}");
     // A rotation track per joint and the root's translation.

@@ -65,7 +65,14 @@ fn animate_writes_a_gif_with_the_right_frame_count_and_export_ply_works() {
         String::from_utf8_lossy(&out.stderr)
     );
     let cloud = render::read_ply(&ply).unwrap();
-    assert_eq!(cloud.means.len(), 6000);
+    // The 6,000 Gaussians and the skirt's bridging copies (the continuity initialisation).
+    let model = body::builtin::builtin().unwrap();
+    let stored = avatar::Avatar::load(&av, model).unwrap();
+    let animated = avatar::Animator::new(model, &stored, &avatar::AnimatorOptions::full())
+        .unwrap()
+        .len();
+    assert!(animated > 6000);
+    assert_eq!(cloud.means.len(), animated);
 }
 
 #[test]

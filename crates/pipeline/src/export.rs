@@ -79,6 +79,16 @@ fn with_export_rig<T>(
 
 /// The bytes of `avatar` exported as `opts` says.
 pub fn export_bytes(models: &Models, avatar: &Avatar, opts: &ExportOptions) -> Result<Vec<u8>> {
+    Ok(export_counted(models, avatar, opts)?.0)
+}
+
+/// [`export_bytes`] and the number of Gaussians written: the animator's, so a skirt's bridging
+/// copies (`avatar::continuity::bridge`) count, which the stored avatar does not hold yet.
+fn export_counted(
+    models: &Models,
+    avatar: &Avatar,
+    opts: &ExportOptions,
+) -> Result<(Vec<u8>, usize)> {
     if opts.frame.is_some() && opts.drive.is_none() {
         return Err(PipelineError::Invalid(
             "--frame needs --motion (a frame of which motion?)".into(),
@@ -90,6 +100,7 @@ pub fn export_bytes(models: &Models, avatar: &Avatar, opts: &ExportOptions) -> R
         ));
     }
     with_export_rig(models, avatar, opts.drive.as_ref(), |rig| {
+        let count = rig.anim.len();
         let cloud = |rig: &Rig| -> Result<GaussianCloud> {
             match opts.frame {
                 Some(k) if k >= rig.num_frames() => Err(PipelineError::Invalid(format!(
@@ -101,9 +112,9 @@ pub fn export_bytes(models: &Models, avatar: &Avatar, opts: &ExportOptions) -> R
                 None => Ok(rig.anim.canonical_cloud().clone()),
             }
         };
-        match opts.format {
-            ExportFormat::Ply => Ok(render::ply::ply_bytes(&cloud(rig)?)?),
-            ExportFormat::Spz => crate::spz::spz_bytes(&cloud(rig)?),
+        let bytes = match opts.format {
+            ExportFormat::Ply => render::ply::ply_bytes(&cloud(rig)?)?,
+            ExportFormat::Spz => crate::spz::spz_bytes(&cloud(rig)?)?,
             ExportFormat::Glb => {
                 let web = WebAvatar::from_rig(rig, avatar)?;
                 let body = &rig.anim.body;
@@ -129,19 +140,21 @@ pub fn export_bytes(models: &Models, avatar: &Avatar, opts: &ExportOptions) -> R
                         name,
                         names: opts.gltf_names,
                     },
-                )
+                )?
             }
-        }
+        };
+        Ok((bytes, count))
     })
 }
 
-/// Exports `avatar` to `path` (written atomically; the extension must match the format).
+/// Exports `avatar` to `path` (written atomically; the extension must match the format);
+/// returns the number of Gaussians written.
 pub fn export_file(
     models: &Models,
     avatar: &Avatar,
     opts: &ExportOptions,
     path: &Path,
-) -> Result<()> {
+) -> Result<usize> {
     let ext = path.extension().and_then(|e| e.to_str()).unwrap_or("");
     if !ext.eq_ignore_ascii_case(opts.format.extension()) {
         return Err(PipelineError::Invalid(format!(
@@ -150,7 +163,8 @@ pub fn export_file(
             opts.format.extension()
         )));
     }
-    let bytes = export_bytes(models, avatar, opts)?;
+    let (bytes, count) = export_counted(models, avatar, opts)?;
     common::atomic::write_atomic(path, &bytes)
-        .map_err(|e| PipelineError::Invalid(format!("{}: {e}", path.display())))
+        .map_err(|e| PipelineError::Invalid(format!("{}: {e}", path.display())))?;
+    Ok(count)
 }
