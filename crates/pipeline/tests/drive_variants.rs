@@ -5,9 +5,10 @@
 use pipeline::animate::{posed_frame, DriveOptions, DynamicsChoice};
 use pipeline::Models;
 
-/// The largest centre distance between two posed clouds of the same avatar.
+/// The largest centre distance between two posed clouds of the same avatar, over the
+/// Gaussians both hold: the seam closing's bridging copies come after the skirt's own (the
+/// fixture's only garment, last), and the baseline has none.
 fn max_shift(a: &render::GaussianCloud, b: &render::GaussianCloud) -> f32 {
-    assert_eq!(a.means.len(), b.means.len());
     a.means
         .iter()
         .zip(&b.means)
@@ -44,6 +45,13 @@ fn no_dynamics_and_baseline_each_change_the_posed_frame() {
     // The module's residuals move garment centres by millimetres to centimetres (its bound is
     // lambda_x); the baseline drops the seam closing, moving inner-thigh Gaussians by
     // centimetres.
+    assert_eq!(full.means.len(), off.means.len());
+    assert!(
+        full.means.len() > base.means.len() && base.means.len() == 3000,
+        "{} Gaussians with the closing's copies, {} in the baseline",
+        full.means.len(),
+        base.means.len()
+    );
     let (d_off, d_base) = (max_shift(&full, &off), max_shift(&full, &base));
     eprintln!("max centre shift: no dynamics {d_off:.4} m, baseline {d_base:.4} m");
     assert!(
