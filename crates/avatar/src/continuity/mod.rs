@@ -44,7 +44,8 @@ fn close_with_bridges(
     let (mut parents, mut copies) = (Vec::new(), Vec::new());
     for i in 0..n {
         let k = geom.stretch(means[i]).clamp(MIN_STRETCH, MAX_STRETCH);
-        let moved = geom.gamma(means[i]) > 0.0;
+        let gamma = geom.gamma(means[i]);
+        let moved = gamma > 0.0;
         if k == 1.0 && !moved {
             continue;
         }
@@ -57,13 +58,13 @@ fn close_with_bridges(
         for j in 0..plan.count {
             let mut p = closed[i];
             p[0] += plan.offset(j);
-            // The copies that would cross the mid-plane (or all but one on it) are left out;
-            // the one pointing away from the mid-plane is always kept.
+            // The copies that would reach or cross the mid-plane are left out; the one
+            // pointing away from it is always kept.
             if plan.count > 1 && p[0] * side <= 0.0 {
                 continue;
             }
             if moved {
-                p = geom.sink(p);
+                p = geom.sink(p, gamma);
             }
             if first {
                 placed[i] = p;
@@ -148,15 +149,17 @@ pub fn initialise_garment(
     // `sources[i]`: the pre-closing centre of Gaussian i (a bridging copy's is its parent's).
     let (sources, closed) = if opts.seam_closing {
         let closed = close_seam(&geom, &means);
-        for (a, b) in means.iter().zip(&closed) {
+        let Closed { sources, placed } = close_with_bridges(g, &geom, &means, &closed)?;
+        let closed = placed;
+        // Moved: the originals that left their place; the largest move counts the copies'
+        // and the sink too.
+        for (k, (a, b)) in sources.iter().zip(&closed).enumerate() {
             let len = common::grid::dist2(*a, *b).sqrt();
             if len > 0.0 {
-                rec.moved += 1;
+                rec.moved += (k < means.len()) as usize;
                 rec.max_shift = rec.max_shift.max(len);
             }
         }
-        let Closed { sources, placed } = close_with_bridges(g, &geom, &means, &closed)?;
-        let closed = placed;
         rec.bridged = sources.len() - means.len();
         rec.seam_closed = true;
         (sources, closed)

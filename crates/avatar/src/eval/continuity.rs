@@ -240,17 +240,18 @@ fn x_sigmas(g: &AvatarGaussians) -> Vec<f32> {
 /// when a needle among the originals has its x-sigma.
 fn count_needles(before: &[f32], after: &[f32]) -> usize {
     let n = before.len().min(after.len());
-    let widened: Vec<u32> = (0..n)
+    let needles: Vec<usize> = (0..n)
         .filter(|&i| {
             after[i] > NEEDLE_SIGMA_X * (1.0 + F32_SHAPE_ROUNDING) && after[i] > 1.001 * before[i]
         })
-        .map(|i| after[i].to_bits())
         .collect();
+    let shapes: std::collections::HashSet<u32> =
+        needles.iter().map(|&i| after[i].to_bits()).collect();
     let copies = after[n..]
         .iter()
-        .filter(|s| widened.contains(&s.to_bits()))
+        .filter(|s| shapes.contains(&s.to_bits()))
         .count();
-    widened.len() + copies
+    needles.len() + copies
 }
 
 /// The region between the legs in one view: the crotch row and, per image row below it, the
