@@ -44,8 +44,7 @@ fn close_with_bridges(
     let (mut parents, mut copies) = (Vec::new(), Vec::new());
     for i in 0..n {
         let k = geom.stretch(means[i]).clamp(MIN_STRETCH, MAX_STRETCH);
-        let gamma = geom.gamma(means[i]);
-        let moved = gamma > 0.0;
+        let moved = geom.gamma(means[i]) > 0.0;
         if k == 1.0 && !moved {
             continue;
         }
@@ -64,7 +63,7 @@ fn close_with_bridges(
                 continue;
             }
             if moved {
-                p = geom.sink(p, gamma);
+                p = geom.sink(p);
             }
             if first {
                 placed[i] = p;

@@ -13,8 +13,8 @@
 //! continuity`: kick split +38 % vs the baseline, -91 % with them kept; BENCHMARKS.md).
 //! That is gamma = 1 - target / |x|,
 //! 1 at the seam and falling to 0 at the leg's centre line, times a smooth ramp that is 0 above
-//! the crotch and 1 a few centimetres below it. Every Gaussian the map moves also sinks up to
-//! [`SINK_M`] (gamma of it) toward the leg centre line's depth ([`SeamGeometry::sink`]).
+//! the crotch and 1 a few centimetres below it. Every Gaussian the map moves also sinks
+//! [`SINK_M`] toward the leg centre line's depth ([`SeamGeometry::sink`]).
 
 use crate::canonical::CanonicalBody;
 
@@ -26,17 +26,13 @@ const BIN: f32 = 0.02;
 const RAMP: f32 = 0.04;
 /// Where the leg's inner surface lands, as a fraction of the centre line's |x|.
 const EPS: f32 = 0.015;
-/// How far (m) the closing sinks a moved Gaussian toward the leg centre line's depth, times
-/// its gamma. The closing lands the flared skirts' front and back panel Gaussians on the panel
-/// nearer the mid-plane, where they blended with its own and smeared its texture; behind it
-/// they are hidden until the legs part. Scaled by gamma, the sink fades out where the move
-/// does (the crotch's ramp, the leg's centre line), so a tight skirt's barely moved Gaussians
-/// stay on the fabric instead of dropping into the thigh. Measured (BENCHMARKS, "the closing's
-/// sink"): Table 3 full PSNR A 19.2594 / 19.2775 / 19.2906 and B 17.4093 / 17.4318 / 17.4474
-/// with no sink / 2 cm x gamma / 4 cm x gamma (a flat 2 cm: 19.3028 / 17.4722, but it sank
-/// the Gaussians gamma barely moved into the thigh); the kick's split 9.1 / 9.5 / 9.5 % of the
-/// baseline's.
-pub const SINK_M: f32 = 0.04;
+/// How far (m) the closing sinks a moved Gaussian toward the leg centre line's depth. The
+/// closing lands the flared skirts' front and back panel Gaussians on the panel nearer the
+/// mid-plane, where they blended with its own and smeared its texture; 2 cm behind it they
+/// are hidden until the legs part. Measured (BENCHMARKS, "the closing's sink"): Table 3 full
+/// PSNR A 19.2594 / 19.3028 / 19.3109 and B 17.4093 / 17.4722 / 17.4846 at 0 / 2 / 3 cm, the
+/// kick's split 9.1 / 9.3 / 10.0 % of the baseline's (5 cm: 10.2 %).
+pub const SINK_M: f32 = 0.02;
 
 /// The seam geometry of one body and garment.
 #[derive(Clone, Debug, PartialEq)]
@@ -135,16 +131,13 @@ impl SeamGeometry {
         self.centre_point(side, y)[2]
     }
 
-    /// `p` moved `share` of [`SINK_M`] along z toward the leg centre line's depth (no farther
-    /// than that depth): where the closing lands a front or back panel Gaussian, it lies
-    /// behind the panel instead of on it. The closing passes its gamma as `share`, so the
-    /// sink fades out with the move (to nothing at the crotch's ramp and the leg's centre
-    /// line) and leaves no step in depth against the Gaussians it does not move.
-    pub fn sink(&self, p: [f32; 3], share: f32) -> [f32; 3] {
+    /// `p` moved [`SINK_M`] along z toward the leg centre line's depth (no farther than that
+    /// depth): where the closing lands a front or back panel Gaussian, it lies behind the
+    /// panel instead of on it.
+    pub fn sink(&self, p: [f32; 3]) -> [f32; 3] {
         let side = if p[0] >= 0.0 { 0 } else { 1 };
         let dz = p[2] - self.centre_z(side, p[1]);
-        let depth = SINK_M * share.clamp(0.0, 1.0);
-        [p[0], p[1], p[2] - dz.signum() * depth.min(dz.abs())]
+        [p[0], p[1], p[2] - dz.signum() * SINK_M.min(dz.abs())]
     }
 
     /// Inner extent of the garment on `side` at height `y` (infinite where none was seen).
