@@ -221,17 +221,7 @@ impl ProjectiveBackbone {
         lap("scales", &mut timings);
         let (posed, rots) = g.posed_cloud(body, &transforms)?;
         let uvz = project_all(&proj, &posed.means);
-        let depth = render::render(
-            &posed,
-            input.camera,
-            &render::RenderOptions {
-                want_depth: true,
-                ..Default::default()
-            },
-        )?
-        .depth
-        .map(|d| d.data)
-        .unwrap_or_default();
+        let depth = depth_image(&posed, input.camera)?;
         let mut vis = visible(&raster, &uvz);
         super::visibility::occluded_by_avatar(&mut vis, &uvz, &depth, proj.width, proj.height);
         let posed_normals = posed_normals(&rots, &canon_normals);
@@ -483,6 +473,21 @@ fn pick<T: Copy>(v: &[T], keep: &[usize]) -> Vec<T> {
     keep.iter().map(|&i| v[i]).collect()
 }
 
+/// The depth `cloud` renders at each pixel of `cam`'s image.
+fn depth_image(cloud: &render::GaussianCloud, cam: &render::Camera) -> Result<Vec<f32>> {
+    let out = render::render(
+        cloud,
+        cam,
+        &render::RenderOptions {
+            want_depth: true,
+            ..Default::default()
+        },
+    )?;
+    out.depth
+        .map(|d| d.data)
+        .ok_or_else(|| AvatarError::Invalid("the renderer returned no depth".into()))
+}
+
 /// Most rounds of dropping the border's background-coloured Gaussians after a stage.
 const DROP_PASSES: usize = 3;
 
@@ -496,21 +501,11 @@ fn border_background_of(
     photo: &[f32],
 ) -> Result<Vec<usize>> {
     let (posed, _) = g.posed_cloud(body, transforms)?;
-    let out = render::render(
-        &posed,
-        input.camera,
-        &render::RenderOptions {
-            want_depth: true,
-            ..Default::default()
-        },
-    )?;
-    let Some(depth) = &out.depth else {
-        return Ok(Vec::new());
-    };
+    let depth = depth_image(&posed, input.camera)?;
     let colours: Vec<[f32; 3]> = (0..g.len()).map(|i| g.base_colour(i)).collect();
     let mask: Vec<bool> = input.person_mask.iter().map(|&m| m >= 0.5).collect();
     let (_, flagged) =
-        super::border::border_background(&posed, &colours, photo, &mask, &depth.data, input.camera);
+        super::border::border_background(&posed, &colours, photo, &mask, &depth, input.camera);
     Ok(flagged)
 }
 

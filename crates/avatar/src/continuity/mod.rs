@@ -44,7 +44,7 @@ fn close_with_bridges(
     let (mut parents, mut copies) = (Vec::new(), Vec::new());
     for i in 0..n {
         let k = geom.stretch(means[i]).clamp(MIN_STRETCH, MAX_STRETCH);
-        let moved = geom.gamma(means[i]) > 0.0;
+        let moved = closed[i] != means[i];
         if k == 1.0 && !moved {
             continue;
         }
@@ -148,8 +148,10 @@ pub fn initialise_garment(
     // `sources[i]`: the pre-closing centre of Gaussian i (a bridging copy's is its parent's).
     let (sources, closed) = if opts.seam_closing {
         let closed = close_seam(&geom, &means);
-        let Closed { sources, placed } = close_with_bridges(g, &geom, &means, &closed)?;
-        let closed = placed;
+        let Closed {
+            sources,
+            placed: closed,
+        } = close_with_bridges(g, &geom, &means, &closed)?;
         // Moved: the originals that left their place; the largest move counts the copies'
         // and the sink too.
         for (k, (a, b)) in sources.iter().zip(&closed).enumerate() {
