@@ -1,6 +1,7 @@
 //! The one-piece and skirt-like rules on synthetic cases made to look like the hard real photos,
 //! and segmentation plus description at the reduced working resolution of large images.
 
+use vision::describe::heuristic::without_feet;
 use vision::describe::{GarmentDescriber, HeuristicDescriber};
 use vision::segment::synthetic::{render_subject, standard_set, LowerKind, Pattern};
 use vision::segment::{mask_iou, ColorModelSegmenter, GarmentSegmenter, SegLabel, WorkingFrame};
@@ -39,21 +40,11 @@ fn wide_trousers_filling_the_gap_between_close_legs_are_not_skirt_like() {
         // Widen the trousers: every row from the crotch to the knees is lower garment from the
         // outer edge of one leg to the outer edge of the other.
         let mut seg = s.truth.clone();
-        let w = seg.width;
-        let y0 = s.parts.crotch_y.ceil() as usize;
-        let y1 = s.parts.knee_y as usize;
-        for y in y0..y1 {
-            let row = &seg.labels[y * w..(y + 1) * w];
-            let (Some(a), Some(b)) = (
-                row.iter().position(|&l| l == SegLabel::Lower),
-                row.iter().rposition(|&l| l == SegLabel::Lower),
-            ) else {
-                continue;
-            };
-            for l in &mut seg.labels[y * w + a..=y * w + b] {
-                *l = SegLabel::Lower;
-            }
-        }
+        fill_between_legs(
+            &mut seg,
+            s.parts.crotch_y.ceil() as usize,
+            s.parts.knee_y as usize,
+        );
         let d = desc.describe(&s.rgb, &seg, &s.parts).expect("describe");
         assert!(!d.skirt_like, "{spec:?}: {d:?}");
         assert_eq!(d.category, "trousers", "{spec:?}");
@@ -190,4 +181,99 @@ fn one_coloured_fabric_in_the_shade_is_one_dress_only_over_a_skirt() {
     let (lab_rule, shaded_rule, cat) = case(LowerKind::Skirt, [70, 70, 72], [125, 125, 129]);
     assert!(!lab_rule && !shaded_rule);
     assert_eq!(cat, "skirt");
+}
+
+/// The first and last column of lower garment in `row`.
+fn lower_extent(row: &[SegLabel]) -> Option<(usize, usize)> {
+    Some((
+        row.iter().position(|&l| l == SegLabel::Lower)?,
+        row.iter().rposition(|&l| l == SegLabel::Lower)?,
+    ))
+}
+
+/// `seg` with every row from the crotch down to row `y1` lower garment from the outer edge of
+/// one leg's lower garment to the other's (wide trousers, or a long skirt, filling the gap).
+fn fill_between_legs(seg: &mut vision::segment::Segmentation, y0: usize, y1: usize) {
+    let w = seg.width;
+    for y in y0..y1.min(seg.height) {
+        let Some((a, b)) = lower_extent(&seg.labels[y * w..(y + 1) * w]) else {
+            continue;
+        };
+        for l in &mut seg.labels[y * w + a..=y * w + b] {
+            *l = SegLabel::Lower;
+        }
+    }
+}
+
+#[test]
+fn full_length_cloth_between_legs_is_a_long_skirt_only_where_the_legs_are_wide_apart() {
+    // The synthetic subjects stand with their feet 2-4 leg widths apart; cloth filling that
+    // gap down to the ankles is a long skirt. The same cloth is trousers when no row has the
+    // legs `wide_apart` (here: more apart than any subject's), as wide trousers on legs held
+    // close (the shared black-trousers photo: 0.25-0.54 leg widths).
+    let wide = HeuristicDescriber::default();
+    let close = HeuristicDescriber {
+        wide_apart: 10.0,
+        ..Default::default()
+    };
+    let mut tested = 0;
+    for spec in standard_set(200, 320)
+        .expect("specs")
+        .iter()
+        .filter(|s| s.lower == LowerKind::Trousers)
+    {
+        let s = render_subject(spec).expect("render");
+        let mut seg = s.truth.clone();
+        let (y0, y1) = (s.parts.crotch_y.ceil() as usize, s.parts.ankle_y as usize);
+        fill_between_legs(&mut seg, y0, y1);
+        let long = wide.describe(&s.rgb, &seg, &s.parts).expect("describe");
+        let ev = wide.bridge_evidence(&without_feet(&seg, &s.parts), &s.parts);
+        println!("off body {:.2}: {}", ev.off_body_fraction, long.category);
+        if !long.skirt_like || ev.off_body_fraction >= wide.hangs_off {
+            // Not a long skirt either way (the hem splits per leg below the ankles' row), or
+            // flared: cloth hanging this far off the legs is a skirt however close they are.
+            continue;
+        }
+        let d = close.describe(&s.rgb, &seg, &s.parts).expect("describe");
+        assert_eq!(d.category, "trousers", "{spec:?}: {d:?}");
+        tested += 1;
+    }
+    assert!(tested >= 2, "{tested} subjects read as a long skirt");
+}
+
+#[test]
+fn patches_of_other_labels_inside_a_skirt_do_not_split_its_hem() {
+    let desc = HeuristicDescriber::default();
+    let mut tested = 0;
+    for spec in standard_set(200, 320)
+        .expect("specs")
+        .iter()
+        .filter(|s| s.lower == LowerKind::Skirt)
+    {
+        let s = render_subject(spec).expect("render");
+        let mut seg = s.truth.clone();
+        let w = seg.width;
+        // Two stripes of skin-labelled pixels down the skirt's lower half, over the legs (a
+        // print, shading, or a light fabric read as skin in a greyscale photo): three runs of
+        // lower garment per row, but one piece of cloth in the silhouette.
+        let rows: Vec<usize> = (0..seg.height)
+            .filter(|&y| seg.labels[y * w..(y + 1) * w].contains(&SegLabel::Lower))
+            .collect();
+        let (top, hem) = (rows[0], rows[rows.len() - 1]);
+        for y in (top + hem) / 2..=hem {
+            let Some((a, b)) = lower_extent(&seg.labels[y * w..(y + 1) * w]) else {
+                continue;
+            };
+            for x in [a + (b - a) / 6, b - (b - a) / 6] {
+                for l in &mut seg.labels[y * w + x - 2..=y * w + x + 2] {
+                    *l = SegLabel::Skin;
+                }
+            }
+        }
+        let d = desc.describe(&s.rgb, &seg, &s.parts).expect("describe");
+        assert!(d.skirt_like, "{spec:?}: {d:?}");
+        assert_eq!(d.category, "skirt", "{spec:?}");
+        tested += 1;
+    }
+    assert!(tested >= 2, "{tested} skirts");
 }

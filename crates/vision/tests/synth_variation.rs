@@ -116,6 +116,16 @@ fn garment_rules_under_photographic_looks() {
                 t[2] += fallback as usize;
                 t[3] += 1;
                 t[4] += normalised as usize;
+                if let Some(dir) = std::env::var_os("SYNTH_VARIATION_OUT") {
+                    dump(
+                        std::path::Path::new(&dir),
+                        &format!("{}_{seed}_{look:?}", kind.name()),
+                        &rgb,
+                        &out,
+                        &parts,
+                        &desc,
+                    );
+                }
                 match desc.describe(&rgb, &out, &parts) {
                     Ok(d) => {
                         t[0] += (d.category == truth.category.name()) as usize;
@@ -161,15 +171,51 @@ fn garment_rules_under_photographic_looks() {
 /// the rules and the generator are deterministic, so these are exact). Before the chroma
 /// retry, greyscale gave 2 / 8 (every one from the body-part prior) and the washed-out look
 /// 6 / 9. The plain look's misses were the two dresses (read as skirt and shorts); since the
-/// shaded-fabric rule (2026-12-25) one of them is a dress in the plain, busy and warm looks
-/// (Plain and Busy were 8, Warm 8), the other's skirt-like decision fails.
+/// shaded-fabric rule (2026-12-25) one of them is a dress in the plain, busy and warm looks.
+/// Since the hem split is judged on the silhouette, the skin seeds on the skin locus and the
+/// shaded-fabric rule from chroma 5 (2026-12-25, fourth session) every skirt-like decision is
+/// right (plain, busy, washed out and grey were 9, 9, 9 and 8) and the plain and busy looks get
+/// every category (both were 9).
 fn floor(look: &str) -> (usize, usize) {
     match look {
-        "Plain" | "Busy" => (9, 9),
-        "LowSaturation" => (8, 9),
-        "Warm" => (10, 10),
-        "Dim" => (8, 10),
-        "Grey" => (7, 8),
+        "LowSaturation" | "Dim" | "Grey" => (8, 10),
         _ => (10, 10),
     }
+}
+
+/// With `SYNTH_VARIATION_OUT` set: writes the look's picture with its labels over it and prints
+/// what the rules saw, for looking at the misses.
+fn dump(
+    dir: &std::path::Path,
+    name: &str,
+    rgb: &image::RgbImage,
+    seg: &vision::segment::Segmentation,
+    parts: &vision::parts::PartMap,
+    desc: &HeuristicDescriber,
+) {
+    use vision::describe::heuristic::{hem_position, waist_band, without_feet};
+    std::fs::create_dir_all(dir).expect("dump dir");
+    let mut overlay = rgb.clone();
+    for (p, q) in overlay.pixels_mut().zip(seg.to_rgb_image().pixels()) {
+        if q.0 != [0, 0, 0] {
+            p.0 = [0, 1, 2].map(|c| ((p.0[c] as u16 + q.0[c] as u16) / 2) as u8);
+        }
+    }
+    overlay.save(dir.join(format!("{name}.png"))).expect("png");
+    let seg = without_feet(seg, parts);
+    let ev = desc.bridge_evidence(&seg, parts);
+    println!(
+        "  {name}: bridge {}/{} off {:.2} split {:?} skirt_like {} hem {:?} | dress {} gap {:.2} \
+         shaded {} waist {:?}",
+        ev.bridged_rows,
+        ev.informative_rows,
+        ev.off_body_fraction,
+        ev.hem_split_fraction,
+        ev.skirt_like,
+        hem_position(&seg, parts),
+        desc.is_dress(rgb, &seg, parts),
+        desc.model_gap(rgb, &seg),
+        desc.same_fabric_shaded(rgb, &seg),
+        waist_band(rgb, &seg, parts),
+    );
 }

@@ -23,6 +23,11 @@ pub struct HeuristicDescriber {
     /// Rows count as informative when the gap between the fitted legs is at least this
     /// fraction of the narrower leg's width.
     pub legs_apart: f32,
+    /// A lower garment reaching both ankles is a long skirt or dress (not trousers) only when
+    /// it bridges the rows where the fitted legs are at least this many narrower-leg widths
+    /// apart: wide trousers on legs held close fill a narrower gap (the shared black-trousers
+    /// photo's bridged gaps reach 0.54).
+    pub wide_apart: f32,
     /// Not skirt-like when this fraction of the rows towards the hem split into one run per leg.
     pub hem_split: f32,
     /// Skirt-like whatever the hem looks like when the gap rows bridge and this fraction of
@@ -38,8 +43,9 @@ pub struct HeuristicDescriber {
     /// when both are coloured (Lab chroma at least this), their mean colours have nearly the
     /// same chromaticity ([`Self::shaded_chromaticity`]) and differ in brightness by at most
     /// [`Self::shaded_brightness`] (a bodice in the shade of the arms and the bust, a skirt in
-    /// the light). Grey, black and white garments are left to the Lab rules: every black top
-    /// and black pair of trousers has the same chromaticity.
+    /// the light). Muted colours count (a beige dress: chroma 5-7); grey, black and white
+    /// garments are left to the Lab rules: every black top and black pair of trousers has the
+    /// same chromaticity (the shared photos' black, grey and denim garments: chroma 0.8-4.4).
     pub shaded_min_chroma: f32,
     /// Largest distance between the two regions' mean chromaticities (r, g, b over their sum)
     /// for [`Self::shaded_min_chroma`]'s rule.
@@ -62,10 +68,11 @@ impl Default for HeuristicDescriber {
             bridge_rows: 0.5,
             dress_delta_e: 14.0,
             legs_apart: 0.25,
+            wide_apart: 0.75,
             hem_split: 0.4,
             hangs_off: 0.6,
             one_model_nats: 2.0,
-            shaded_min_chroma: 8.0,
+            shaded_min_chroma: 5.0,
             shaded_chromaticity: 0.045,
             shaded_brightness: 2.0,
             shorts_delta_e: 15.0,
@@ -104,6 +111,7 @@ impl HeuristicDescriber {
         // trousers can bridge near the crotch, but not between the shins.
         let y_low = y0 + (y1.saturating_sub(y0)) * 2 / 3;
         let (mut informative_low, mut bridged_low) = (0usize, 0usize);
+        let (mut informative_wide, mut bridged_wide) = (0usize, 0usize);
         for y in y0..=y1.min(h.saturating_sub(1)) {
             let Some((a, b, leg_w)) = leg_gap(parts, y) else {
                 continue;
@@ -115,6 +123,10 @@ impl HeuristicDescriber {
             let row = &seg.labels[y * w..(y + 1) * w];
             let filled = row[a..b].iter().filter(|&&l| l == SegLabel::Lower).count();
             let is_bridged = filled as f32 >= self.bridge_fill * (b - a) as f32;
+            if (b - a) as f32 >= self.wide_apart * leg_w as f32 {
+                informative_wide += 1;
+                bridged_wide += is_bridged as usize;
+            }
             informative += 1;
             bridged += is_bridged as usize;
             if y >= y_low {
@@ -147,9 +159,9 @@ impl HeuristicDescriber {
         let both_ankles = leg_hems(seg, parts)
             .iter()
             .all(|u| u.is_some_and(|u| u >= 1.8));
-        // Rows with the legs visibly apart that (nearly) all bridge are a long skirt or dress,
-        // which reaches the ankles too.
-        let fully_bridged = informative >= 3 && bridged * 10 >= informative * 9;
+        // Rows with the legs wide apart that (nearly) all bridge are a long skirt or dress,
+        // which reaches the ankles too; wide trousers on legs held close fill a narrower gap.
+        let fully_bridged = informative_wide >= 3 && bridged_wide * 10 >= informative_wide * 9;
         let flared = informative >= 3 && off_body_fraction >= self.hangs_off;
         let skirt_like = gap_filled
             && (flared
@@ -428,8 +440,8 @@ fn mean(v: &[[f32; 3]]) -> [f32; 3] {
 }
 
 /// Of the rows in the lower half between the crotch and the lower garment's hem, the fraction
-/// (among rows with lower garment) where it is two or more separate runs (gaps and runs under
-/// 2 pixels ignored).
+/// (among rows with lower garment) where it is two or more runs that background separates
+/// (gaps and runs under 2 pixels ignored).
 fn hem_split_fraction(seg: &Segmentation, parts: &PartMap) -> Option<f32> {
     let w = seg.width;
     let hem = lowest_row(seg, SegLabel::Lower)?;
@@ -444,7 +456,17 @@ fn hem_split_fraction(seg: &Segmentation, parts: &PartMap) -> Option<f32> {
         // Runs of lower garment; a gap of one pixel does not end a run.
         let (mut runs, mut len, mut last) = (0usize, 0usize, None::<usize>);
         for x in (0..w).filter(|&x| row[x] == SegLabel::Lower) {
-            if last.is_some_and(|p| x > p + 2) {
+            // Runs are apart only where the person's silhouette is: a patch of other labels
+            // inside one piece of cloth (a print, shading, a label error) does not split it.
+            let apart = |p: usize| {
+                x > p + 2
+                    && row[p + 1..x]
+                        .iter()
+                        .filter(|&&l| l == SegLabel::Background)
+                        .count()
+                        >= 2
+            };
+            if last.is_some_and(apart) {
                 runs += (len >= 2) as usize;
                 len = 0;
             }

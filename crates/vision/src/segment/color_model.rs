@@ -141,8 +141,11 @@ impl ColorModelSegmenter {
         }
         let mut lab = image_to_lab(rgb);
         let person_height = person_rows(&fg, w) as f32;
-        let seeds = seed_classes(parts, &fg, w, h, self.seed_inset * person_height);
+        let mut seeds = seed_classes(parts, &fg, w, h, self.seed_inset * person_height);
         let achromatic = self.normalise_chroma && normalise_chroma(&mut lab, &seeds[SKIN]);
+        if !achromatic {
+            seeds[SKIN] = skin_locus_seeds(&lab, std::mem::take(&mut seeds[SKIN]));
+        }
         let models = self.fit_seeded(&lab, w, &seeds, achromatic);
         // Nearest body part of every pixel (off-body pixels take their nearest on-body part).
         let (on_body, nearest) = super::prior::nearest_body_part(parts);
@@ -417,6 +420,40 @@ fn seed_classes(parts: &PartMap, fg: &[bool], w: usize, h: usize, inset: f32) ->
     seeds
 }
 
+/// Skin seeds are taken only where the colour can be skin at all (hue angle of (a*, b*) between
+/// [`SKIN_HUE_DEG`], chroma at least [`SKIN_MIN_CHROMA`], lightness at least
+/// [`SKIN_MIN_LIGHTNESS`]): a face mask, sunglasses, a beard, hair over the face or gloves
+/// would otherwise give the skin mixture a component of cloth (black trousers read as skin).
+/// Keeps every seed when fewer than [`SKIN_LOCUS_MIN_SHARE`] of them pass (a greyscale or
+/// strongly tinted photo, where the locus says nothing).
+fn skin_locus_seeds(lab: &[[f32; 3]], skin: Vec<usize>) -> Vec<usize> {
+    let kept: Vec<usize> = skin
+        .iter()
+        .copied()
+        .filter(|&i| {
+            let [l, a, b] = lab[i];
+            let hue = b.atan2(a).to_degrees();
+            l >= SKIN_MIN_LIGHTNESS
+                && a.hypot(b) >= SKIN_MIN_CHROMA
+                && (SKIN_HUE_DEG[0]..=SKIN_HUE_DEG[1]).contains(&hue)
+        })
+        .collect();
+    if kept.len() >= 20 && kept.len() as f32 >= SKIN_LOCUS_MIN_SHARE * skin.len() as f32 {
+        kept
+    } else {
+        skin
+    }
+}
+
+/// Hue angles (degrees, CIE Lab) skin spans under daylight and tungsten light, with margin.
+pub const SKIN_HUE_DEG: [f32; 2] = [5.0, 100.0];
+/// Below this chroma a pixel's hue is noise: too grey to be told for skin.
+pub const SKIN_MIN_CHROMA: f32 = 4.0;
+/// Skin in shadow is rarely darker than this lightness (black cloth and hair often are).
+pub const SKIN_MIN_LIGHTNESS: f32 = 15.0;
+/// See [`skin_locus_seeds`].
+pub const SKIN_LOCUS_MIN_SHARE: f32 = 0.2;
+
 /// Lab samples at `idx`, evenly strided down to at most `max` samples.
 fn strided(lab: &[[f32; 3]], idx: &[usize], max: usize) -> Vec<[f32; 3]> {
     let step = idx.len().div_ceil(max.max(1)).max(1);
@@ -506,5 +543,36 @@ impl ChromaModel {
     /// Whether a pixel looks like this skin: skin chroma and not darker than skin can be.
     fn skin_like(&self, lab: [f32; 3]) -> bool {
         lab[0] >= self.l_min && self.d2p([lab[1], lab[2]]) < SKIN_CHROMA_D2
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use common::colour::rgb8_to_lab;
+
+    #[test]
+    fn skin_seeds_leave_out_a_black_face_mask_and_keep_every_skin_tone() {
+        // Face seeds: light, medium and dark skin, then as many of a black mask, black hair
+        // and a grey visor.
+        let skin = [
+            [236, 200, 180],
+            [198, 134, 100],
+            [110, 70, 50],
+            [70, 45, 35],
+        ];
+        let cloth = [[12, 12, 14], [30, 28, 30], [128, 128, 130]];
+        let mut lab: Vec<[f32; 3]> = Vec::new();
+        for c in skin.iter().cycle().take(40) {
+            lab.push(rgb8_to_lab(*c));
+        }
+        for c in cloth.iter().cycle().take(40) {
+            lab.push(rgb8_to_lab(*c));
+        }
+        let kept = skin_locus_seeds(&lab, (0..lab.len()).collect());
+        assert_eq!(kept, (0..40).collect::<Vec<_>>());
+        // A greyscale photo: nothing passes the locus, so every seed stays.
+        let grey: Vec<[f32; 3]> = (0..50).map(|i| [20.0 + i as f32, 0.0, 0.0]).collect();
+        assert_eq!(skin_locus_seeds(&grey, (0..50).collect()).len(), 50);
     }
 }
