@@ -71,6 +71,9 @@ fn main() {
             rules.model_gap(&rgb, &seg),
             waist_band(&rgb, &seg, &parts),
         );
+        if std::env::var_os("TRACE_WIDTHS").is_some() {
+            print_leg_widths(&seg, &parts);
+        }
         for w in &a.warnings {
             println!("  warning: {w}");
         }
@@ -86,4 +89,33 @@ fn main() {
         }
         overlay.save(out.join(format!("{stem}.png"))).expect("png");
     }
+}
+
+/// Per row from the crotch to the ankles: the leg position and the lower garment's width left
+/// and right of the hips' midline.
+fn print_leg_widths(seg: &vision::segment::Segmentation, parts: &vision::parts::PartMap) {
+    let j = |n: &str| {
+        body::joints::joint_index(n)
+            .and_then(|i| parts.joints_2d.get(i))
+            .map(|p| p[0])
+    };
+    let (Some(l), Some(r)) = (j("left_hip"), j("right_hip")) else {
+        return;
+    };
+    let mid = ((0.5 * (l + r)).max(0.0) as usize).min(seg.width);
+    let w = seg.width;
+    let (y0, y1) = (parts.crotch_y.max(0.0) as usize, (parts.ankle_y as usize).min(seg.height));
+    for y in y0..y1 {
+        let row = &seg.labels[y * w..(y + 1) * w];
+        let n = |xs: &[vision::segment::SegLabel]| {
+            xs.iter().filter(|&&k| k == vision::segment::SegLabel::Lower).count()
+        };
+        print!(
+            "{:.2}:{}/{} ",
+            vision::describe::heuristic::leg_position(parts, y as f32 + 0.5),
+            n(&row[..mid]),
+            n(&row[mid..])
+        );
+    }
+    println!();
 }

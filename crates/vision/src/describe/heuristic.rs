@@ -857,18 +857,24 @@ pub fn width_step_hem(seg: &Segmentation, parts: &PartMap) -> Option<usize> {
     let max_band = ((BAND_MAX * leg) as usize).max(2);
     let y0 = ((crotch + 0.5 * (knee - crotch)).max(0.0) as usize).max(k);
     let y1 = ((knee + 0.35 * (ankle - knee)).max(0.0) as usize).min(h.saturating_sub(k + 1));
-    let median = |rows: std::ops::Range<usize>, side: usize| {
+    let quantile = |rows: std::ops::Range<usize>, side: usize, q: f32| {
         let mut v: Vec<usize> = rows.map(|r| widths(r)[side]).collect();
         v.sort_unstable();
-        v.get(v.len() / 2).copied().unwrap_or(0)
+        let i = ((v.len() as f32 * q) as usize).min(v.len().saturating_sub(1));
+        v.get(i).copied().unwrap_or(0)
     };
+    let median = |rows: std::ops::Range<usize>, side: usize| quantile(rows, side, 0.5);
     let broken = |y: usize, above: [usize; 2]| {
         let wy = widths(y);
-        (0..2).all(|s| (wy[s] as f32) <= 0.2 * above[s] as f32)
+        (0..2).all(|s| (wy[s] as f32) <= BAND_REMAINS * above[s] as f32)
     };
     let mut y = y0;
     while y < y1 {
-        let above = [median(y - k..y, 0), median(y - k..y, 1)];
+        // The garment's width over the thigh above: three band heights (a hem seen at an angle
+        // narrows the garment over a few rows before the band), their upper fifth (a hand or a
+        // ball in front of the thigh only narrows it).
+        let back = y.saturating_sub(3 * k).max(y0.saturating_sub(k));
+        let above = [quantile(back..y, 0, 0.8), quantile(back..y, 1, 0.8)];
         if above.iter().all(|&a| a >= 4) && broken(y, above) {
             let end = (y..(y + max_band + 1).min(h)).find(|&r| !broken(r, above))?;
             if end + k >= h || end == y {
@@ -884,6 +890,11 @@ pub fn width_step_hem(seg: &Segmentation, parts: &PartMap) -> Option<usize> {
     None
 }
 
+/// See [`width_step_hem`]: in the band's rows both legs keep at most this share of the lower
+/// garment's width above it. A band of another colour breaks the garment off; seen partly (a
+/// stripe or piping half read as the garment, as in a greyscale photo) it still takes two
+/// thirds of the width, which trousers never lose on both legs at once.
+pub const BAND_REMAINS: f32 = 0.35;
 /// See [`width_step_hem`]: the band is at most this share of the hip-to-ankle length.
 pub const BAND_MAX: f32 = 0.15;
 /// See [`width_step_hem`]: the garment above the band is at least this much wider than the
@@ -1003,6 +1014,26 @@ mod tests {
             _ => 8,
         });
         assert_eq!(width_step_hem(&seg, &parts()), Some(109));
+    }
+
+    #[test]
+    fn a_hem_band_seen_at_an_angle_and_partly_read_as_garment_is_found() {
+        // As the greyscale basketball photo: the shorts narrow over the rows before the band
+        // (the hem seen at an angle), the band keeps 4 of 24 px per leg, a hand narrows one
+        // thigh higher up.
+        let mut seg = legs(|y| match y {
+            ..106 => 12,
+            106..110 => 12 - (y - 105) * 2,
+            110..113 => 2,
+            _ => 8,
+        });
+        for y in 80..100 {
+            for x in 53..75 {
+                seg.labels[y * 100 + x] = SegLabel::Skin;
+            }
+        }
+        // Row 109 keeps 8 of 24 px: the band starts there.
+        assert_eq!(width_step_hem(&seg, &parts()), Some(108));
     }
 
     #[test]
