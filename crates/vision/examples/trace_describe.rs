@@ -104,11 +104,16 @@ fn print_leg_widths(seg: &vision::segment::Segmentation, parts: &vision::parts::
     };
     let mid = ((0.5 * (l + r)).max(0.0) as usize).min(seg.width);
     let w = seg.width;
-    let (y0, y1) = (parts.crotch_y.max(0.0) as usize, (parts.ankle_y as usize).min(seg.height));
+    let (y0, y1) = (
+        parts.crotch_y.max(0.0) as usize,
+        (parts.ankle_y as usize).min(seg.height),
+    );
     for y in y0..y1 {
         let row = &seg.labels[y * w..(y + 1) * w];
         let n = |xs: &[vision::segment::SegLabel]| {
-            xs.iter().filter(|&&k| k == vision::segment::SegLabel::Lower).count()
+            xs.iter()
+                .filter(|&&k| k == vision::segment::SegLabel::Lower)
+                .count()
         };
         print!(
             "{:.2}:{}/{} ",

@@ -7,6 +7,7 @@ use crate::describe::{GarmentDescriber, GarmentDescription};
 use crate::fit::{fit_body, BodyFit, FitObservations, FitOptions, Priors};
 use crate::landmarks::{parse_file, parse_person, ParseOptions, PersonParse};
 use crate::parts::PartMap;
+use crate::segment::monochrome::is_monochrome;
 use crate::segment::prior::prior_segmentation;
 use crate::segment::{ColorModelSegmenter, GarmentSegmenter, Segmentation, WorkingFrame};
 use crate::VisionError;
@@ -258,7 +259,15 @@ pub fn segment_garments(
     let plain = run(segmenter)?;
     let share = garment_share(&plain, person_mask);
     if share >= MIN_GARMENT_SHARE {
-        return Ok((plain, GarmentLabels::Colour, Vec::new()));
+        let mut warnings = Vec::new();
+        if photo_is_monochrome(photo, person_mask) {
+            warnings.push(
+                "the photo is monochrome (greyscale or one tint, as sepia): garments and skin \
+                 are told apart by lightness alone, and the garment colours are the tint's"
+                    .to_string(),
+            );
+        }
+        return Ok((plain, GarmentLabels::Colour, warnings));
     }
     let normalised = run(&ColorModelSegmenter {
         normalise_chroma: true,
@@ -289,6 +298,20 @@ pub fn segment_garments(
         None => prior_segmentation(person_mask, parts),
     };
     Ok((prior, GarmentLabels::Prior, vec![why]))
+}
+
+/// Whether the person's pixels of `photo` (every third row and column) are monochrome
+/// ([`is_monochrome`]).
+fn photo_is_monochrome(photo: &RgbImage, person_mask: &[f32]) -> bool {
+    let w = photo.width() as usize;
+    let (mut lab, mut fg) = (Vec::new(), Vec::new());
+    for (i, p) in photo.pixels().enumerate() {
+        if (i / w).is_multiple_of(3) && (i % w).is_multiple_of(3) {
+            lab.push(common::colour::rgb8_to_lab(p.0));
+            fg.push(person_mask.get(i).is_some_and(|&m| m >= 0.5));
+        }
+    }
+    is_monochrome(&lab, &fg)
 }
 
 /// A top worn over a lower garment shows as at least this share of the person's pixels

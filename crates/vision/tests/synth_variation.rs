@@ -30,16 +30,19 @@ enum Look {
     LowSaturation,
     /// Greyscale (Rec. 601 luma).
     Grey,
+    /// Sepia-toned greyscale (an archival print): luma tinted warm.
+    Sepia,
     /// The background replaced by coloured checks and noise.
     Busy,
 }
 
-const LOOKS: [Look; 6] = [
+const LOOKS: [Look; 7] = [
     Look::Plain,
     Look::Dim,
     Look::Warm,
     Look::LowSaturation,
     Look::Grey,
+    Look::Sepia,
     Look::Busy,
 ];
 
@@ -55,6 +58,9 @@ fn apply(look: Look, rgb: &mut image::RgbImage, person: &[f32], seed: u64) {
             Look::Warm => [r, 0.85 * g, 0.6 * b],
             Look::LowSaturation => [r, g, b].map(|v| luma + 0.25 * (v - luma)),
             Look::Grey => [luma; 3],
+            Look::Sepia => {
+                [1.08 * luma + 10.0, 0.94 * luma + 6.0, 0.76 * luma].map(|v: f32| v.min(255.0))
+            }
             Look::Busy => {
                 if person[i] >= 0.5 {
                     [r, g, b]
@@ -175,10 +181,11 @@ fn garment_rules_under_photographic_looks() {
 /// Since the hem split is judged on the silhouette, the skin seeds on the skin locus and the
 /// shaded-fabric rule from chroma 5 (2026-12-25, fourth session) every skirt-like decision is
 /// right (plain, busy, washed out and grey were 9, 9, 9 and 8) and the plain and busy looks get
-/// every category (both were 9).
+/// every category (both were 9). Sepia (added then) is segmented as greyscale and misses the
+/// same two dresses: a monochrome photo cannot tell one fabric from two by colour.
 fn floor(look: &str) -> (usize, usize) {
     match look {
-        "LowSaturation" | "Dim" | "Grey" => (8, 10),
+        "LowSaturation" | "Dim" | "Grey" | "Sepia" => (8, 10),
         _ => (10, 10),
     }
 }

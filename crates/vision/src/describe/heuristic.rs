@@ -8,6 +8,8 @@ use super::{GarmentDescriber, GarmentDescription};
 use crate::error::VisionError;
 use crate::parts::{BodyPart, PartMap};
 use crate::segment::gmm::Gmm;
+use crate::segment::lab::image_to_lab;
+use crate::segment::monochrome::is_monochrome;
 use crate::segment::{SegLabel, Segmentation, WorkingFrame, WORKING_LONG_SIDE};
 use common::colour::{delta_e, rgb8_to_lab};
 
@@ -254,6 +256,16 @@ impl HeuristicDescriber {
             .sum::<f32>()
             .sqrt();
         let ratio = su.max(sl) / su.min(sl);
+        // In a tinted monochrome photo (sepia) every garment has the tint's chromaticity
+        // (judged on the whole person: skin and cloth of one hue).
+        let person: Vec<bool> = seg
+            .labels
+            .iter()
+            .map(|&l| l != SegLabel::Background)
+            .collect();
+        if is_monochrome(&image_to_lab(rgb), &person) {
+            return false;
+        }
         chroma(u).min(chroma(l)) >= self.shaded_min_chroma
             && dist <= self.shaded_chromaticity
             && ratio <= self.shaded_brightness
@@ -881,8 +893,11 @@ pub fn width_step_hem(seg: &Segmentation, parts: &PartMap) -> Option<usize> {
                 return None;
             }
             let below = [median(end..end + k, 0), median(end..end + k, 1)];
-            let goes_on_narrower = (0..2)
-                .all(|s| below[s] > 0 && above[s] as f32 >= LOOSE_OVER_TIGHT * below[s] as f32);
+            // On both legs, and by LOOSE_OVER_TIGHT on average over them (one leg's outline
+            // can be a few pixels off: an ink line, a hand).
+            let ratio = |s: usize| above[s] as f32 / below[s].max(1) as f32;
+            let goes_on_narrower = (0..2).all(|s| below[s] > 0 && ratio(s) > 1.0)
+                && ratio(0) + ratio(1) >= 2.0 * LOOSE_OVER_TIGHT;
             return (end - y <= max_band && goes_on_narrower).then_some(y - 1);
         }
         y += 1;
@@ -897,8 +912,8 @@ pub fn width_step_hem(seg: &Segmentation, parts: &PartMap) -> Option<usize> {
 pub const BAND_REMAINS: f32 = 0.35;
 /// See [`width_step_hem`]: the band is at most this share of the hip-to-ankle length.
 pub const BAND_MAX: f32 = 0.15;
-/// See [`width_step_hem`]: the garment above the band is at least this much wider than the
-/// leg wear below it.
+/// See [`width_step_hem`]: the garment above the band is wider than the leg wear below it on
+/// both legs, and at least this much on average over them.
 pub const LOOSE_OVER_TIGHT: f32 = 1.15;
 
 /// Per-row counts of lower-garment pixels on the leg/foot pixels of one side.

@@ -6,6 +6,7 @@ use rayon::prelude::*;
 
 use super::gmm::Gmm;
 use super::lab::image_to_lab;
+use super::monochrome::{drop_chroma, is_monochrome};
 use super::morph::{fill_holes, majority_filter, remove_small};
 use super::prior::{class_prior, distance_to_change, CLASSES};
 use super::working::{WorkingFrame, WORKING_LONG_SIDE};
@@ -142,10 +143,15 @@ impl ColorModelSegmenter {
         let mut lab = image_to_lab(rgb);
         let person_height = person_rows(&fg, w) as f32;
         let mut seeds = seed_classes(parts, &fg, w, h, self.seed_inset * person_height);
-        let achromatic = self.normalise_chroma && normalise_chroma(&mut lab, &seeds[SKIN]);
-        if !achromatic {
-            seeds[SKIN] = skin_locus_seeds(&lab, std::mem::take(&mut seeds[SKIN]));
+        // A tinted monochrome photo (sepia, a duotone filter) is segmented as greyscale: its
+        // one hue would make every pixel skin-coloured.
+        let monochrome = is_monochrome(&lab, &fg);
+        if monochrome {
+            drop_chroma(&mut lab);
         }
+        let achromatic =
+            monochrome || (self.normalise_chroma && normalise_chroma(&mut lab, &seeds[SKIN]));
+        seeds[SKIN] = skin_locus_seeds(&lab, std::mem::take(&mut seeds[SKIN]), achromatic);
         let models = self.fit_seeded(&lab, w, &seeds, achromatic);
         // Nearest body part of every pixel (off-body pixels take their nearest on-body part).
         let (on_body, nearest) = super::prior::nearest_body_part(parts);
@@ -424,9 +430,10 @@ fn seed_classes(parts: &PartMap, fg: &[bool], w: usize, h: usize, inset: f32) ->
 /// [`SKIN_HUE_DEG`], chroma at least [`SKIN_MIN_CHROMA`], lightness at least
 /// [`SKIN_MIN_LIGHTNESS`]): a face mask, sunglasses, a beard, hair over the face or gloves
 /// would otherwise give the skin mixture a component of cloth (black trousers read as skin).
-/// Keeps every seed when fewer than [`SKIN_LOCUS_MIN_SHARE`] of them pass (a greyscale or
-/// strongly tinted photo, where the locus says nothing).
-fn skin_locus_seeds(lab: &[[f32; 3]], skin: Vec<usize>) -> Vec<usize> {
+/// In an `achromatic` photo only the lightness counts. Keeps every seed when fewer than
+/// [`SKIN_LOCUS_MIN_SHARE`] of them pass (a greyscale photo not taken for one, or a strongly
+/// tinted one, where the locus says nothing).
+fn skin_locus_seeds(lab: &[[f32; 3]], skin: Vec<usize>, achromatic: bool) -> Vec<usize> {
     let kept: Vec<usize> = skin
         .iter()
         .copied()
@@ -434,8 +441,9 @@ fn skin_locus_seeds(lab: &[[f32; 3]], skin: Vec<usize>) -> Vec<usize> {
             let [l, a, b] = lab[i];
             let hue = b.atan2(a).to_degrees();
             l >= SKIN_MIN_LIGHTNESS
-                && a.hypot(b) >= SKIN_MIN_CHROMA
-                && (SKIN_HUE_DEG[0]..=SKIN_HUE_DEG[1]).contains(&hue)
+                && (achromatic
+                    || (a.hypot(b) >= SKIN_MIN_CHROMA
+                        && (SKIN_HUE_DEG[0]..=SKIN_HUE_DEG[1]).contains(&hue)))
         })
         .collect();
     if kept.len() >= 20 && kept.len() as f32 >= SKIN_LOCUS_MIN_SHARE * skin.len() as f32 {
@@ -569,10 +577,13 @@ mod tests {
         for c in cloth.iter().cycle().take(40) {
             lab.push(rgb8_to_lab(*c));
         }
-        let kept = skin_locus_seeds(&lab, (0..lab.len()).collect());
+        let kept = skin_locus_seeds(&lab, (0..lab.len()).collect(), false);
         assert_eq!(kept, (0..40).collect::<Vec<_>>());
-        // A greyscale photo: nothing passes the locus, so every seed stays.
-        let grey: Vec<[f32; 3]> = (0..50).map(|i| [20.0 + i as f32, 0.0, 0.0]).collect();
-        assert_eq!(skin_locus_seeds(&grey, (0..50).collect()).len(), 50);
+        // A greyscale photo not taken for one: nothing passes the locus, so every seed stays.
+        let grey: Vec<[f32; 3]> = (0..50).map(|i| [i as f32, 0.0, 0.0]).collect();
+        assert_eq!(skin_locus_seeds(&grey, (0..50).collect(), false).len(), 50);
+        // Taken for one, only the lightness counts: the black seeds go.
+        let kept = skin_locus_seeds(&grey, (0..50).collect(), true);
+        assert_eq!(kept, (15..50).collect::<Vec<_>>());
     }
 }

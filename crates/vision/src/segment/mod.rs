@@ -6,6 +6,7 @@ pub mod color_model;
 pub mod gmm;
 pub mod lab;
 mod labels;
+pub mod monochrome;
 pub mod morph;
 pub mod onnx;
 pub mod prior;
