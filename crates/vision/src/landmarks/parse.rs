@@ -9,6 +9,7 @@ use super::sample::{box_downscale, crop_input, warp_to_image};
 use super::{sigmoid, Landmark, PersonParse};
 use crate::error::VisionError;
 use image::RgbImage;
+use rayon::prelude::*;
 use std::path::Path;
 
 /// Knobs of [`parse_person`].
@@ -86,14 +87,27 @@ struct Detection {
     warnings: Vec<String>,
 }
 
+/// When searching for more people, a first pass under this presence ends the search of its
+/// crop without the second pass: nothing there (empty crops measure 1e-7 to 1e-4, a person
+/// 0.9 and up).
+pub const NO_PERSON_PRESENCE: f32 = 0.01;
+
 /// Pass 1 on `first_roi` (the letterboxed whole photo, or a window of it), pass 2 on the
 /// tracking ROI pass 1's auxiliary landmarks give; `Err` says why no person was found.
+/// With `more`, the search is for people besides one already found ([`NO_PERSON_PRESENCE`]).
 fn detect(
     img: &RgbImage,
     first_roi: Roi,
     opts: &ParseOptions,
+    more: bool,
 ) -> Result<Result<Detection, String>, VisionError> {
     let first = run_pass(img, &first_roi)?;
+    if more && !(first.presence >= NO_PERSON_PRESENCE) {
+        return Ok(Err(format!(
+            "the first pass found nobody (presence {:.2})",
+            first.presence
+        )));
+    }
     let c = to_photo(&first.landmarks[AUX_CENTRE], &first_roi);
     let s = to_photo(&first.landmarks[AUX_SIZE], &first_roi);
     let roi = Roi::from_aux([c.x, c.y], [s.x, s.y], opts.roi_scale);
@@ -224,7 +238,7 @@ fn detect_in_windows(
     opts: &ParseOptions,
 ) -> Result<Option<Detection>, VisionError> {
     let (w, h) = (img.width(), img.height());
-    for roi in windows(w, h) {
+    let open_enough = |roi: &Roi| {
         let half = roi.size / 2.0;
         let x0 = (roi.centre[0] - half).max(0.0) as u32;
         let x1 = ((roi.centre[0] + half) as u32).min(w);
@@ -237,14 +251,15 @@ fn detect_in_windows(
                 open += usize::from(!erased[(y * w + x) as usize]);
             }
         }
-        if (open as f32) < MIN_UNERASED_WINDOW * inside.max(1) as f32 {
-            continue;
-        }
-        if let Ok(d) = detect(img, roi, opts)? {
-            return Ok(Some(d));
-        }
-    }
-    Ok(None)
+        open as f32 >= MIN_UNERASED_WINDOW * inside.max(1) as f32
+    };
+    // The windows in parallel; the first in order that finds someone.
+    let found: Vec<Result<Detection, String>> = windows(w, h)
+        .into_par_iter()
+        .filter(open_enough)
+        .map(|roi| detect(img, roi, opts, true))
+        .collect::<Result<_, _>>()?;
+    Ok(found.into_iter().find_map(Result::ok))
 }
 
 /// A person whose mask crosses the photo's bottom row over at least this share of the mask's
@@ -283,12 +298,13 @@ fn find_people(
     let mut erased = vec![false; (w * h) as usize];
     let mut found: Vec<Found> = Vec::new();
     while found.len() < MAX_PEOPLE {
-        let d = match detect(&work, Roi::letterbox(w, h), opts)? {
+        let more = !found.is_empty();
+        let d = match detect(&work, Roi::letterbox(w, h), opts, more)? {
             Ok(d) => d,
             // A half-body photo (the legs below the frame) shows the network too little of a
             // body in the letterboxed whole photo: the same photo as the top of a square twice
             // its height looks like the full-body crops it knows.
-            Err(why) if found.is_empty() => match detect(&work, Roi::half_body(w, h), opts)? {
+            Err(why) if !more => match detect(&work, Roi::half_body(w, h), opts, false)? {
                 Ok(d) => d,
                 Err(_) => return Ok(Err(why)),
             },
@@ -304,7 +320,7 @@ fn find_people(
             // The photo's bottom edge cuts the body: in the letterboxed photo the network
             // squeezes the whole body into the frame (hips and knees placed far too high).
             // Read as the top of a taller square it places the parts below the frame.
-            if let Ok(half) = detect(&work, Roi::half_body(w, h), opts)? {
+            if let Ok(half) = detect(&work, Roi::half_body(w, h), opts, false)? {
                 mask = warp_to_image(&half.output.segmentation, &half.roi, w, h, 0.0, sigmoid);
                 d = half;
             }
@@ -377,7 +393,7 @@ pub fn parse_person(img: &RgbImage, opts: &ParseOptions) -> Result<PersonParse, 
         for f in &found {
             erase(&mut alone, &mut erased, &f.bbox, fill);
         }
-        match detect(&alone, chosen.detection.first_roi, opts)? {
+        match detect(&alone, chosen.detection.first_roi, opts, false)? {
             Ok(d) => {
                 let mask = warp_to_image(&d.output.segmentation, &d.roi, w, h, 0.0, sigmoid);
                 let same = mask_box(&mask, w).is_some_and(|(b, _)| overlap(&b, &chosen.bbox) > 0.5);
