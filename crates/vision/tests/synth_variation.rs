@@ -182,10 +182,11 @@ fn garment_rules_under_photographic_looks() {
 /// shaded-fabric rule from chroma 5 (2026-12-25, fourth session) every skirt-like decision is
 /// right (plain, busy, washed out and grey were 9, 9, 9 and 8) and the plain and busy looks get
 /// every category (both were 9). Sepia (added then) is segmented as greyscale and misses the
-/// same two dresses: a monochrome photo cannot tell one fabric from two by colour.
+/// same two dresses: a monochrome photo cannot tell one fabric from two by colour. Since the
+/// garment rules see the photo levelled to its white point the dim look is the plain one (8).
 fn floor(look: &str) -> (usize, usize) {
     match look {
-        "LowSaturation" | "Dim" | "Grey" | "Sepia" => (8, 10),
+        "LowSaturation" | "Grey" | "Sepia" => (8, 10),
         _ => (10, 10),
     }
 }

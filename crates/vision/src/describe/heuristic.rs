@@ -579,6 +579,8 @@ impl HeuristicDescriber {
         seg: &Segmentation,
         parts: &PartMap,
     ) -> Result<GarmentDescription, VisionError> {
+        let brightened = crate::segment::exposure::levelled(rgb);
+        let rgb = brightened.as_ref().unwrap_or(rgb);
         let seg = &without_feet(seg, parts);
         let lower = seg.count(SegLabel::Lower);
         let upper = seg.count(SegLabel::Upper);

@@ -140,7 +140,8 @@ impl ColorModelSegmenter {
         if fg_count == 0 {
             return seg;
         }
-        let mut lab = image_to_lab(rgb);
+        let brightened = super::exposure::levelled(rgb);
+        let mut lab = image_to_lab(brightened.as_ref().unwrap_or(rgb));
         let person_height = person_rows(&fg, w) as f32;
         let mut seeds = seed_classes(parts, &fg, w, h, self.seed_inset * person_height);
         // A tinted monochrome photo (sepia, a duotone filter) is segmented as greyscale: its

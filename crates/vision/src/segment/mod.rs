@@ -3,6 +3,7 @@
 //! (default, no model) or any ONNX human-parsing model with a label map.
 
 pub mod color_model;
+pub mod exposure;
 pub mod gmm;
 pub mod lab;
 mod labels;
