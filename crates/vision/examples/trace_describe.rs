@@ -48,10 +48,11 @@ fn main() {
         let ev = rules.bridge_evidence(&seg, &parts);
         let n = |l| seg.count(l);
         println!(
-            "{arg}: {} | from {:?} | upper {} lower {} skin {} | bridge {}/{} off {:.2} split {:?} \
+            "{arg}: {} | cut {} | from {:?} | upper {} lower {} skin {} | bridge {}/{} off {:.2} split {:?} \
              skirt_like {} | hem {:?} leg hems {:?} | shorts_hem {:?} width_step {:?} | dress {} \
              one_piece {} shaded {} gap {:.2} waist {:?}",
             a.garment_summary(),
+            vision::frame_cut::hem_cut_by_frame(&seg),
             a.labels_from,
             n(SegLabel::Upper),
             n(SegLabel::Lower),

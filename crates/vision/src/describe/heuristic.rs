@@ -7,6 +7,7 @@ use super::texture::classify_texture;
 use super::{GarmentDescriber, GarmentDescription};
 use crate::error::VisionError;
 use crate::parts::{BodyPart, PartMap};
+use crate::segment::exposure;
 use crate::segment::gmm::Gmm;
 use crate::segment::lab::image_to_lab;
 use crate::segment::monochrome::is_monochrome;
@@ -509,7 +510,7 @@ impl GarmentDescriber for HeuristicDescriber {
             .collect();
         match WorkingFrame::from_mask(&fg, seg.width, seg.height, self.working_long_side) {
             Some(frame) => self.describe_in_frame(rgb, seg, &frame.shrink_parts(parts), &frame),
-            None => self.describe_native(rgb, seg, parts),
+            None => self.describe_native(rgb, seg, parts, exposure::gain(rgb)),
         }
     }
 
@@ -541,7 +542,12 @@ impl GarmentDescriber for HeuristicDescriber {
                 frame.full_height
             )));
         }
-        self.describe_native(&frame.shrink_rgb(rgb), &frame.shrink_labels(seg), parts)
+        self.describe_native(
+            &frame.shrink_rgb(rgb),
+            &frame.shrink_labels(seg),
+            parts,
+            exposure::gain(rgb),
+        )
     }
 }
 
@@ -572,14 +578,19 @@ fn check_sizes(
 }
 
 impl HeuristicDescriber {
-    /// Describes at the resolution of `rgb` (sizes already checked).
+    /// Describes at the resolution of `rgb` (sizes already checked), the rules seeing its
+    /// colours scaled by the whole photo's exposure `gain` ([`exposure::gain`]).
     fn describe_native(
         &self,
         rgb: &image::RgbImage,
         seg: &Segmentation,
         parts: &PartMap,
+        gain: f32,
     ) -> Result<GarmentDescription, VisionError> {
-        let brightened = crate::segment::exposure::levelled(rgb);
+        // The rules judge the photo at a normal exposure; the colour and texture reported are
+        // the photo's own.
+        let photo = rgb;
+        let brightened = exposure::apply(rgb, gain);
         let rgb = brightened.as_ref().unwrap_or(rgb);
         let seg = &without_feet(seg, parts);
         let lower = seg.count(SegLabel::Lower);
@@ -627,7 +638,7 @@ impl HeuristicDescriber {
             .map(|(i, l)| region.contains(l) && shorts_hem.is_none_or(|y| i / w <= y))
             .collect();
         let idx: Vec<usize> = (0..mask.len()).filter(|&i| mask[i]).collect();
-        let colour_rgb = dominant_colour(rgb, &idx).unwrap_or([128, 128, 128]);
+        let colour_rgb = dominant_colour(photo, &idx).unwrap_or([128, 128, 128]);
         let length = if lower == 0 {
             None
         } else if let Some(y) = shorts_hem {
@@ -640,7 +651,7 @@ impl HeuristicDescriber {
             skirt_like,
             colour: colour_name(colour_rgb).into(),
             colour_rgb,
-            texture: classify_texture(rgb, &mask).into(),
+            texture: classify_texture(photo, &mask).into(),
             material: "unknown".into(),
             length,
             source: "heuristic".into(),

@@ -253,13 +253,21 @@ fn detect_in_windows(
         }
         open as f32 >= MIN_UNERASED_WINDOW * inside.max(1) as f32
     };
-    // The windows in parallel; the first in order that finds someone.
-    let found: Vec<Result<Detection, String>> = windows(w, h)
+    // The windows in parallel; the first in order that finds someone or fails decides, so the
+    // answer (and any error) is the same at every thread count.
+    let results: Vec<Result<Result<Detection, String>, VisionError>> = windows(w, h)
         .into_par_iter()
         .filter(open_enough)
         .map(|roi| detect(img, roi, opts, true))
-        .collect::<Result<_, _>>()?;
-    Ok(found.into_iter().find_map(Result::ok))
+        .collect();
+    for r in results {
+        match r {
+            Ok(Ok(d)) => return Ok(Some(d)),
+            Ok(Err(_)) => continue,
+            Err(e) => return Err(e),
+        }
+    }
+    Ok(None)
 }
 
 /// A person whose mask crosses the photo's bottom row over at least this share of the mask's

@@ -4,6 +4,7 @@
 
 use rayon::prelude::*;
 
+use super::exposure;
 use super::gmm::Gmm;
 use super::lab::image_to_lab;
 use super::monochrome::{drop_chroma, is_monochrome};
@@ -86,7 +87,7 @@ impl GarmentSegmenter for ColorModelSegmenter {
             Some(frame) => {
                 self.segment_in_frame(rgb, person_mask, &frame.shrink_parts(parts), &frame)
             }
-            None => Ok(self.segment_native(rgb, person_mask, parts)),
+            None => Ok(self.segment_native(rgb, person_mask, parts, exposure::gain(rgb))),
         }
     }
 }
@@ -121,17 +122,20 @@ impl ColorModelSegmenter {
             &frame.shrink_rgb(rgb),
             &frame.shrink_mask(person_mask),
             parts,
+            exposure::gain(rgb),
         );
         let fg: Vec<bool> = person_mask.iter().map(|&m| m >= 0.5).collect();
         Ok(frame.expand_labels(&small, &fg))
     }
 
-    /// Segments at the resolution of `rgb` (sizes already checked).
+    /// Segments at the resolution of `rgb` (sizes already checked), its colours scaled by the
+    /// whole photo's exposure `gain` ([`exposure::gain`]).
     fn segment_native(
         &self,
         rgb: &image::RgbImage,
         person_mask: &[f32],
         parts: &PartMap,
+        gain: f32,
     ) -> Segmentation {
         let (w, h) = (rgb.width() as usize, rgb.height() as usize);
         let fg: Vec<bool> = person_mask.iter().map(|&m| m >= 0.5).collect();
@@ -140,7 +144,7 @@ impl ColorModelSegmenter {
         if fg_count == 0 {
             return seg;
         }
-        let brightened = super::exposure::levelled(rgb);
+        let brightened = exposure::apply(rgb, gain);
         let mut lab = image_to_lab(brightened.as_ref().unwrap_or(rgb));
         let person_height = person_rows(&fg, w) as f32;
         let mut seeds = seed_classes(parts, &fg, w, h, self.seed_inset * person_height);

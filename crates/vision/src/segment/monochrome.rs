@@ -5,21 +5,33 @@
 const BIN_L: f32 = 5.0;
 
 /// Below this root-mean-square distance (a*, b*) of the person's pixels from their lightness
-/// bin's mean colour, the photo is monochrome. Greyscale and sepia-toned versions of the shared
-/// photos measure 0.0-0.4 (JPEG noise), the colour photos 3.6-6.6.
+/// bin's mean colour, and below [`ONE_HUE_RMS`] from the one line through grey that fits them
+/// all, the photo is monochrome. Greyscale and sepia-toned versions of the shared photos
+/// measure 0.0-0.4 from the bins (JPEG noise), the colour photos 3.6-6.6.
 pub const MONOCHROME_RMS: f32 = 1.5;
 
-/// Whether the pixels of `lab` where `fg` is set have one colour per lightness (see
-/// [`MONOCHROME_RMS`]). False with fewer than 100 such pixels.
+/// See [`MONOCHROME_RMS`]: one hue. A sepia tone's hue drifts with lightness (the shared
+/// photos' sepia versions: 1.1-2.0 from the line); flat colours of other lightnesses (skin and
+/// a red dress, a cel-shaded drawing) each fill bins of their own but lie far from one line.
+pub const ONE_HUE_RMS: f32 = 3.0;
+
+/// Whether the pixels of `lab` where `fg` is set have one colour per lightness and one hue
+/// ([`MONOCHROME_RMS`], [`ONE_HUE_RMS`]). False with fewer than 100 such pixels.
 pub fn is_monochrome(lab: &[[f32; 3]], fg: &[bool]) -> bool {
     let bins = (100.0 / BIN_L) as usize + 1;
     let bin = |l: f32| ((l / BIN_L).max(0.0) as usize).min(bins - 1);
     let mut sum = vec![[0.0f64; 3]; bins];
+    // Second moments of (a*, b*) about grey, for the line of one hue.
+    let mut m = [0.0f64; 3];
     for (p, _) in lab.iter().zip(fg).filter(|(_, &f)| f) {
         let s = &mut sum[bin(p[0])];
-        s[0] += p[1] as f64;
-        s[1] += p[2] as f64;
+        let (a, b) = (p[1] as f64, p[2] as f64);
+        s[0] += a;
+        s[1] += b;
         s[2] += 1.0;
+        m[0] += a * a;
+        m[1] += a * b;
+        m[2] += b * b;
     }
     let n: f64 = sum.iter().map(|s| s[2]).sum();
     if n < 100.0 {
@@ -31,7 +43,11 @@ pub fn is_monochrome(lab: &[[f32; 3]], fg: &[bool]) -> bool {
         let (ma, mb) = (s[0] / s[2], s[1] / s[2]);
         sq += (p[1] as f64 - ma).powi(2) + (p[2] as f64 - mb).powi(2);
     }
-    ((sq / n).sqrt() as f32) < MONOCHROME_RMS
+    // The smaller eigenvalue of the second-moment matrix: the mean squared distance from the
+    // best line through grey.
+    let (xx, xy, yy) = (m[0] / n, m[1] / n, m[2] / n);
+    let off_line = 0.5 * (xx + yy) - (0.25 * (xx - yy).powi(2) + xy * xy).sqrt();
+    sq / n < (MONOCHROME_RMS as f64).powi(2) && off_line.max(0.0) < (ONE_HUE_RMS as f64).powi(2)
 }
 
 /// `lab` with its chroma dropped (a* = b* = 0): a monochrome photo segmented on lightness.
@@ -75,7 +91,20 @@ mod tests {
                 })
                 .collect::<Vec<_>>(),
         );
+        // Skin and a red dress of other lightnesses: one colour per lightness, two hues.
+        let two_hues = lab_of(
+            &(0..256)
+                .map(|i| {
+                    if i % 2 == 0 {
+                        [224, 178, 150]
+                    } else {
+                        [150, 20, 30]
+                    }
+                })
+                .collect::<Vec<_>>(),
+        );
         let all = vec![true; 256];
+        assert!(!is_monochrome(&two_hues, &all));
         assert!(is_monochrome(&grey, &all));
         assert!(is_monochrome(&sepia, &all));
         assert!(!is_monochrome(&colour, &all));
