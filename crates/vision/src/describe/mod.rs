@@ -8,6 +8,7 @@ mod description;
 pub mod fixed;
 pub mod heuristic;
 pub mod http;
+mod legs;
 pub mod openai;
 pub mod texture;
 

@@ -464,7 +464,8 @@ pub const SKIN_HUE_DEG: [f32; 2] = [5.0, 100.0];
 pub const SKIN_MIN_CHROMA: f32 = 4.0;
 /// Skin in shadow is rarely darker than this lightness (black cloth and hair often are).
 pub const SKIN_MIN_LIGHTNESS: f32 = 15.0;
-/// See [`skin_locus_seeds`].
+/// Skin seeds are filtered by the skin locus only when at least this share of them (and 20)
+/// pass it.
 pub const SKIN_LOCUS_MIN_SHARE: f32 = 0.2;
 
 /// Lab samples at `idx`, evenly strided down to at most `max` samples.

@@ -5,7 +5,7 @@
 //! description reports and the reconstruction keep the photo's own.
 
 /// The share of pixels allowed above the white point (specular highlights, a lamp).
-const HIGHLIGHT_SHARE: f64 = 0.005;
+pub const HIGHLIGHT_SHARE: f64 = 0.005;
 /// The level the photo's highlights are brought up to (sRGB value of the brightest channel);
 /// photos whose highlights reach it are left as they are, and the gain grows smoothly below it.
 pub const LEVEL: f32 = 235.0;
@@ -18,8 +18,7 @@ pub const MAX_GAIN: f32 = 3.0;
 /// clothes in a well-exposed photo are left as they are.
 pub fn gain(rgb: &image::RgbImage) -> f32 {
     let mut hist = [0u64; 256];
-    for (y, row) in rgb.rows().enumerate().step_by(2) {
-        let _ = y;
+    for row in rgb.rows().step_by(2) {
         for p in row.step_by(2) {
             hist[p.0.iter().copied().max().unwrap_or(0) as usize] += 1;
         }
