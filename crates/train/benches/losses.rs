@@ -1,5 +1,5 @@
 //! Criterion benchmarks of the training losses: LPIPS distance (256 and 512 px) and its
-//! gradient (256 px), and the image loss at 512 px with the default weights. These were
+//! gradient (256 px), and the image loss at 256 and 512 px with the default weights. These were
 //! ignored timing tests; `cargo bench -p train --bench losses` runs them.
 
 use std::path::PathBuf;
@@ -40,26 +40,28 @@ fn lpips(c: &mut Criterion) {
 }
 
 fn image(c: &mut Criterion) {
-    let (w, h) = (512usize, 512usize);
-    let n = w * h;
-    let (rgb, tgt, base) = (noise(5, n * 3), noise(6, n * 3), noise(7, n * 3));
-    let (alpha, pm) = (noise(8, n), noise(9, n));
-    let t = ImageTarget {
-        width: w,
-        height: h,
-        rgb: &tgt,
-        person_mask: &pm,
-        garment_mask: &pm,
-        background: [1.0; 3],
-        anchor: Some(Anchor {
-            base_rgb: &base,
-            reliable: None,
-        }),
-    };
-    let wts = ImageLossWeights::default();
-    c.bench_function("image_loss_512", |bch| {
-        bch.iter(|| image_loss(&rgb, &alpha, &t, &wts).expect("image loss"))
-    });
+    for side in [256usize, 512] {
+        let (w, h) = (side, side);
+        let n = w * h;
+        let (rgb, tgt, base) = (noise(5, n * 3), noise(6, n * 3), noise(7, n * 3));
+        let (alpha, pm) = (noise(8, n), noise(9, n));
+        let t = ImageTarget {
+            width: w,
+            height: h,
+            rgb: &tgt,
+            person_mask: &pm,
+            garment_mask: &pm,
+            background: [1.0; 3],
+            anchor: Some(Anchor {
+                base_rgb: &base,
+                reliable: None,
+            }),
+        };
+        let wts = ImageLossWeights::default();
+        c.bench_function(&format!("image_loss_{side}"), |bch| {
+            bch.iter(|| image_loss(&rgb, &alpha, &t, &wts).expect("image loss"))
+        });
+    }
 }
 
 criterion_group!(benches, lpips, image);

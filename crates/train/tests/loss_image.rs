@@ -427,3 +427,59 @@ fn size_mismatches_are_invalid() {
         assert!(matches!(r, Err(TrainError::Invalid(_))), "{r:?}");
     }
 }
+
+#[test]
+fn ssim_over_several_row_bands_matches_the_metric_and_finite_differences() {
+    // The SSIM passes work in bands of 32 rows: a 37 x 75 image has three (the last 11 rows),
+    // so the blur's halo reaches across two band edges. The value against the metric, the
+    // gradient against central differences at every entry of the rows around the edges.
+    let (w, h) = (37usize, 75usize);
+    let n = w * h;
+    let mut r = Rng::scrambled(21);
+    let rgb: Vec<f32> = (0..n * 3).map(|_| r.range(0.05, 0.95)).collect();
+    let tgt: Vec<f32> = (0..n * 3).map(|_| r.range(0.05, 0.95)).collect();
+    let ones = vec![1.0f32; n];
+    let t = ImageTarget {
+        width: w,
+        height: h,
+        rgb: &tgt,
+        person_mask: &ones,
+        garment_mask: &ones,
+        background: [1.0; 3],
+        anchor: None,
+    };
+    let wts = only(|w| w.ssim = 1.0);
+    let base = image_loss(&rgb, &ones, &t, &wts).expect("loss");
+    let map = common::metrics::ssim::ssim_map(&rgb, &tgt, w, h, 3);
+    let mean = map.iter().map(|&v| v as f64).sum::<f64>() / n as f64;
+    assert!(
+        (1.0 - base.total - mean).abs() < 1e-5,
+        "{} vs {mean}",
+        1.0 - base.total
+    );
+    let mut err = 0.0f64;
+    let mut gmax = 0.0f64;
+    let mut x = rgb.clone();
+    for y in [0usize, 30, 31, 32, 33, 63, 64, 65, 74] {
+        for k in (y * w * 3)..((y + 1) * w * 3) {
+            let v = x[k];
+            x[k] = v + STEP;
+            let lp = image_loss(&x, &ones, &t, &wts).expect("loss").total;
+            let xp = x[k] as f64;
+            x[k] = v - STEP;
+            let lm = image_loss(&x, &ones, &t, &wts).expect("loss").total;
+            let xm = x[k] as f64;
+            x[k] = v;
+            let fd = (lp - lm) / (xp - xm);
+            let an = base.dl_drgb[k] as f64;
+            err = err.max((fd - an).abs());
+            gmax = gmax.max(an.abs());
+        }
+    }
+    println!("ssim over bands: max |grad - fd| = {err:.3e}, max |grad| = {gmax:.3e}");
+    assert!(gmax > 0.0);
+    assert!(
+        err <= REL_TOL * gmax,
+        "{err:.3e} > {REL_TOL:e} * {gmax:.3e}"
+    );
+}

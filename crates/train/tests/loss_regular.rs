@@ -452,3 +452,108 @@ fn builds_on_an_f32_autodiff_device() {
     assert!(g.iter().all(|v| v.is_finite()) && g.iter().any(|&v| v != 0.0));
     let _ = &f.pts;
 }
+
+#[test]
+fn plain_regularisers_equal_the_tensor_ones_and_their_autodiff() {
+    // `regular_grad` (what a training step runs) against the burn functions in f64 on the
+    // same inputs: every term on, residuals that cross the Huber threshold, the free radius
+    // and the boundary, a 5-wide skinning correction.
+    use train::loss::regular_grad::{regularisers_with_grads, PlainInputs};
+    let f = fixture();
+    let n = f.graph.n;
+    let mut r = Rng(11);
+    let mut signed =
+        |a: f64, k: usize| -> Vec<f32> { (0..k).map(|_| r.signed(a) as f32).collect() };
+    let mut dx = signed(0.008, n * 3);
+    for v in dx.iter_mut().step_by(5) {
+        *v += 0.06;
+    }
+    let (prev, prev2) = (signed(0.005, n * 3), signed(0.005, n * 3));
+    let (scale, sh, skin) = (signed(0.2, n * 3), signed(0.1, n * 3), signed(0.5, n * 5));
+    let gain: Vec<f32> = signed(0.2, n).iter().map(|v| 0.7 + v).collect();
+    let gain_prev: Vec<f32> = signed(0.2, n).iter().map(|v| 0.7 + v).collect();
+    let w = RegularWeights::default();
+    let ours = regularisers_with_grads(
+        &PlainInputs {
+            dx: &dx,
+            dx_prev: Some(&prev),
+            dx_prev2: Some(&prev2),
+            d_log_scale: Some(&scale),
+            d_sh: Some((&sh, 3)),
+            gain: Some(&gain),
+            gain_prev: Some(&gain_prev),
+            skin_delta: Some((&skin, 5)),
+        },
+        &f.graph,
+        Some(&f.boundary),
+        &w,
+    )
+    .unwrap();
+    let ad = Device::flex().autodiff();
+    let wide = |v: &[f32]| v.iter().map(|&x| x as f64).collect::<Vec<f64>>();
+    let leaf = |v: &[f32], cols: usize| t2(&wide(v), cols, &ad).require_grad();
+    let (x, s, h, g, k) = (
+        leaf(&dx, 3),
+        leaf(&scale, 3),
+        leaf(&sh, 3),
+        leaf(&gain, 1),
+        leaf(&skin, 5),
+    );
+    let inp = RegularInputs {
+        dx: x.clone(),
+        dx_prev: Some(t2(&wide(&prev), 3, &ad)),
+        dx_prev2: Some(t2(&wide(&prev2), 3, &ad)),
+        d_log_scale: Some(s.clone()),
+        d_sh: Some(h.clone()),
+        gain: Some(g.clone()),
+        gain_prev: Some(t2(&wide(&gain_prev), 1, &ad)),
+        skin_delta: Some(k.clone()),
+    };
+    let (total, terms) = regularisers(&inp, &f.graph, Some(&f.boundary), &w).unwrap();
+    // Both sum in f64 over the same float32 inputs; the tensor functions form their
+    // constants (1 / h^2, eps, the weights) in float32, a few 2^-24 relative: 1e-6.
+    let names: Vec<&str> = terms.iter().map(|(k, _)| *k).collect();
+    let our_names: Vec<&str> = ours.terms.iter().map(|(k, _)| *k).collect();
+    assert_eq!(names, our_names);
+    assert_eq!(names.len(), 11, "every term computed");
+    for ((name, t), (_, v)) in terms.iter().zip(&ours.terms) {
+        let want = value(t);
+        println!("{name}: burn {want:.9e}, plain {v:.9e}");
+        assert!(
+            want > 0.0,
+            "{name} is zero: the fixture does not exercise it"
+        );
+        assert!(
+            (v - want).abs() <= 1e-6 * want.abs(),
+            "{name}: {v} vs {want}"
+        );
+    }
+    assert!((ours.total - value(&total)).abs() <= 1e-6 * value(&total));
+    let grads = total.backward();
+    for (name, leaf, plain) in [
+        ("dx", &x, &ours.dx),
+        ("d_log_scale", &s, &ours.d_log_scale),
+        ("d_sh", &h, &ours.d_sh),
+        ("gain", &g, &ours.gain),
+        ("skin_delta", &k, &ours.skin_delta),
+    ] {
+        let want: Vec<f64> = leaf
+            .grad(&grads)
+            .expect("a gradient")
+            .to_data()
+            .try_to_vec::<f64>()
+            .unwrap();
+        let scale = want.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+        let err = want
+            .iter()
+            .zip(plain.iter())
+            .map(|(a, &b)| (a - b as f64).abs())
+            .fold(0.0f64, f64::max);
+        println!("grad {name}: max |plain - autodiff| {err:.3e} of {scale:.3e}");
+        // As the values, plus the plain gradients' final rounding to float32: 1e-6.
+        assert!(
+            scale > 0.0 && err <= 1e-6 * scale,
+            "{name}: {err:.3e} vs {scale:.3e}"
+        );
+    }
+}

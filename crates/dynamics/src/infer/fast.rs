@@ -54,7 +54,7 @@ pub struct Kernel<'a> {
 /// (kept in registers), the remainder column by column. The sum order over inputs is the
 /// same as in [`Dense::row`].
 #[inline(always)]
-fn dense_row<const BLOCK: usize>(l: &Dense, x: &[f32], out: &mut [f32]) {
+pub(crate) fn dense_row<const BLOCK: usize>(l: &Dense, x: &[f32], out: &mut [f32]) {
     let n = l.d_out;
     let full = n / BLOCK * BLOCK;
     for jb in (0..full).step_by(BLOCK) {
@@ -153,4 +153,47 @@ pub fn rows(k: &Kernel, base: &[f32], out: &mut [f32]) {
         return;
     }
     rows_impl(k, base, out)
+}
+
+/// One chunk's inputs of the per-Gaussian first layer: asset features `[rows, ASSET_DIM]`
+/// and local features `[rows, z_dim]` (zeros when `None`).
+pub struct BaseChunk<'a> {
+    /// Asset features.
+    pub asset: &'a [f32],
+    /// Local features z.
+    pub z: Option<&'a [f32]>,
+    /// Width of z.
+    pub z_dim: usize,
+}
+
+#[inline(always)]
+fn base_rows_impl(l: &Dense, c: &BaseChunk, out: &mut [f32]) {
+    let ad = crate::features::ASSET_DIM;
+    let mut row = vec![0.0f32; ad + c.z_dim];
+    for (i, o) in out.chunks_exact_mut(l.d_out).enumerate() {
+        row[..ad].copy_from_slice(&c.asset[i * ad..(i + 1) * ad]);
+        match c.z {
+            Some(z) => row[ad..].copy_from_slice(&z[i * c.z_dim..(i + 1) * c.z_dim]),
+            None => row[ad..].fill(0.0),
+        }
+        dense_row::<16>(l, &row, o);
+    }
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+unsafe fn base_rows_avx2(l: &Dense, c: &BaseChunk, out: &mut [f32]) {
+    base_rows_impl(l, c, out)
+}
+
+/// The first per-Gaussian layer `[x_i, z_i] W + b` of a chunk into `out` (`[rows, d_out]`).
+pub fn base_rows(l: &Dense, c: &BaseChunk, out: &mut [f32]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::is_x86_feature_detected!("avx2") {
+        // SAFETY: the CPU supports AVX2 (checked just above), the only requirement of
+        // `base_rows_avx2` beyond those of the portable kernel it compiles.
+        unsafe { base_rows_avx2(l, c, out) };
+        return;
+    }
+    base_rows_impl(l, c, out)
 }

@@ -3,7 +3,9 @@
 //! input layer once per asset ([`Prepared`]), and the per-frame per-Gaussian work runs in
 //! parallel chunks without burn's per-op overhead. It equals the burn forward to ~1e-6.
 
+pub mod backward;
 pub mod fast;
+pub mod matmul;
 pub mod ops;
 
 use rayon::prelude::*;
@@ -230,16 +232,14 @@ impl InferModel {
         base.par_chunks_mut(CHUNK * h)
             .enumerate()
             .for_each(|(c, out)| {
-                let mut row = vec![0.0f32; ASSET_DIM + zd];
-                for (k, o) in out.chunks_exact_mut(h).enumerate() {
-                    let i = c * CHUNK + k;
-                    row[..ASSET_DIM].copy_from_slice(&asset[i * ASSET_DIM..(i + 1) * ASSET_DIM]);
-                    match z {
-                        Some(z) => row[ASSET_DIM..].copy_from_slice(&z[i * zd..(i + 1) * zd]),
-                        None => row[ASSET_DIM..].iter_mut().for_each(|v| *v = 0.0),
-                    }
-                    self.gauss_in.row(&row, o);
-                }
+                let first = c * CHUNK;
+                let rows = first..first + out.len() / h;
+                let chunk = fast::BaseChunk {
+                    asset: &asset[rows.start * ASSET_DIM..rows.end * ASSET_DIM],
+                    z: z.map(|z| &z[rows.start * zd..rows.end * zd]),
+                    z_dim: zd,
+                };
+                fast::base_rows(&self.gauss_in, &chunk, out);
             });
         Ok(Prepared {
             n,

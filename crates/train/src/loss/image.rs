@@ -526,53 +526,72 @@ impl Op1 {
         }
     }
 
-    /// Applies the operator along x (within each row) of a `w x h` image. Outputs at least
-    /// [`RADIUS`] from both ends (where the blur and its transpose are the plain symmetric
-    /// kernel) take a vectorisable fast path.
-    fn apply_x(&self, src: &[f64], dst: &mut [f64], w: usize) {
-        let k = kernel();
-        let r = RADIUS;
-        let inner = if w > 2 * r { r..w - r } else { 0..0 };
-        dst.par_chunks_mut(w)
-            .zip(src.par_chunks(w))
-            .for_each(|(drow, srow)| {
-                for x in (0..w).filter(|x| !inner.contains(x)) {
-                    let mut s = 0.0f64;
-                    for j in self.start[x]..self.start[x + 1] {
-                        s += self.wt[j] * srow[self.idx[j]];
-                    }
-                    drow[x] = s;
-                }
-                if !inner.is_empty() {
-                    let out = &mut drow[inner.clone()];
-                    out.fill(0.0);
-                    let m = out.len();
-                    for (t, kv) in k.iter().enumerate() {
-                        for (o, v) in out.iter_mut().zip(&srow[t..t + m]) {
-                            *o += kv * v;
-                        }
-                    }
-                }
-            });
+    /// The entries `(weight, input index)` of output `o`.
+    #[inline(always)]
+    fn taps(&self, o: usize) -> impl Iterator<Item = (f64, usize)> + '_ {
+        let span = self.start[o]..self.start[o + 1];
+        self.wt[span.clone()]
+            .iter()
+            .copied()
+            .zip(self.idx[span].iter().copied())
     }
 
-    /// Applies the operator along y (combining rows) of a `w x h` image.
-    fn apply_y(&self, src: &[f64], dst: &mut [f64], w: usize) {
-        dst.par_chunks_mut(w).enumerate().for_each(|(y, drow)| {
-            drow.fill(0.0);
-            for k in self.start[y]..self.start[y + 1] {
-                let (wt, r) = (self.wt[k], self.idx[k]);
-                for (o, s) in drow.iter_mut().zip(&src[r * w..(r + 1) * w]) {
-                    *o += wt * s;
+    /// The input indices outputs `outputs` read: `lo..hi`.
+    fn reads(&self, outputs: std::ops::Range<usize>) -> std::ops::Range<usize> {
+        let span = self.start[outputs.start]..self.start[outputs.end];
+        let idx = &self.idx[span];
+        let lo = idx.iter().copied().min().unwrap_or(0);
+        let hi = idx.iter().copied().max().map_or(0, |m| m + 1);
+        lo..hi
+    }
+
+    /// Applies the operator along one row (`src` and `dst` of the row's length). Outputs at
+    /// least [`RADIUS`] from both ends (where the blur and its transpose are the plain
+    /// symmetric kernel) take a vectorisable fast path.
+    #[inline(always)]
+    fn row(&self, src: &[f64], dst: &mut [f64]) {
+        let w = dst.len();
+        let r = RADIUS;
+        let inner = if w > 2 * r { r..w - r } else { 0..0 };
+        let (left, right) = if inner.is_empty() {
+            (0..w, w..w)
+        } else {
+            (0..r, inner.end..w)
+        };
+        for x in left.chain(right) {
+            let mut s = 0.0f64;
+            for (wt, i) in self.taps(x) {
+                s += wt * src[i];
+            }
+            dst[x] = s;
+        }
+        if !inner.is_empty() {
+            let k = kernel();
+            let out = &mut dst[inner];
+            out.fill(0.0);
+            let m = out.len();
+            for (t, kv) in k.iter().enumerate() {
+                for (o, v) in out.iter_mut().zip(&src[t..t + m]) {
+                    *o += kv * v;
                 }
             }
-        });
+        }
+    }
+
+    /// Output row `y` of the operator along y: `dst = sum over taps of wt * row(idx)`.
+    #[inline(always)]
+    fn column<'a>(&self, y: usize, row: impl Fn(usize) -> &'a [f64], dst: &mut [f64]) {
+        dst.fill(0.0);
+        for (wt, r) in self.taps(y) {
+            for (o, s) in dst.iter_mut().zip(row(r)) {
+                *o += wt * s;
+            }
+        }
     }
 }
 
 /// The separable blur and its adjoint on a `w x h` image.
 struct Blur {
-    w: usize,
     x: Op1,
     y: Op1,
     xt: Op1,
@@ -585,18 +604,20 @@ impl Blur {
         let y = Op1::blur(h);
         let xt = x.transpose(w);
         let yt = y.transpose(h);
-        Blur { w, x, y, xt, yt }
+        Blur { x, y, xt, yt }
     }
+}
 
-    fn forward(&self, src: &[f64], tmp: &mut [f64], dst: &mut [f64]) {
-        self.x.apply_x(src, tmp, self.w);
-        self.y.apply_y(tmp, dst, self.w);
-    }
+/// Output rows per work item of the SSIM passes: a band's blurred rows and its halo stay in
+/// the core's cache between the x and the y pass.
+const BAND: usize = 32;
 
-    fn adjoint(&self, src: &[f64], tmp: &mut [f64], dst: &mut [f64]) {
-        self.yt.apply_y(src, tmp, self.w);
-        self.xt.apply_x(tmp, dst, self.w);
-    }
+/// One band's SSIM partials [G_mu, G_aa, G_ab] of every channel, `[ch][q][row][x]`, and the
+/// band's SSIM sum.
+struct BandPartials {
+    rows: usize,
+    sum: f64,
+    values: Vec<f64>,
 }
 
 /// Mean SSIM of `a` (f32, interleaved RGB) against `b` (f64, interleaved RGB) over all pixels and
@@ -606,102 +627,215 @@ impl Blur {
 /// with `mu = B x`, `var_a = B(a^2) - mu_a^2`, `cov = B(ab) - mu_a mu_b`, `B` the blur. With
 /// `G_mu = ds/dmu_a`, `G_aa = ds/dB(a^2)`, `G_ab = ds/dB(ab)` (scaled by the mean's 1/(3HW)),
 /// the gradient is `B^T G_mu + 2 a B^T G_aa + b B^T G_ab`.
+///
+/// Two parallel passes over bands of [`BAND`] rows: the moments and partials of a band (its
+/// x-blurred rows with their halo computed in a buffer that stays in cache), then the
+/// adjoint of a band from the partials' rows around it.
 fn ssim_with_grad(a: &[f32], b: &[f64], w: usize, h: usize) -> (f64, Vec<f64>) {
-    let n = w * h;
     let blur = Blur::new(w, h);
     let c1 = (K1 as f64) * (K1 as f64);
     let c2 = (K2 as f64) * (K2 as f64);
-    let scale = 1.0 / (3.0 * n as f64);
-    let mut grad = vec![0.0f64; n * 3];
-    let mut total = 0.0f64;
-    let mut ac = vec![0.0f64; n];
-    let mut bc = vec![0.0f64; n];
-    let mut prod = vec![0.0f64; n];
-    let mut tmp = vec![0.0f64; n];
-    let mut mu_a = vec![0.0f64; n];
-    let mut mu_b = vec![0.0f64; n];
-    let mut e_aa = vec![0.0f64; n];
-    let mut e_bb = vec![0.0f64; n];
-    let mut e_ab = vec![0.0f64; n];
-    let mut g_mu = vec![0.0f64; n];
-    let mut g_aa = vec![0.0f64; n];
-    let mut g_ab = vec![0.0f64; n];
-    let mut bt = vec![0.0f64; n];
-    for ch in 0..3 {
-        ac.par_iter_mut()
-            .zip(bc.par_iter_mut())
-            .enumerate()
-            .with_min_len(4096)
-            .for_each(|(p, (x, y))| {
-                *x = a[p * 3 + ch] as f64;
-                *y = b[p * 3 + ch];
-            });
-        blur.forward(&ac, &mut tmp, &mut mu_a);
-        blur.forward(&bc, &mut tmp, &mut mu_b);
-        prod.par_iter_mut()
-            .zip(&ac)
-            .with_min_len(4096)
-            .for_each(|(o, x)| *o = x * x);
-        blur.forward(&prod, &mut tmp, &mut e_aa);
-        prod.par_iter_mut()
-            .zip(&bc)
-            .with_min_len(4096)
-            .for_each(|(o, y)| *o = y * y);
-        blur.forward(&prod, &mut tmp, &mut e_bb);
-        prod.par_iter_mut()
-            .zip(ac.par_iter().zip(&bc))
-            .with_min_len(4096)
-            .for_each(|(o, (x, y))| *o = x * y);
-        blur.forward(&prod, &mut tmp, &mut e_ab);
-        // Per-pixel SSIM and its partials, row by row.
-        let rows: Vec<f64> = g_mu
-            .par_chunks_mut(w)
-            .zip(g_aa.par_chunks_mut(w))
-            .zip(g_ab.par_chunks_mut(w))
-            .enumerate()
-            .map(|(y, ((gm, gaa), gab))| {
-                let mut s_row = 0.0f64;
-                for x in 0..w {
-                    let p = y * w + x;
-                    let (ma, mb) = (mu_a[p], mu_b[p]);
-                    let va = e_aa[p] - ma * ma;
-                    let vb = e_bb[p] - mb * mb;
-                    let cov = e_ab[p] - ma * mb;
-                    let n1 = 2.0 * ma * mb + c1;
-                    let n2 = 2.0 * cov + c2;
-                    let d1 = ma * ma + mb * mb + c1;
-                    let d2 = va + vb + c2;
-                    let s = n1 * n2 / (d1 * d2);
-                    s_row += s;
-                    let ds_dva = -s / d2;
-                    let ds_dcov = 2.0 * s / n2;
-                    let ds_dma = s * (2.0 * mb / n1 - 2.0 * ma / d1);
-                    gm[x] = scale * (ds_dma - 2.0 * ma * ds_dva - mb * ds_dcov);
-                    gaa[x] = scale * ds_dva;
-                    gab[x] = scale * ds_dcov;
-                }
-                s_row
-            })
-            .collect();
-        total += rows.iter().sum::<f64>();
-        // Back through the blurs: grad += B^T g_mu + 2 a B^T g_aa + b B^T g_ab.
-        blur.adjoint(&g_mu, &mut tmp, &mut bt);
-        add_channel(&mut grad, ch, &bt, None, 1.0);
-        blur.adjoint(&g_aa, &mut tmp, &mut bt);
-        add_channel(&mut grad, ch, &bt, Some(&ac), 2.0);
-        blur.adjoint(&g_ab, &mut tmp, &mut bt);
-        add_channel(&mut grad, ch, &bt, Some(&bc), 1.0);
-    }
+    let scale = 1.0 / (3.0 * (w * h) as f64);
+    let bands = h.div_ceil(BAND);
+    let band = |k: usize| k * BAND..((k + 1) * BAND).min(h);
+    // Pass 1: the five moments of each band, then its SSIM and partials.
+    let ctx = SsimCtx {
+        a,
+        b,
+        w,
+        blur: &blur,
+        c1,
+        c2,
+        scale,
+    };
+    let fast = avx2();
+    let parts: Vec<BandPartials> = (0..bands)
+        .into_par_iter()
+        .map(|k| {
+            #[cfg(target_arch = "x86_64")]
+            if fast {
+                // SAFETY: the CPU supports AVX2 (`avx2`), the only requirement of the AVX2
+                // build of the portable pass.
+                return unsafe { band_moments_avx2(&ctx, band(k)) };
+            }
+            let _ = fast;
+            band_moments(&ctx, band(k))
+        })
+        .collect();
+    let total: f64 = parts.iter().map(|p| p.sum).sum();
+    // Row y of partial q of channel ch.
+    let partial = |ch: usize, q: usize, y: usize| -> &[f64] {
+        let p = &parts[y / BAND];
+        let at = ((ch * 3 + q) * p.rows + y % BAND) * w;
+        &p.values[at..at + w]
+    };
+    // Pass 2: grad = B^T g_mu + 2 a B^T g_aa + b B^T g_ab, band by band.
+    let mut grad = vec![0.0f64; w * h * 3];
+    grad.par_chunks_mut(BAND * w * 3)
+        .enumerate()
+        .for_each(|(k, out)| {
+            #[cfg(target_arch = "x86_64")]
+            if fast {
+                // SAFETY: as for pass 1.
+                unsafe { band_adjoint_avx2(&ctx, &partial, band(k), out) };
+                return;
+            }
+            band_adjoint(&ctx, &partial, band(k), out)
+        });
     (total * scale, grad)
 }
 
-/// `grad[p*3 + ch] += k * v[p] * (f[p] or 1)`.
-fn add_channel(grad: &mut [f64], ch: usize, v: &[f64], f: Option<&[f64]>, k: f64) {
-    grad.par_chunks_mut(3)
-        .enumerate()
-        .with_min_len(4096)
-        .for_each(|(p, g)| {
-            let m = f.map_or(1.0, |f| f[p]);
-            g[ch] += k * v[p] * m;
-        });
+/// The constants of the SSIM passes.
+struct SsimCtx<'a> {
+    a: &'a [f32],
+    b: &'a [f64],
+    w: usize,
+    blur: &'a Blur,
+    c1: f64,
+    c2: f64,
+    scale: f64,
+}
+
+/// Whether the AVX2 builds of the SSIM passes run here.
+fn avx2() -> bool {
+    #[cfg(target_arch = "x86_64")]
+    {
+        std::is_x86_feature_detected!("avx2")
+    }
+    #[cfg(not(target_arch = "x86_64"))]
+    {
+        false
+    }
+}
+
+/// Pass 1 of [`ssim_with_grad`] on the output rows `rows_range`: the five moments, then the
+/// SSIM and its partials.
+#[inline(always)]
+fn band_moments(ctx: &SsimCtx, rows_range: std::ops::Range<usize>) -> BandPartials {
+    let SsimCtx {
+        a,
+        b,
+        w,
+        blur,
+        c1,
+        c2,
+        scale,
+        ..
+    } = *ctx;
+    let out_rows = rows_range;
+    let rows = out_rows.len();
+    let src = blur.y.reads(out_rows.clone());
+    let nsrc = src.len();
+    // x-blurred [a, b, a^2, b^2, ab] of the rows the band reads, `[q][row][x]`.
+    let mut xb = vec![0.0f64; 5 * nsrc * w];
+    let mut line = vec![0.0f64; 5 * w];
+    let mut values = vec![0.0f64; 9 * rows * w];
+    let mut m = vec![0.0f64; 5 * w];
+    let mut g = vec![0.0f64; 4 * w];
+    let mut sum = 0.0f64;
+    for ch in 0..3 {
+        for (i, r) in src.clone().enumerate() {
+            let (va, rest) = line.split_at_mut(w);
+            let (vb, rest) = rest.split_at_mut(w);
+            let (aa, rest) = rest.split_at_mut(w);
+            let (bb, ab) = rest.split_at_mut(w);
+            for x in 0..w {
+                let p = r * w + x;
+                let (u, v) = (a[p * 3 + ch] as f64, b[p * 3 + ch]);
+                (va[x], vb[x], aa[x], bb[x], ab[x]) = (u, v, u * u, v * v, u * v);
+            }
+            for q in 0..5 {
+                let at = (q * nsrc + i) * w;
+                blur.x.row(&line[q * w..(q + 1) * w], &mut xb[at..at + w]);
+            }
+        }
+        for (j, y) in out_rows.clone().enumerate() {
+            for q in 0..5 {
+                let plane = &xb[q * nsrc * w..(q + 1) * nsrc * w];
+                let row = |r: usize| &plane[(r - src.start) * w..(r - src.start + 1) * w];
+                blur.y.column(y, row, &mut m[q * w..(q + 1) * w]);
+            }
+            let (m0, rest) = m.split_at(w);
+            let (m1, rest) = rest.split_at(w);
+            let (m2, rest) = rest.split_at(w);
+            let (m3, m4) = rest.split_at(w);
+            let (g_mu, rest) = g.split_at_mut(w);
+            let (g_aa, rest) = rest.split_at_mut(w);
+            let (g_ab, s_row) = rest.split_at_mut(w);
+            for x in 0..w {
+                let (ma, mb) = (m0[x], m1[x]);
+                let va = m2[x] - ma * ma;
+                let vb = m3[x] - mb * mb;
+                let cov = m4[x] - ma * mb;
+                let n1 = 2.0 * ma * mb + c1;
+                let n2 = 2.0 * cov + c2;
+                let d1 = ma * ma + mb * mb + c1;
+                let d2 = va + vb + c2;
+                let s = n1 * n2 / (d1 * d2);
+                s_row[x] = s;
+                let ds_dva = -s / d2;
+                let ds_dcov = 2.0 * s / n2;
+                let ds_dma = s * (2.0 * mb / n1 - 2.0 * ma / d1);
+                g_mu[x] = scale * (ds_dma - 2.0 * ma * ds_dva - mb * ds_dcov);
+                g_aa[x] = scale * ds_dva;
+                g_ab[x] = scale * ds_dcov;
+            }
+            for &v in s_row.iter() {
+                sum += v;
+            }
+            for q in 0..3 {
+                let at = ((ch * 3 + q) * rows + j) * w;
+                values[at..at + w].copy_from_slice(&g[q * w..(q + 1) * w]);
+            }
+        }
+    }
+    BandPartials { rows, sum, values }
+}
+
+/// [`band_moments`] compiled with AVX2 (four f64 lanes; no multiply-add is fused, so the
+/// bits are the portable build's).
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+unsafe fn band_moments_avx2(ctx: &SsimCtx, rows: std::ops::Range<usize>) -> BandPartials {
+    band_moments(ctx, rows)
+}
+
+/// Pass 2 of [`ssim_with_grad`] on the output rows `rows` (whose interleaved gradient is
+/// `out`): B^T g_mu + 2 a B^T g_aa + b B^T g_ab from the partials' rows around them.
+#[inline(always)]
+fn band_adjoint<'p>(
+    ctx: &SsimCtx,
+    partial: &impl Fn(usize, usize, usize) -> &'p [f64],
+    rows: std::ops::Range<usize>,
+    out: &mut [f64],
+) {
+    let SsimCtx { a, b, w, blur, .. } = *ctx;
+    let mut t = vec![0.0f64; w];
+    let mut back = vec![0.0f64; 3 * w];
+    for (j, y) in rows.enumerate() {
+        let grow = &mut out[j * w * 3..(j + 1) * w * 3];
+        for ch in 0..3 {
+            for q in 0..3 {
+                blur.yt.column(y, |r| partial(ch, q, r), &mut t);
+                blur.xt.row(&t, &mut back[q * w..(q + 1) * w]);
+            }
+            for x in 0..w {
+                let p = y * w + x;
+                let (va, vb) = (a[p * 3 + ch] as f64, b[p * 3 + ch]);
+                grow[x * 3 + ch] = back[x] + 2.0 * back[w + x] * va + back[2 * w + x] * vb;
+            }
+        }
+    }
+}
+
+/// [`band_adjoint`] compiled with AVX2.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+unsafe fn band_adjoint_avx2<'p>(
+    ctx: &SsimCtx,
+    partial: &impl Fn(usize, usize, usize) -> &'p [f64],
+    rows: std::ops::Range<usize>,
+    out: &mut [f64],
+) {
+    band_adjoint(ctx, partial, rows, out)
 }

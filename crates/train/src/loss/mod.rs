@@ -9,6 +9,8 @@
 //!   (garment-garment edges, rest vectors) and the outer-boundary normals.
 //! - [`regular`]: the residual regularisers of `L_reg` and the SH / shading terms of `L_app` as
 //!   burn tensor functions.
+//! - [`regular_grad`]: the same regularisers in plain Rust with their gradients (what a
+//!   training step runs; the tensor functions are their reference).
 //! - [`chamfer`]: the silhouette chamfer of the projected garment centres (outside the person,
 //!   uncovered garment pixels), a geometric pull beyond a splat's footprint.
 //! - [`shading`]: the darken-only pseudo target and the reliability-masked shading loss
@@ -18,6 +20,7 @@ pub mod chamfer;
 pub mod graph;
 pub mod image;
 pub mod regular;
+pub mod regular_grad;
 pub mod shading;
 
 pub use graph::{BoundaryInfo, BoundaryParams, GarmentGraph, K_NEIGHBOURS};

@@ -86,7 +86,7 @@ impl Default for RegularWeights {
 }
 
 impl RegularWeights {
-    fn check(&self) -> Result<()> {
+    pub(crate) fn check(&self) -> Result<()> {
         let all = [
             ("laplacian", self.laplacian),
             ("edge", self.edge),

@@ -225,20 +225,33 @@ fn dilate(mask: &[bool], w: usize, h: usize, r: usize) -> Vec<bool> {
     if r == 0 {
         return mask.to_vec();
     }
+    // Along rows, then along columns, each window's count from running sums (O(1) per
+    // pixel whatever the radius).
     let mut hrun = vec![false; w * h];
     hrun.par_chunks_mut(w).enumerate().for_each(|(i, row)| {
         let m = &mask[i * w..(i + 1) * w];
+        let mut count = vec![0u32; w + 1];
+        for x in 0..w {
+            count[x + 1] = count[x] + m[x] as u32;
+        }
         for (x, o) in row.iter_mut().enumerate() {
-            *o = m[x.saturating_sub(r)..(x + r + 1).min(w)]
-                .iter()
-                .any(|&v| v);
+            *o = count[(x + r + 1).min(w)] > count[x.saturating_sub(r)];
         }
     });
+    let mut below = vec![0u32; (h + 1) * w];
+    for i in 0..h {
+        let (done, next) = below.split_at_mut((i + 1) * w);
+        let (prev, hr) = (&done[i * w..], &hrun[i * w..(i + 1) * w]);
+        for ((o, p), &v) in next[..w].iter_mut().zip(prev).zip(hr) {
+            *o = p + v as u32;
+        }
+    }
     let mut out = vec![false; w * h];
     out.par_chunks_mut(w).enumerate().for_each(|(i, row)| {
         let (k0, k1) = (i.saturating_sub(r), (i + r + 1).min(h));
-        for (x, o) in row.iter_mut().enumerate() {
-            *o = (k0..k1).any(|k| hrun[k * w + x]);
+        let (lo, hi) = (&below[k0 * w..(k0 + 1) * w], &below[k1 * w..(k1 + 1) * w]);
+        for ((o, a), b) in row.iter_mut().zip(hi).zip(lo) {
+            *o = a > b;
         }
     });
     out
@@ -349,4 +362,38 @@ pub fn shading_loss(
         })
         .collect();
     Ok((rows.iter().sum::<f64>() / z, grad))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::dilate;
+
+    /// The square dilation by its definition: any set pixel within `r` along both axes.
+    fn naive(mask: &[bool], w: usize, h: usize, r: usize) -> Vec<bool> {
+        let mut out = vec![false; w * h];
+        for y in 0..h {
+            for x in 0..w {
+                out[y * w + x] = (y.saturating_sub(r)..(y + r + 1).min(h))
+                    .any(|k| (x.saturating_sub(r)..(x + r + 1).min(w)).any(|j| mask[k * w + j]));
+            }
+        }
+        out
+    }
+
+    #[test]
+    fn dilation_by_running_counts_equals_the_definition() {
+        let mut rng = common::SplitMix64::scrambled(3);
+        for (w, h) in [(1usize, 1usize), (7, 3), (31, 17), (64, 40)] {
+            for density in [0.01f32, 0.1, 0.5] {
+                let mask: Vec<bool> = (0..w * h).map(|_| rng.next_f32() < density).collect();
+                for r in [0usize, 1, 2, 8, 40] {
+                    assert_eq!(
+                        dilate(&mask, w, h, r),
+                        naive(&mask, w, h, r),
+                        "{w}x{h} r {r}"
+                    );
+                }
+            }
+        }
+    }
 }

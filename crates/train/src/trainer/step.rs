@@ -1,89 +1,66 @@
-//! One training iteration on one (subject, frame, view) sample: the module's forward on the
-//! autodiff device, the frame rendered by the project's rasterizer, the image and shading
-//! losses with their image gradients, the rasterizer backward, the chain back to the
-//! residuals, and a surrogate loss sum(residual * dL/d residual) plus the regularisers, whose
-//! backward gives the network exactly the gradient of the image loss.
+//! One training iteration on one (subject, frame, view) sample: the module's forward, the
+//! frame rendered by the project's rasterizer, the image and shading losses with their image
+//! gradients, the rasterizer backward, the chain back to the residuals, and the chain through
+//! the module to its parameters.
+//!
+//! The per-Gaussian networks (the FiLM-modulated MLP with its bounded heads and the skinning
+//! adapter) run forward and backward in plain Rust ([`dynamics::infer::backward`]); burn's
+//! autodiff holds only the condition vector and FiLM projection. The loss handed to burn is a
+//! surrogate, sum(FiLM vector * its gradient) + sum over those networks' parameters of
+//! (parameter * its gradient), whose backward gives every parameter exactly the gradient of
+//! the image, shading and regularising losses. The regularisers and their gradients are plain
+//! Rust too ([`crate::loss::regular_grad`]).
 
 use avatar::imaging::Projector;
 use avatar::GarmentResidual;
+use burn::nn::Linear;
 use burn::tensor::{Device, Tensor, TensorData};
-use dynamics::tensors::AssetTensors;
-use dynamics::{DynamicsOutputs, GarmentDynamics, MotionWindow};
+use dynamics::features::asset::TOP_K;
+use dynamics::infer::backward::DenseGrad;
+use dynamics::infer::{InferModel, Prepared};
+use dynamics::model::RAW_DIM;
+use dynamics::{GarmentDynamics, MotionWindow};
 use render::{Camera, RenderOptions};
 
 use crate::data::FrameData;
 use crate::error::{Result, TrainError};
 use crate::loss::chamfer::{silhouette_chamfer, ChamferLoss};
 use crate::loss::image::{image_loss, ImageTarget};
-use crate::loss::regular::{regularisers, RegularInputs};
+use crate::loss::regular_grad::{regularisers_with_grads, PlainInputs};
 use crate::loss::shading::{shading_loss, ShadingMasks};
 use crate::trainer::subject::PreparedSubject;
 use crate::trainer::TrainOptions;
-use avatar::animate::backward::{
-    lbs_frames, residual_grads, skin_slot_grads, ResidualGrads, SlotTable,
-};
+use avatar::animate::backward::{lbs_frames, residual_grads, skin_slot_grads, SlotTable};
 
-/// The residual of a forward pass, read back into the animator's layout (d_sh in the DC slot
-/// of each Gaussian's `k3` coefficients).
-pub fn to_residual(out: &DynamicsOutputs, k3: usize) -> Result<GarmentResidual> {
-    let v = |t: &Tensor<2>| dynamics::tensors::to_vec(t.clone()).map_err(TrainError::from);
-    let dx = v(&out.dx)?;
-    let n = dx.len() / 3;
-    let three = |x: Vec<f32>| x.chunks(3).map(|c| [c[0], c[1], c[2]]).collect::<Vec<_>>();
-    let dsh = v(&out.d_sh)?;
-    let mut d_sh = vec![0.0f32; n * k3];
-    for i in 0..n {
-        d_sh[i * k3..i * k3 + 3].copy_from_slice(&dsh[i * 3..i * 3 + 3]);
-    }
-    Ok(GarmentResidual {
-        dx: three(dx),
-        d_logit_opacity: v(&out.d_opacity)?,
-        d_log_scale: three(v(&out.d_log_scale)?),
-        d_rotation: v(&out.d_rot)?
-            .chunks(4)
-            .map(|c| [c[0], c[1], c[2], c[3]])
-            .collect(),
-        d_sh,
-        shading_gain: v(&out.gain)?,
-    })
-}
-
-fn grads_tensor(values: Vec<f32>, cols: usize, device: &Device) -> Tensor<2> {
-    let rows = values.len() / cols;
+fn tensor2(values: Vec<f32>, cols: usize, device: &Device) -> Tensor<2> {
+    let rows = values.len() / cols.max(1);
     Tensor::from_data(TensorData::new(values, [rows, cols]), device)
 }
 
-/// The surrogate whose gradient with respect to the network is the image loss's: the sum over
-/// Gaussians of each output times its (constant) image-loss gradient.
-pub fn surrogate(out: &DynamicsOutputs, g: &ResidualGrads, device: &Device) -> Tensor<1> {
-    let flat3 = |v: &[[f32; 3]]| v.iter().flatten().copied().collect::<Vec<f32>>();
-    let flat4 = |v: &[[f32; 4]]| v.iter().flatten().copied().collect::<Vec<f32>>();
-    let terms = [
-        (out.dx.clone(), grads_tensor(flat3(&g.dx), 3, device)),
-        (
-            out.d_opacity.clone(),
-            grads_tensor(g.d_logit_opacity.clone(), 1, device),
-        ),
-        (
-            out.d_log_scale.clone(),
-            grads_tensor(flat3(&g.d_log_scale), 3, device),
-        ),
-        (
-            out.d_rot.clone(),
-            grads_tensor(flat4(&g.d_rotation), 4, device),
-        ),
-        (out.d_sh.clone(), grads_tensor(flat3(&g.d_sh_dc), 3, device)),
-        (out.gain.clone(), grads_tensor(g.gain.clone(), 1, device)),
-    ];
-    let mut total: Option<Tensor<1>> = None;
-    for (o, gr) in terms {
-        let s = (o * gr).sum();
-        total = Some(match total {
-            Some(t) => t + s,
-            None => s,
-        });
+/// sum(W * G_W) + sum(b * G_b): the surrogate term whose backward gives `layer` the
+/// gradient `g`.
+fn dense_surrogate(layer: &Linear, g: DenseGrad, device: &Device) -> Tensor<1> {
+    let w = layer.weight.val();
+    let cols = w.dims()[1];
+    let mut s = (w * tensor2(g.weight, cols, device)).sum();
+    if let Some(b) = &layer.bias {
+        let gb = Tensor::<1>::from_data(TensorData::new(g.bias, [cols]), device);
+        s = s + (b.val() * gb).sum();
     }
-    total.unwrap_or_else(|| Tensor::zeros([1], device))
+    s
+}
+
+/// The current weights of `model` as the plain-Rust module.
+fn plain_weights(model: &GarmentDynamics, cfg: &dynamics::DynamicsConfig) -> Result<InferModel> {
+    let tensors = dynamics::weights::export(model).map_err(TrainError::Invalid)?;
+    InferModel::from_tensors(cfg, &tensors).map_err(TrainError::Invalid)
+}
+
+/// Columns `from..from + cols` of each `RAW_DIM` row.
+fn columns(rows: &[f32], from: usize, cols: usize) -> Vec<f32> {
+    rows.chunks_exact(RAW_DIM)
+        .flat_map(|r| r[from..from + cols].iter().copied())
+        .collect()
 }
 
 /// Weight of the penalty on negative shadow responses (see [`sample_loss`]).
@@ -142,22 +119,24 @@ pub struct Target<'a> {
     pub background: [f32; 3],
 }
 
-/// The module's outputs at frame `t` of `poses` for `subject`, whose asset features are
-/// `inputs` (built once per sample, on the device the forward runs on).
-pub fn forward_at(
+/// The module's FiLM vector at frame `t` of `poses` for `subject`, as a burn expression of
+/// the condition vector's parameters.
+fn film_at(
     model: &GarmentDynamics,
     subject: &PreparedSubject,
-    inputs: &AssetTensors,
     poses: &[body::Pose],
     t: usize,
     fps: f32,
     cfg: &dynamics::DynamicsConfig,
-) -> Result<DynamicsOutputs> {
-    let device = &inputs.asset.device();
-    let z = dynamics::tensors::z_tensor(None, subject.num_garment(), cfg.z_dim, device)?;
+    device: &Device,
+) -> Result<Tensor<2>> {
     let motion = MotionWindow::new(poses, t, fps, cfg)?.to_tensor(device);
     let sem = subject.semantic.to_tensor(device);
-    Ok(model.forward(inputs.asset.clone(), z, motion, sem, inputs.image.clone()))
+    let img = subject
+        .features
+        .image_feature()
+        .map(|v| tensor2(v.to_vec(), v.len(), device));
+    Ok(model.film.forward(model.condition(motion, sem, img)))
 }
 
 /// Losses and the surrogate of one sample: returns the scalar to backpropagate and the report.
@@ -173,25 +152,31 @@ pub fn sample_loss(
     cfg: &dynamics::DynamicsConfig,
     device: &Device,
 ) -> Result<(Tensor<1>, StepReport)> {
+    let infer = plain_weights(model, cfg)?;
     // The skinning adapter (Eq. 14): adapted top-K weights become the garment's skinning for
     // this sample, and their gradient (see `skin_slot_grads`) reaches F_skin.
-    let inputs = subject.features.to_tensors(cfg.skin_eps, device);
     let skin = if opts.train_skin {
-        let delta = model.skin_logit_delta(inputs.skin_in.clone());
-        let w = burn::tensor::activation::softmax(inputs.log_w_hat.clone() + delta.clone(), 1);
-        let wv = dynamics::tensors::to_vec(w.clone())?;
+        let sf = infer.skin_forward(&subject.features, cfg.skin_eps);
         subject
             .animator
-            .set_garment_skin(subject.features.skin_from_slots(&wv))?;
-        Some((w, delta))
+            .set_garment_skin(subject.features.skin_from_slots(&sf.weights))?;
+        Some(sf)
     } else {
         None
     };
     let subject = &*subject;
     let anim = &subject.animator;
     let k3 = anim.canonical_cloud().sh_k() * 3;
-    let out = forward_at(model, subject, &inputs, poses, t, fps, cfg)?;
-    let residual = to_residual(&out, k3)?;
+    let prep = infer
+        .prepare(&subject.features, None)
+        .map_err(TrainError::Invalid)?;
+    let n = prep.len();
+    let film = film_at(model, subject, poses, t, fps, cfg, device)?;
+    let film_v = dynamics::tensors::to_vec(film.clone())?;
+    let fwd = infer
+        .mlp_forward(&prep, &film_v)
+        .map_err(TrainError::Invalid)?;
+    let residual = dynamics::infer::to_residual(&fwd.bounded, n, k3 / 3);
     let pose = &poses[t];
     let cloud = anim.frame(pose, Some(&residual))?;
     let cam = target.camera;
@@ -254,20 +239,7 @@ pub fn sample_loss(
         report.terms.push(("chamfer_outside".into(), ch.terms[0]));
         report.terms.push(("chamfer_uncovered".into(), ch.terms[1]));
     }
-    // What the module currently does (diagnostics, not losses).
-    let ng = residual.dx.len().max(1) as f64;
-    let dx_mm = residual
-        .dx
-        .iter()
-        .map(|d| ((d[0] * d[0] + d[1] * d[1] + d[2] * d[2]) as f64).sqrt())
-        .sum::<f64>()
-        / ng
-        * 1e3;
-    let gain_mean = residual.shading_gain.iter().map(|&g| g as f64).sum::<f64>() / ng;
-    let gain_min = residual.shading_gain.iter().fold(1.0f32, |a, &g| a.min(g)) as f64;
-    report.terms.push(("diag_dx_mean_mm".into(), dx_mm));
-    report.terms.push(("diag_gain_mean".into(), gain_mean));
-    report.terms.push(("diag_gain_min".into(), gain_min));
+    push_diagnostics(&residual, &mut report);
     // Shading branch (Eq. 18-19): the gain rendered as a grey image against the darken-only
     // pseudo target of the true frame over the base render.
     if opts.shading_weight > 0.0 {
@@ -304,45 +276,153 @@ pub fn sample_loss(
             report.terms.push(("shading".into(), report.shading));
         }
     }
-    let mut sur = surrogate(&out, &rg, device);
-    if let Some((w, _)) = &skin {
-        let slots = dynamics::features::asset::TOP_K;
-        let table = SlotTable {
-            joints: subject.features.top_joints(),
-            count: subject.features.top_count(),
-            slots,
-        };
-        let gw = skin_slot_grads(anim, pose, &table, &residual, &g)?;
-        sur = sur + (w.clone() * grads_tensor(gw, slots, device)).sum();
-    }
-    // Regularisers on the residuals (the previous frames' positions for the temporal term).
-    let mut reg_in = RegularInputs::from_dx(out.dx.clone());
-    if opts.regular.temporal > 0.0 && t >= 2 {
-        let p1 = forward_at(model, subject, &inputs, poses, t - 1, fps, cfg)?;
-        let p2 = forward_at(model, subject, &inputs, poses, t - 2, fps, cfg)?;
-        reg_in.dx_prev = Some(p1.dx);
-        reg_in.dx_prev2 = Some(p2.dx);
-        reg_in.gain_prev = Some(p1.gain);
-    }
-    reg_in.d_log_scale = Some(out.d_log_scale.clone());
-    reg_in.d_sh = Some(out.d_sh.clone());
-    reg_in.gain = Some(out.gain.clone());
-    reg_in.skin_delta = skin.map(|(_, delta)| delta);
-    let (reg, reg_terms) = regularisers(
-        &reg_in,
+    // Regularisers on the outputs (the previous frames' positions for the temporal term),
+    // with their gradients.
+    let (dx_v, scale_v) = (columns(&fwd.bounded, 0, 3), columns(&fwd.bounded, 4, 3));
+    let (sh_v, gain_v) = (
+        columns(&fwd.bounded, 11, 3),
+        columns(&fwd.bounded, RAW_DIM - 1, 1),
+    );
+    let prev = if opts.regular.temporal > 0.0 && t >= 2 {
+        Some(previous_frames(&infer, &prep, subject, poses, t, fps, cfg)?)
+    } else {
+        None
+    };
+    let reg = regularisers_with_grads(
+        &PlainInputs {
+            dx: &dx_v,
+            dx_prev: prev.as_ref().map(|p| p.dx_prev.as_slice()),
+            dx_prev2: prev.as_ref().map(|p| p.dx_prev2.as_slice()),
+            d_log_scale: Some(&scale_v),
+            d_sh: Some((&sh_v, 3)),
+            gain: Some(&gain_v),
+            gain_prev: prev.as_ref().map(|p| p.gain_prev.as_slice()),
+            skin_delta: skin.as_ref().map(|sf| (sf.delta.as_slice(), TOP_K)),
+        },
         &subject.graph,
         Some(&subject.boundary),
         &opts.regular,
     )?;
-    let reg_value = scalar(&reg)?;
-    report.regular = reg_value;
-    for (n, v) in reg_terms {
-        report.terms.push((n.to_string(), scalar(&v)?));
+    report.regular = reg.total;
+    for (n, v) in &reg.terms {
+        report.terms.push((n.to_string(), *v));
+    }
+    let or_zeros = |g: &[f32], len: usize| -> Vec<f32> {
+        if g.is_empty() {
+            vec![0.0; len]
+        } else {
+            g.to_vec()
+        }
+    };
+    let (g_dx, g_scale) = (reg.dx.clone(), or_zeros(&reg.d_log_scale, n * 3));
+    let (g_sh, g_gain) = (or_zeros(&reg.d_sh, n * 3), or_zeros(&reg.gain, n));
+    // Every output's gradient: the image's (through the rasterizer) plus the regularisers'.
+    let mut g_out = vec![0.0f32; n * RAW_DIM];
+    for (i, row) in g_out.chunks_exact_mut(RAW_DIM).enumerate() {
+        for c in 0..3 {
+            row[c] = rg.dx[i][c] + g_dx[i * 3 + c];
+            row[4 + c] = rg.d_log_scale[i][c] + g_scale[i * 3 + c];
+            row[11 + c] = rg.d_sh_dc[i][c] + g_sh[i * 3 + c];
+        }
+        row[3] = rg.d_logit_opacity[i];
+        row[7..11].copy_from_slice(&rg.d_rotation[i]);
+        row[RAW_DIM - 1] = rg.gain[i] + g_gain[i];
     }
     // Keep the shadow response near the clamp: below rho = 0 the gain is held at 1 and only the
-    // straight-through gradient moves rho, which would otherwise drift without bound.
-    let rho_drift = out.rho.clone().neg().clamp_min(0.0).powf_scalar(2.0).mean() * RHO_DRIFT;
-    Ok((sur + reg + rho_drift, report))
+    // straight-through gradient moves rho, which would otherwise drift without bound. The
+    // penalty RHO_DRIFT * mean(min(rho, 0)^2) and its gradient.
+    let nr = n.max(1) as f32;
+    let g_rho: Vec<f32> = fwd
+        .rho
+        .iter()
+        .map(|&r| RHO_DRIFT * 2.0 * r.min(0.0) / nr)
+        .collect();
+    let mg = infer
+        .mlp_backward(&prep, subject.features.asset(), &film_v, &g_out, &g_rho)
+        .map_err(TrainError::Invalid)?;
+    let film_grad = tensor2(mg.film, film_v.len(), device);
+    let mut sur = (film * film_grad).sum()
+        + dense_surrogate(&model.gauss_in, pad_rows(mg.gauss_in, model), device)
+        + dense_surrogate(&model.gauss_mid, mg.gauss_mid, device)
+        + dense_surrogate(&model.gauss_head, mg.gauss_head, device);
+    if let Some(sf) = &skin {
+        let table = SlotTable {
+            joints: subject.features.top_joints(),
+            count: subject.features.top_count(),
+            slots: TOP_K,
+        };
+        let gw = skin_slot_grads(anim, pose, &table, &residual, &g)?;
+        let g_delta = or_zeros(&reg.skin_delta, n * TOP_K);
+        let sg = infer
+            .skin_backward(&subject.features, sf, &gw, &g_delta)
+            .map_err(TrainError::Invalid)?;
+        sur = sur
+            + dense_surrogate(&model.skin_in, sg.skin_in, device)
+            + dense_surrogate(&model.skin_mid, sg.skin_mid, device)
+            + dense_surrogate(&model.skin_out, sg.skin_out, device);
+    }
+    Ok((sur, report))
+}
+
+/// The first layer's gradient over its asset rows, extended by the zero rows of the local
+/// features z (which are zero, so their weights get no gradient).
+fn pad_rows(mut g: DenseGrad, model: &GarmentDynamics) -> DenseGrad {
+    let [rows, cols] = model.gauss_in.weight.dims();
+    g.weight.resize(rows * cols, 0.0);
+    g
+}
+
+/// What the module currently does (diagnostics, not losses).
+fn push_diagnostics(residual: &GarmentResidual, report: &mut StepReport) {
+    let ng = residual.dx.len().max(1) as f64;
+    let dx_mm = residual
+        .dx
+        .iter()
+        .map(|d| ((d[0] * d[0] + d[1] * d[1] + d[2] * d[2]) as f64).sqrt())
+        .sum::<f64>()
+        / ng
+        * 1e3;
+    let gain_mean = residual.shading_gain.iter().map(|&g| g as f64).sum::<f64>() / ng;
+    let gain_min = residual.shading_gain.iter().fold(1.0f32, |a, &g| a.min(g)) as f64;
+    report.terms.push(("diag_dx_mean_mm".into(), dx_mm));
+    report.terms.push(("diag_gain_mean".into(), gain_mean));
+    report.terms.push(("diag_gain_min".into(), gain_min));
+}
+
+/// The module's residual positions at t-1 and t-2 (`[N, 3]`) and its gain at t-1 (`[N]`),
+/// constants of the temporal regularisers.
+struct PreviousFrames {
+    dx_prev: Vec<f32>,
+    dx_prev2: Vec<f32>,
+    gain_prev: Vec<f32>,
+}
+
+/// The previous frames of the temporal regularisers from the current weights, without a
+/// gradient: the regularisers pull frame t towards the smooth continuation of t-1 and t-2.
+/// (Differentiating them as well cost two more forward and backward passes of the module, a
+/// third of a step, for terms of order 1e-7: BENCHMARKS, "A training step".)
+fn previous_frames(
+    infer: &InferModel,
+    prep: &Prepared,
+    subject: &PreparedSubject,
+    poses: &[body::Pose],
+    t: usize,
+    fps: f32,
+    cfg: &dynamics::DynamicsConfig,
+) -> Result<PreviousFrames> {
+    let bounded_at = |frame: usize| -> Result<Vec<f32>> {
+        let motion = MotionWindow::new(poses, frame, fps, cfg)?;
+        let cond = infer
+            .condition(&motion, &subject.semantic, subject.features.image_feature())
+            .map_err(TrainError::Invalid)?;
+        infer.bounded(prep, &cond).map_err(TrainError::Invalid)
+    };
+    let (b1, b2) = (bounded_at(t - 1)?, bounded_at(t - 2)?);
+    Ok(PreviousFrames {
+        dx_prev: columns(&b1, 0, 3),
+        dx_prev2: columns(&b2, 0, 3),
+        gain_prev: columns(&b1, RAW_DIM - 1, 1),
+    })
 }
 
 /// Step of the numerical projection Jacobian, metres (the projection is smooth at this scale).
@@ -391,17 +471,6 @@ fn chamfer_into(
         }
     }
     Ok(Some(ch))
-}
-
-/// The value of a one-element tensor.
-pub fn scalar(t: &Tensor<1>) -> Result<f64> {
-    let v = t
-        .clone()
-        .into_data()
-        .convert::<f32>()
-        .try_into_vec::<f32>()
-        .map_err(|e| TrainError::Invalid(format!("could not read a loss value: {e:?}")))?;
-    Ok(v.first().copied().unwrap_or(0.0) as f64)
 }
 
 #[cfg(test)]
