@@ -121,7 +121,7 @@ fn mlp_and_skin_gradients_equal_burns_autodiff() {
     assert_close("bounded outputs", &fwd.bounded, &burn_bounded);
     assert_close("rho", &fwd.rho, &to_vec(out.rho.clone()).expect("rho"));
     let g = infer
-        .mlp_backward(&prep, feats.asset(), &film_v, &g_out, &g_rho)
+        .mlp_backward(&prep, feats.asset(), &fwd, &g_out, &g_rho)
         .expect("backward");
     // The local features z are zero: only the asset rows of the first layer get a gradient.
     let asset_rows = dynamics::features::ASSET_DIM * cfg.hidden;
@@ -213,16 +213,69 @@ fn the_backward_is_the_same_bits_for_any_thread_count() {
             let prep = infer.prepare(&feats, None).expect("prepare");
             let fwd = infer.mlp_forward(&prep, &film).expect("forward");
             let g = infer
-                .mlp_backward(&prep, feats.asset(), &film, &g_out, &g_rho)
+                .mlp_backward(&prep, feats.asset(), &fwd, &g_out, &g_rho)
                 .expect("backward");
             let sf = infer.skin_forward(&feats, cfg.skin_eps);
             let sg = infer
                 .skin_backward(&feats, &sf, &g_w, &g_w)
                 .expect("skin backward");
-            (fwd.bounded, g, sf.weights, sg)
+            (fwd.bounded.clone(), g, sf.weights, sg)
         })
     };
     let one = run(1);
     let three = run(3);
     assert!(one.0 == three.0 && one.1 == three.1 && one.2 == three.2 && one.3 == three.3);
+}
+
+#[test]
+fn conditions_of_several_windows_equal_each_windows_own() {
+    // A training step fuses the windows of t, t-1 and t-2 in one graph (block-diagonal
+    // attention): the same condition vectors as one window at a time, and the same gradients.
+    let cfg = DynamicsConfig::default();
+    let dev = Device::flex().autodiff();
+    let base = GarmentDynamics::new(&cfg, 1, &dev).expect("module");
+    let tensors = common::perturbed(&export(&base).expect("export"), 0.3, 9);
+    let model = import(base, &tensors).expect("import");
+    let windows = || {
+        [20usize, 19, 18]
+            .map(|t| common::window(&cfg, t).to_tensor(&dev))
+            .to_vec()
+    };
+    let sem = || common::sem().to_tensor(&dev);
+    let img = || Some(tensor(random(31, cfg.img_dim, 1.0), cfg.img_dim, &dev));
+    let batched = model.conditions(windows(), sem(), img());
+    let g = random(32, 3 * cfg.d_model, 1.0);
+    let loss = (batched.clone() * tensor(g.clone(), cfg.d_model, &dev)).sum();
+    let grads_b = loss.backward();
+    let mut one_by_one = Vec::new();
+    let mut loss: Option<Tensor<1>> = None;
+    for (f, w) in windows().into_iter().enumerate() {
+        let c = model.condition(w, sem(), img());
+        one_by_one.extend(to_vec(c.clone()).expect("c"));
+        let gf = g[f * cfg.d_model..(f + 1) * cfg.d_model].to_vec();
+        let s = (c * tensor(gf, cfg.d_model, &dev)).sum();
+        loss = Some(match loss {
+            Some(l) => l + s,
+            None => s,
+        });
+    }
+    let grads_1 = loss.expect("three").backward();
+    // The masked scores' softmax weights are exactly 0; the sums over more (zero) terms
+    // and the longer products change only the float32 rounding.
+    assert_close("conditions", &to_vec(batched).expect("b"), &one_by_one);
+    for (name, t) in [
+        ("motion_embed.weight", model.motion_embed.weight.val()),
+        (
+            "motion_blocks.0.qkv.weight",
+            model.motion_blocks[0].qkv.weight.val(),
+        ),
+        (
+            "fusion_blocks.0.fc1.weight",
+            model.fusion_blocks[0].fc1.weight.val(),
+        ),
+        ("img_embed.weight", model.img_embed.weight.val()),
+        ("motion_pos", model.motion_pos.val()),
+    ] {
+        assert_close(name, &grad(&t, &grads_b), &grad(&t, &grads_1));
+    }
 }

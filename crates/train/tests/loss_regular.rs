@@ -499,14 +499,15 @@ fn plain_regularisers_equal_the_tensor_ones_and_their_autodiff() {
         leaf(&gain, 1),
         leaf(&skin, 5),
     );
+    let (p1, p2, gp) = (leaf(&prev, 3), leaf(&prev2, 3), leaf(&gain_prev, 1));
     let inp = RegularInputs {
         dx: x.clone(),
-        dx_prev: Some(t2(&wide(&prev), 3, &ad)),
-        dx_prev2: Some(t2(&wide(&prev2), 3, &ad)),
+        dx_prev: Some(p1.clone()),
+        dx_prev2: Some(p2.clone()),
         d_log_scale: Some(s.clone()),
         d_sh: Some(h.clone()),
         gain: Some(g.clone()),
-        gain_prev: Some(t2(&wide(&gain_prev), 1, &ad)),
+        gain_prev: Some(gp.clone()),
         skin_delta: Some(k.clone()),
     };
     let (total, terms) = regularisers(&inp, &f.graph, Some(&f.boundary), &w).unwrap();
@@ -536,6 +537,9 @@ fn plain_regularisers_equal_the_tensor_ones_and_their_autodiff() {
         ("d_sh", &h, &ours.d_sh),
         ("gain", &g, &ours.gain),
         ("skin_delta", &k, &ours.skin_delta),
+        ("dx_prev", &p1, &ours.dx_prev),
+        ("dx_prev2", &p2, &ours.dx_prev2),
+        ("gain_prev", &gp, &ours.gain_prev),
     ] {
         let want: Vec<f64> = leaf
             .grad(&grads)

@@ -1,7 +1,7 @@
 //! The per-Gaussian MLP (FiLM layers and bounded heads, Eq. 11-17) and the skinning adapter
 //! (Eq. 14) for training: their forward and backward in plain Rust over fixed chunks of
-//! Gaussians, the layers as matrix products of a chunk ([`super::matmul`]) and the
-//! activations recomputed in the backward instead of stored. A training step runs these two
+//! Gaussians, the layers as matrix products of a chunk ([`super::matmul`]), the forward's
+//! activations kept for the backward. A training step runs these two
 //! per-Gaussian networks here and only the condition vector (motion encoder, fusion, FiLM
 //! projection) in burn: burn's autodiff walked `[N, hidden]` tensors once per operation,
 //! forward and back, which was most of a step (BENCHMARKS, "A training step").
@@ -79,6 +79,10 @@ pub struct MlpForward {
     pub bounded: Vec<f32>,
     /// The raw shadow response rho `[N]`.
     pub rho: Vec<f32>,
+    /// The FiLM vector it ran with.
+    film: Vec<f32>,
+    /// Each chunk's activations, for [`InferModel::mlp_backward`].
+    acts: Vec<MlpActs>,
 }
 
 /// Gradients of the per-Gaussian MLP's parameters and of its FiLM input.
@@ -92,6 +96,16 @@ pub struct MlpGrads {
     pub gauss_head: DenseGrad,
     /// The FiLM vector [gamma1, beta1, gamma2, beta2] (`4 * hidden`).
     pub film: Vec<f32>,
+}
+
+impl MlpGrads {
+    /// Adds another pass's parameter gradients (the FiLM vectors stay apart: each frame has
+    /// its own).
+    pub fn add_parameters(&mut self, other: &MlpGrads) {
+        self.gauss_in.add(&other.gauss_in);
+        self.gauss_mid.add(&other.gauss_mid);
+        self.gauss_head.add(&other.gauss_head);
+    }
 }
 
 /// The skinning adapter's forward: adapted weights and the bounded logit change.
@@ -320,8 +334,9 @@ struct MlpPass<'a> {
     fast: bool,
 }
 
-/// One chunk's recomputed activations of the per-Gaussian MLP (`rows x hidden` each, the
-/// head `rows x HEAD_PAD`).
+/// One chunk's activations of the per-Gaussian MLP (`rows x hidden` each, the head
+/// `rows x HEAD_PAD`).
+#[derive(Clone, Debug)]
 struct MlpActs {
     rows: usize,
     u1: Vec<f32>,
@@ -397,7 +412,7 @@ impl<'a> MlpPass<'a> {
     }
 
     /// The bounded outputs and raw rho of a chunk.
-    fn forward(&self, base: &[f32], bounded: &mut [f32], rho: &mut [f32]) {
+    fn forward(&self, base: &[f32], bounded: &mut [f32], rho: &mut [f32]) -> MlpActs {
         let acts = self.activations(base);
         for ((raw, orow), r) in acts
             .raw
@@ -411,13 +426,13 @@ impl<'a> MlpPass<'a> {
             *r = raw[RAW_DIM - 1];
             orow[RAW_DIM - 1] = self.gain(*r).0;
         }
+        acts
     }
 
     /// The parameter and FiLM gradients of a chunk.
-    fn backward(&self, c: &MlpChunk) -> MlpGrads {
+    fn backward(&self, c: &MlpChunk, acts: &MlpActs) -> MlpGrads {
         let m = self.model;
         let h = m.hidden;
-        let acts = self.activations(c.base);
         let rows = acts.rows;
         let b = &m.bounds;
         // The heads' raw gradients. Gain: the lower clamp passes where it is above g_min,
@@ -500,29 +515,43 @@ impl InferModel {
         let p = MlpPass::new(self, film);
         let mut bounded = vec![0.0f32; prep.n * RAW_DIM];
         let mut rho = vec![0.0f32; prep.n];
-        bounded
+        let acts = bounded
             .par_chunks_mut(CHUNK * RAW_DIM)
             .zip(rho.par_chunks_mut(CHUNK))
             .zip(prep.base.par_chunks(CHUNK * h))
-            .for_each(|((o, r), b)| p.forward(b, o, r));
-        Ok(MlpForward { bounded, rho })
+            .map(|((o, r), b)| p.forward(b, o, r))
+            .collect();
+        Ok(MlpForward {
+            bounded,
+            rho,
+            film: film.to_vec(),
+            acts,
+        })
     }
 
     /// The gradients of a loss with respect to the per-Gaussian MLP's parameters and to the
-    /// FiLM vector, given its gradients `g_out` with respect to the bounded outputs
-    /// `[N, RAW_DIM]` (gain in the last column) and `g_rho` `[N]` with respect to raw rho
-    /// directly. `asset` is the features the prepared bases came from (`[N, ASSET_DIM]`;
-    /// the local features z are zero, so their weights get no gradient).
+    /// FiLM vector of the forward `fwd` (of this module on `prep`), given the loss's gradients
+    /// `g_out` with respect to the bounded outputs `[N, RAW_DIM]` (gain in the last column)
+    /// and `g_rho` `[N]` with respect to raw rho directly. `asset` is the features the
+    /// prepared bases came from (`[N, ASSET_DIM]`; the local features z are zero, so their
+    /// weights get no gradient).
     pub fn mlp_backward(
         &self,
         prep: &Prepared,
         asset: &[f32],
-        film: &[f32],
+        fwd: &MlpForward,
         g_out: &[f32],
         g_rho: &[f32],
     ) -> Result<MlpGrads, String> {
+        let film = &fwd.film;
         self.check_film(prep, film)?;
         let n = prep.n;
+        if fwd.rho.len() != n || fwd.acts.len() != n.div_ceil(CHUNK) {
+            return Err(format!(
+                "backward of {n} Gaussians got the forward of {}",
+                fwd.rho.len()
+            ));
+        }
         if asset.len() != n * ASSET_DIM || g_out.len() != n * RAW_DIM || g_rho.len() != n {
             return Err(format!(
                 "backward of {n} Gaussians got {} asset values, {} output and {} rho gradients",
@@ -537,12 +566,13 @@ impl InferModel {
             .into_par_iter()
             .map(|k| {
                 let r = k * CHUNK..((k + 1) * CHUNK).min(n);
-                p.backward(&MlpChunk {
+                let c = MlpChunk {
                     base: &prep.base[r.start * h..r.end * h],
                     asset: &asset[r.start * ASSET_DIM..r.end * ASSET_DIM],
                     g_out: &g_out[r.start * RAW_DIM..r.end * RAW_DIM],
                     g_rho: &g_rho[r],
-                })
+                };
+                p.backward(&c, &fwd.acts[k])
             })
             .collect();
         let mut g = MlpGrads {

@@ -133,6 +133,13 @@ pub struct Block {
 impl Block {
     /// Applies the block to tokens `[T, d]`.
     pub fn forward(&self, x: Tensor<2>) -> Tensor<2> {
+        self.forward_masked(x, None)
+    }
+
+    /// Applies the block to tokens `[T, d]` whose attention scores get the additive `mask`
+    /// `[T, T]` (a large negative value keeps a token from attending to another: several
+    /// independent sequences side by side).
+    pub fn forward_masked(&self, x: Tensor<2>, mask: Option<Tensor<2>>) -> Tensor<2> {
         let [t, d] = x.dims();
         let h = self.heads;
         let hd = d / h;
@@ -144,7 +151,10 @@ impl Block {
                 .swap_dims(0, 1)
         };
         let (q, k, v) = (split(0), split(1), split(2));
-        let scores = q.matmul(k.swap_dims(1, 2)) / (hd as f32).sqrt();
+        let mut scores = q.matmul(k.swap_dims(1, 2)) / (hd as f32).sqrt();
+        if let Some(m) = mask {
+            scores = scores + m.unsqueeze::<3>();
+        }
         let att = softmax(scores, 2).matmul(v);
         let att = att.swap_dims(0, 1).reshape([t, d]);
         let x = x + self.proj.forward(att);

@@ -124,6 +124,54 @@ impl GarmentDynamics {
         self.fusion_norm.forward(x.narrow(0, 0, 1))
     }
 
+    /// The condition vectors `[F, d]` of several motion windows (each `[T, MOTION_DIM]`)
+    /// with one semantic code and image feature, as [`GarmentDynamics::condition`] of each:
+    /// the windows go through the encoder and the fusion side by side in one graph, each
+    /// attending only to its own tokens (one pass of burn's operations for all of them).
+    pub fn conditions(
+        &self,
+        motions: Vec<Tensor<2>>,
+        sem: Tensor<2>,
+        img: Option<Tensor<2>>,
+    ) -> Tensor<2> {
+        let frames = motions.len();
+        if frames == 1 {
+            let m = motions.into_iter().next().expect("one window");
+            return self.condition(m, sem, img);
+        }
+        let device = sem.device();
+        let t = self.motion_pos.dims()[0];
+        let mut x = self.motion_embed.forward(Tensor::cat(motions, 0))
+            + self.motion_pos.val().repeat_dim(0, frames);
+        let own = |len: usize| block_mask(frames, len, &device);
+        let motion_mask = own(t);
+        for b in &self.motion_blocks {
+            x = b.forward_masked(x, Some(motion_mask.clone()));
+        }
+        let types = self.fusion_tokens.val();
+        let img_dim = self.img_embed.weight.dims()[0];
+        let img = img.unwrap_or_else(|| Tensor::zeros([1, img_dim], &device));
+        let f_sem = self.sem_embed.forward(sem) + types.clone().narrow(0, 1, 1);
+        let f_img = self.img_embed.forward(img) + types.clone().narrow(0, 2, 1);
+        let summary = types.narrow(0, 0, 1);
+        let mut tokens = Vec::with_capacity(4 * frames);
+        for f in 0..frames {
+            tokens.push(summary.clone());
+            tokens.push(x.clone().narrow(0, f * t, t));
+            tokens.push(f_sem.clone());
+            tokens.push(f_img.clone());
+        }
+        let mut y = Tensor::cat(tokens, 0);
+        let fusion_mask = own(t + 3);
+        for b in &self.fusion_blocks {
+            y = b.forward_masked(y, Some(fusion_mask.clone()));
+        }
+        let summaries = (0..frames)
+            .map(|f| y.clone().narrow(0, f * (t + 3), 1))
+            .collect();
+        self.fusion_norm.forward(Tensor::cat(summaries, 0))
+    }
+
     /// The time-independent first layer of the per-Gaussian MLP, `[N, hidden]`, on the asset
     /// features `[N, ASSET_DIM]` and local features z `[N, z_dim]`.
     pub fn gaussian_base(&self, asset: Tensor<2>, z: Tensor<2>) -> Tensor<2> {
@@ -190,4 +238,20 @@ impl GarmentDynamics {
         let h = silu(self.skin_mid.forward(h));
         self.skin_out.forward(h).tanh() * self.bounds.lambda_w
     }
+}
+
+/// Additive attention mask of `frames` sequences of `len` tokens side by side: 0 within a
+/// sequence, a value far below any score between them (its softmax weight is exactly 0).
+fn block_mask(frames: usize, len: usize, device: &Device) -> Tensor<2> {
+    let n = frames * len;
+    let values = (0..n * n)
+        .map(|k| {
+            if k / n / len == k % n / len {
+                0.0
+            } else {
+                -1e9
+            }
+        })
+        .collect();
+    Tensor::from_data(burn::tensor::TensorData::new(values, [n, n]), device)
 }

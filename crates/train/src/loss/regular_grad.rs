@@ -57,6 +57,12 @@ pub struct PlainRegular {
     pub d_sh: Vec<f32>,
     /// d total / d gain `[N]` (empty without it).
     pub gain: Vec<f32>,
+    /// d total / d dx_prev `[N, 3]` (empty without the temporal term).
+    pub dx_prev: Vec<f32>,
+    /// d total / d dx_prev2 `[N, 3]` (empty without it).
+    pub dx_prev2: Vec<f32>,
+    /// d total / d gain_prev `[N]` (empty without the shading temporal term).
+    pub gain_prev: Vec<f32>,
     /// d total / d skin_delta `[N, J]` (empty without it).
     pub skin_delta: Vec<f32>,
 }
@@ -148,6 +154,7 @@ pub fn regularisers_with_grads(
     let nf = n.max(1) as f64;
     let mut terms: Vec<(&'static str, f32, f64)> = Vec::new();
     let mut g_dx = vec![0.0f64; n * 3];
+    let (mut g_prev, mut g_prev2, mut g_gain_prev) = (Vec::new(), Vec::new(), Vec::new());
 
     if needs_graph && w.laplacian > 0.0 {
         // L_i = dx_i - mean of the neighbours (0 for an isolated node); the gradient at i is
@@ -264,6 +271,16 @@ pub fn regularisers_with_grads(
                 .with_min_len(BLOCK)
                 .enumerate()
                 .for_each(|(k, g)| *g += c * acc(k));
+            // The earlier frames' residuals enter with -2 and 1 (-1 without dx_{t-2}).
+            let k_prev = if inputs.dx_prev2.is_some() {
+                -2.0
+            } else {
+                -1.0
+            };
+            g_prev = (0..n * 3).map(|k| (k_prev * c * acc(k)) as f32).collect();
+            if inputs.dx_prev2.is_some() {
+                g_prev2 = (0..n * 3).map(|k| (c * acc(k)) as f32).collect();
+            }
         }
     }
     if w.boundary > 0.0 && n > 0 {
@@ -369,6 +386,7 @@ pub fn regularisers_with_grads(
                 .zip(gp)
                 .map(|(&a, &b)| (c * (a as f64 - b as f64)) as f32)
                 .collect();
+            g_gain_prev = g_gain.iter().map(|v| -v).collect();
         }
     }
     let total = terms.iter().map(|(_, wt, v)| *wt as f64 * v).sum();
@@ -379,6 +397,9 @@ pub fn regularisers_with_grads(
         d_log_scale: g_scale,
         d_sh: g_sh,
         gain: g_gain,
+        dx_prev: g_prev,
+        dx_prev2: g_prev2,
+        gain_prev: g_gain_prev,
         skin_delta: g_skin,
     })
 }

@@ -17,7 +17,7 @@ use burn::nn::Linear;
 use burn::tensor::{Device, Tensor, TensorData};
 use dynamics::features::asset::TOP_K;
 use dynamics::infer::backward::DenseGrad;
-use dynamics::infer::{InferModel, Prepared};
+use dynamics::infer::InferModel;
 use dynamics::model::RAW_DIM;
 use dynamics::{GarmentDynamics, MotionWindow};
 use render::{Camera, RenderOptions};
@@ -119,24 +119,27 @@ pub struct Target<'a> {
     pub background: [f32; 3],
 }
 
-/// The module's FiLM vector at frame `t` of `poses` for `subject`, as a burn expression of
-/// the condition vector's parameters.
-fn film_at(
+/// The module's FiLM vectors `[F, 4 hidden]` at the frames `frames` of `poses` for
+/// `subject`, as one burn expression of the condition vectors' parameters.
+fn films_at(
     model: &GarmentDynamics,
     subject: &PreparedSubject,
     poses: &[body::Pose],
-    t: usize,
+    frames: &[usize],
     fps: f32,
     cfg: &dynamics::DynamicsConfig,
     device: &Device,
 ) -> Result<Tensor<2>> {
-    let motion = MotionWindow::new(poses, t, fps, cfg)?.to_tensor(device);
+    let motions = frames
+        .iter()
+        .map(|&t| Ok(MotionWindow::new(poses, t, fps, cfg)?.to_tensor(device)))
+        .collect::<Result<Vec<_>>>()?;
     let sem = subject.semantic.to_tensor(device);
     let img = subject
         .features
         .image_feature()
         .map(|v| tensor2(v.to_vec(), v.len(), device));
-    Ok(model.film.forward(model.condition(motion, sem, img)))
+    Ok(model.film.forward(model.conditions(motions, sem, img)))
 }
 
 /// Losses and the surrogate of one sample: returns the scalar to backpropagate and the report.
@@ -171,10 +174,19 @@ pub fn sample_loss(
         .prepare(&subject.features, None)
         .map_err(TrainError::Invalid)?;
     let n = prep.len();
-    let film = film_at(model, subject, poses, t, fps, cfg, device)?;
-    let film_v = dynamics::tensors::to_vec(film.clone())?;
+    // The frames the module runs at: t, and t-1 and t-2 for the temporal regularisers.
+    let temporal = opts.regular.temporal > 0.0 && t >= 2;
+    let frames: Vec<usize> = if temporal {
+        vec![t, t - 1, t - 2]
+    } else {
+        vec![t]
+    };
+    let films = films_at(model, subject, poses, &frames, fps, cfg, device)?;
+    let films_v = dynamics::tensors::to_vec(films.clone())?;
+    let width = films_v.len() / frames.len();
+    let film_v = &films_v[..width];
     let fwd = infer
-        .mlp_forward(&prep, &film_v)
+        .mlp_forward(&prep, film_v)
         .map_err(TrainError::Invalid)?;
     let residual = dynamics::infer::to_residual(&fwd.bounded, n, k3 / 3);
     let pose = &poses[t];
@@ -283,20 +295,35 @@ pub fn sample_loss(
         columns(&fwd.bounded, 11, 3),
         columns(&fwd.bounded, RAW_DIM - 1, 1),
     );
-    let prev = if opts.regular.temporal > 0.0 && t >= 2 {
-        Some(previous_frames(&infer, &prep, subject, poses, t, fps, cfg)?)
+    // The module at t-1 and t-2 from the current weights: the temporal regularisers pull
+    // frame t towards the smooth continuation of the earlier frames and, through these
+    // frames' own passes, the earlier frames towards frame t.
+    let prev = if temporal {
+        let at = |k: usize| {
+            infer
+                .mlp_forward(&prep, &films_v[k * width..(k + 1) * width])
+                .map_err(TrainError::Invalid)
+        };
+        Some([at(1)?, at(2)?])
     } else {
         None
     };
+    let prev_dx = prev.as_ref().map(|[p1, p2]| {
+        (
+            columns(&p1.bounded, 0, 3),
+            columns(&p2.bounded, 0, 3),
+            columns(&p1.bounded, RAW_DIM - 1, 1),
+        )
+    });
     let reg = regularisers_with_grads(
         &PlainInputs {
             dx: &dx_v,
-            dx_prev: prev.as_ref().map(|p| p.dx_prev.as_slice()),
-            dx_prev2: prev.as_ref().map(|p| p.dx_prev2.as_slice()),
+            dx_prev: prev_dx.as_ref().map(|p| p.0.as_slice()),
+            dx_prev2: prev_dx.as_ref().map(|p| p.1.as_slice()),
             d_log_scale: Some(&scale_v),
             d_sh: Some((&sh_v, 3)),
             gain: Some(&gain_v),
-            gain_prev: prev.as_ref().map(|p| p.gain_prev.as_slice()),
+            gain_prev: prev_dx.as_ref().map(|p| p.2.as_slice()),
             skin_delta: skin.as_ref().map(|sf| (sf.delta.as_slice(), TOP_K)),
         },
         &subject.graph,
@@ -337,11 +364,36 @@ pub fn sample_loss(
         .iter()
         .map(|&r| RHO_DRIFT * 2.0 * r.min(0.0) / nr)
         .collect();
-    let mg = infer
-        .mlp_backward(&prep, subject.features.asset(), &film_v, &g_out, &g_rho)
+    let asset = subject.features.asset();
+    let mut mg = infer
+        .mlp_backward(&prep, asset, &fwd, &g_out, &g_rho)
         .map_err(TrainError::Invalid)?;
-    let film_grad = tensor2(mg.film, film_v.len(), device);
-    let mut sur = (film * film_grad).sum()
+    let mut g_films = vec![0.0f32; films_v.len()];
+    g_films[..width].copy_from_slice(&mg.film);
+    // The temporal terms' gradients through the frames t-1 and t-2 (their own FiLM vectors).
+    if let Some(earlier) = prev {
+        let grads = [(&reg.dx_prev, &reg.gain_prev), (&reg.dx_prev2, &Vec::new())];
+        for (k, (fwd_k, (g_dx_prev, g_gain_prev))) in earlier.iter().zip(grads).enumerate() {
+            if g_dx_prev.is_empty() && g_gain_prev.is_empty() {
+                continue;
+            }
+            let mut g_prev = vec![0.0f32; n * RAW_DIM];
+            for (i, row) in g_prev.chunks_exact_mut(RAW_DIM).enumerate() {
+                if !g_dx_prev.is_empty() {
+                    row[..3].copy_from_slice(&g_dx_prev[i * 3..i * 3 + 3]);
+                }
+                if !g_gain_prev.is_empty() {
+                    row[RAW_DIM - 1] = g_gain_prev[i];
+                }
+            }
+            let gp = infer
+                .mlp_backward(&prep, asset, fwd_k, &g_prev, &vec![0.0; n])
+                .map_err(TrainError::Invalid)?;
+            mg.add_parameters(&gp);
+            g_films[(k + 1) * width..(k + 2) * width].copy_from_slice(&gp.film);
+        }
+    }
+    let mut sur = (films * tensor2(g_films, width, device)).sum()
         + dense_surrogate(&model.gauss_in, pad_rows(mg.gauss_in, model), device)
         + dense_surrogate(&model.gauss_mid, mg.gauss_mid, device)
         + dense_surrogate(&model.gauss_head, mg.gauss_head, device);
@@ -387,42 +439,6 @@ fn push_diagnostics(residual: &GarmentResidual, report: &mut StepReport) {
     report.terms.push(("diag_dx_mean_mm".into(), dx_mm));
     report.terms.push(("diag_gain_mean".into(), gain_mean));
     report.terms.push(("diag_gain_min".into(), gain_min));
-}
-
-/// The module's residual positions at t-1 and t-2 (`[N, 3]`) and its gain at t-1 (`[N]`),
-/// constants of the temporal regularisers.
-struct PreviousFrames {
-    dx_prev: Vec<f32>,
-    dx_prev2: Vec<f32>,
-    gain_prev: Vec<f32>,
-}
-
-/// The previous frames of the temporal regularisers from the current weights, without a
-/// gradient: the regularisers pull frame t towards the smooth continuation of t-1 and t-2.
-/// (Differentiating them as well cost two more forward and backward passes of the module, a
-/// third of a step, for terms of order 1e-7: BENCHMARKS, "A training step".)
-fn previous_frames(
-    infer: &InferModel,
-    prep: &Prepared,
-    subject: &PreparedSubject,
-    poses: &[body::Pose],
-    t: usize,
-    fps: f32,
-    cfg: &dynamics::DynamicsConfig,
-) -> Result<PreviousFrames> {
-    let bounded_at = |frame: usize| -> Result<Vec<f32>> {
-        let motion = MotionWindow::new(poses, frame, fps, cfg)?;
-        let cond = infer
-            .condition(&motion, &subject.semantic, subject.features.image_feature())
-            .map_err(TrainError::Invalid)?;
-        infer.bounded(prep, &cond).map_err(TrainError::Invalid)
-    };
-    let (b1, b2) = (bounded_at(t - 1)?, bounded_at(t - 2)?);
-    Ok(PreviousFrames {
-        dx_prev: columns(&b1, 0, 3),
-        dx_prev2: columns(&b2, 0, 3),
-        gain_prev: columns(&b1, RAW_DIM - 1, 1),
-    })
 }
 
 /// Step of the numerical projection Jacobian, metres (the projection is smooth at this scale).
