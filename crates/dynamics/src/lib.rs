@@ -5,7 +5,8 @@
 //!   garment description ([`SemanticCode`]).
 //! - [`model`]: the learned module [`GarmentDynamics`] (burn; trainable on an autodiff device).
 //! - [`infer`]: the same forward pass in plain Rust for per-frame animation, with the
-//!   time-independent per-Gaussian part cached per asset ([`Prepared`]).
+//!   time-independent per-Gaussian part cached per asset ([`Prepared`]); and, for training,
+//!   the per-Gaussian networks' forward and backward ([`infer::backward`]).
 //! - [`checkpoint`]: safetensors checkpoints with a JSON header.
 //! - [`Dynamics`]: the inference wrapper the animator uses; [`GarmentDriver`]: it attached to
 //!   one animator, giving each frame's residual.

@@ -56,7 +56,21 @@ fn assert_close(what: &str, ours: &[f32], burn: &[f32]) {
 
 #[test]
 fn mlp_and_skin_gradients_equal_burns_autodiff() {
-    let cfg = DynamicsConfig::default();
+    check_against_burn(&DynamicsConfig::default());
+}
+
+#[test]
+fn gradients_equal_burns_with_the_gain_held_at_one() {
+    // `train --no-shading` sets g_min = 1: the lower clamp then sits at the bound wherever
+    // rho <= 0, where burn's clamp still passes the gradient.
+    check_against_burn(&DynamicsConfig {
+        g_min: 1.0,
+        ..DynamicsConfig::default()
+    });
+}
+
+fn check_against_burn(cfg: &DynamicsConfig) {
+    let cfg = cfg.clone();
     let dev = Device::flex().autodiff();
     let base = GarmentDynamics::new(&cfg, 1, &dev).expect("module");
     // Every weight perturbed, so the zero-initialised heads pass gradients back.

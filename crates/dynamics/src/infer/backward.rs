@@ -399,7 +399,8 @@ impl<'a> MlpPass<'a> {
     }
 
     /// (gain, e, pass): the shading gain of raw rho, the exp before the upper clamp, and
-    /// whether the lower clamp passes the gradient.
+    /// whether the lower clamp passes the gradient (as burn's `clamp_min`, also at the bound:
+    /// with `g_min = 1`, the "w/o shading" model, it passes wherever the gain is 1).
     #[inline(always)]
     fn gain(&self, rho: f32) -> (f32, f32, bool) {
         let b = &self.model.bounds;
@@ -408,7 +409,7 @@ impl<'a> MlpPass<'a> {
         let e = exp(d * -b.lambda_shade);
         let e1 = e - (e - 1.0).max(0.0);
         let above = e1 - b.g_min;
-        (above.max(0.0) + b.g_min, e, above > 0.0)
+        (above.max(0.0) + b.g_min, e, above >= 0.0)
     }
 
     /// The bounded outputs and raw rho of a chunk.

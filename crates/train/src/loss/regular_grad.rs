@@ -158,7 +158,8 @@ pub fn regularisers_with_grads(
 
     if needs_graph && w.laplacian > 0.0 {
         // L_i = dx_i - mean of the neighbours (0 for an isolated node); the gradient at i is
-        // c (L_i - sum over neighbours k of L_k / deg k), the graph being undirected.
+        // c (L_i - sum over neighbours k of L_k / deg k), the graph being undirected (as
+        // `GarmentGraph` builds it: every neighbour list is the other end's too).
         let lap: Vec<[f64; 3]> = (0..n)
             .into_par_iter()
             .with_min_len(BLOCK)

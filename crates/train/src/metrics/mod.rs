@@ -2,7 +2,7 @@
 //!
 //! Paper Sec. 4.1: "all predictions and reference frames are transformed to the same
 //! body-centered canvas using the fitted camera and SMPL-X parameters, resized to a fixed scale,
-//! and white-padded". [`BodyCanvas`] is that transform, [`psnr`], [`ssim`] and [`lpips::Lpips`]
+//! and white-padded". [`BodyCanvas`] is that transform, [`psnr`], [`ssim()`] and [`lpips::Lpips`]
 //! are the metrics, and [`MetricRow`] accumulates them over frames for the full canvas and the
 //! garment region.
 //!

@@ -1,6 +1,7 @@
 //! Training the Garment Dynamic Module: images rendered by the project's rasterizer, image
-//! losses and their gradients, the chain back to the residuals (`avatar::animate::backward`), and a surrogate
-//! loss that feeds those gradients into burn ([`step`]). Single reference frame as input (the
+//! losses and their gradients, the chain back to the residuals (`avatar::animate::backward`),
+//! through the module's per-Gaussian networks in plain Rust, and a surrogate loss that feeds
+//! the gradients of the condition vectors and of every parameter into burn ([`step`]). Single reference frame as input (the
 //! avatar is reconstructed from each sequence's input photo), every other frame and view a
 //! target, as in the paper. Seeded: the sample order comes from a SplitMix64 stream and the
 //! weights from the module's own seeded initialisation.
