@@ -313,8 +313,19 @@ mod elementwise {
     }
 }
 
-/// Whether the AVX2 builds of the elementwise kernels run here.
+#[cfg(test)]
+thread_local! {
+    /// Set by the tests to run the portable kernels on this thread's calls.
+    static PORTABLE: std::cell::Cell<bool> = const { std::cell::Cell::new(false) };
+}
+
+/// Whether the AVX2 builds of the elementwise kernels run here (decided on the calling
+/// thread, before the work is spread).
 fn avx2() -> bool {
+    #[cfg(test)]
+    if PORTABLE.with(|p| p.get()) {
+        return false;
+    }
     #[cfg(target_arch = "x86_64")]
     {
         std::is_x86_feature_detected!("avx2")
@@ -752,4 +763,66 @@ fn softmax_row(logw: &[f32], delta: &[f32], out: &mut [f32]) {
         out[q] = logw[q] + delta[q];
     }
     super::ops::softmax(out);
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::model::GarmentDynamics;
+    use crate::weights::export;
+    use crate::DynamicsConfig;
+    use burn::tensor::Device;
+    use common::SplitMix64;
+
+    /// The portable and the AVX2 builds of every pass give the same bits (no multiply-add is
+    /// fused in either; on a CPU without AVX2 both runs are portable).
+    #[test]
+    fn portable_and_avx2_passes_agree_bit_for_bit() {
+        let cfg = DynamicsConfig::default();
+        let module = GarmentDynamics::new(&cfg, 3, &Device::flex()).expect("module");
+        let mut tensors = export(&module).expect("export");
+        let mut r = SplitMix64::scrambled(5);
+        for t in tensors.values_mut() {
+            for v in &mut t.values {
+                *v += 0.3 * r.normal();
+            }
+        }
+        let infer = InferModel::from_tensors(&cfg, &tensors).expect("plain weights");
+        let n = 300;
+        let asset: Vec<f32> = (0..n * ASSET_DIM).map(|_| r.range(-1.0, 1.0)).collect();
+        let h = cfg.hidden;
+        let prep = Prepared {
+            n,
+            hidden: h,
+            sh_k: 1,
+            base: (0..n * h).map(|_| r.range(-2.0, 2.0)).collect(),
+            image: None,
+        };
+        let film: Vec<f32> = (0..4 * h).map(|_| r.range(-0.5, 0.5)).collect();
+        let g_out: Vec<f32> = (0..n * RAW_DIM).map(|_| r.range(-1.0, 1.0)).collect();
+        let g_rho: Vec<f32> = (0..n).map(|_| r.range(-1.0, 1.0)).collect();
+        let run = |portable: bool| {
+            PORTABLE.with(|p| p.set(portable));
+            let fwd = infer.mlp_forward(&prep, &film).expect("forward");
+            let g = infer
+                .mlp_backward(&prep, &asset, &fwd, &g_out, &g_rho)
+                .expect("backward");
+            PORTABLE.with(|p| p.set(false));
+            (fwd.bounded, fwd.rho, g)
+        };
+        let (a, b) = (run(true), run(false));
+        assert!(a.0 == b.0 && a.1 == b.1, "forwards differ");
+        assert!(a.2 == b.2, "gradients differ");
+        assert!(a.2.gauss_mid.weight.iter().any(|&v| v != 0.0));
+        // The skinning adapter's kernels.
+        let x: Vec<f32> = (0..1000).map(|_| r.range(-8.0, 8.0)).collect();
+        let g: Vec<f32> = (0..1000).map(|_| r.range(-1.0, 1.0)).collect();
+        let silu_both = |fast: bool| {
+            let (mut s, mut a, mut gx) = (vec![0.0; 1000], vec![0.0; 1000], vec![0.0; 1000]);
+            elementwise::silu(fast, &x, &mut s, &mut a);
+            elementwise::silu_back(fast, &g, &x, &s, &mut gx);
+            (s, a, gx)
+        };
+        assert!(silu_both(false) == silu_both(avx2()));
+    }
 }

@@ -696,8 +696,18 @@ struct SsimCtx<'a> {
     scale: f64,
 }
 
-/// Whether the AVX2 builds of the SSIM passes run here.
+#[cfg(test)]
+thread_local! {
+    /// Set by the tests to run the portable passes on this thread's calls.
+    static PORTABLE: std::cell::Cell<bool> = const { std::cell::Cell::new(false) };
+}
+
+/// Whether the AVX2 builds of the SSIM passes run here (decided on the calling thread).
 fn avx2() -> bool {
+    #[cfg(test)]
+    if PORTABLE.with(|p| p.get()) {
+        return false;
+    }
     #[cfg(target_arch = "x86_64")]
     {
         std::is_x86_feature_detected!("avx2")
@@ -838,4 +848,27 @@ unsafe fn band_adjoint_avx2<'p>(
     out: &mut [f64],
 ) {
     band_adjoint(ctx, partial, rows, out)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::{ssim_with_grad, PORTABLE};
+
+    /// The portable and the AVX2 builds of the SSIM passes give the same bits (nothing is
+    /// fused; on a CPU without AVX2 both runs are portable).
+    #[test]
+    fn portable_and_avx2_ssim_agree_bit_for_bit() {
+        let (w, h) = (41usize, 70usize);
+        let mut r = common::SplitMix64::scrambled(8);
+        let a: Vec<f32> = (0..w * h * 3).map(|_| r.next_f32()).collect();
+        let b: Vec<f64> = (0..w * h * 3).map(|_| r.next_f64()).collect();
+        let run = |portable: bool| {
+            PORTABLE.with(|p| p.set(portable));
+            let out = ssim_with_grad(&a, &b, w, h);
+            PORTABLE.with(|p| p.set(false));
+            out
+        };
+        let (p, f) = (run(true), run(false));
+        assert!(p.0 == f.0 && p.1 == f.1);
+    }
 }
