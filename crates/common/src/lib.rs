@@ -1,5 +1,5 @@
 //! The one home of the helpers every Forwardrobe crate uses: the seeded random number
-//! generator ([`rng`]), atomic file writes ([`atomic`]), sRGB / linear / CIE Lab conversions
+//! generator ([`rng`]), the choice of SIMD builds ([`cpu`]), atomic file writes ([`atomic`]), sRGB / linear / CIE Lab conversions
 //! ([`colour`]), bounded reads and the non-finite check of input files ([`files`]), a uniform point grid for neighbour queries ([`grid`]) and the image metrics
 //! ([`metrics`]: PSNR, SSIM and, with the `lpips` feature, LPIPS).
 //!
@@ -7,6 +7,7 @@
 
 pub mod atomic;
 pub mod colour;
+pub mod cpu;
 pub mod files;
 pub mod grid;
 pub mod metrics;

@@ -4,7 +4,7 @@
 //! activations kept for the backward. A training step runs these two
 //! per-Gaussian networks here and only the condition vector (motion encoder, fusion, FiLM
 //! projection) in burn: burn's autodiff walked `[N, hidden]` tensors once per operation,
-//! forward and back, which was most of a step (BENCHMARKS, "A training step").
+//! forward and back, which was most of a step (BENCHMARKS, "A training step in plain Rust").
 //!
 //! The gradients are those of burn's graph for the same formulas (checked against it in
 //! `tests/backward_vs_burn.rs`), reduced chunk by chunk in a fixed order, so they are the same
@@ -12,7 +12,7 @@
 
 use rayon::prelude::*;
 
-use super::fast::{exp, HEAD_PAD};
+use super::fast::{exp, tanh, HEAD_PAD};
 use super::matmul::{matmul, Stored};
 use super::ops::Dense;
 use super::{InferModel, Prepared};
@@ -156,12 +156,6 @@ fn silu_slope(u: f32, s: f32) -> f32 {
     s * (1.0 + u * (1.0 - s))
 }
 
-/// tanh with the fast exp.
-#[inline(always)]
-fn tanh(x: f32) -> f32 {
-    1.0 - 2.0 / (exp(2.0 * x) + 1.0)
-}
-
 /// `out = x W + b` for the rows of a chunk.
 fn dense(l: &Dense, x: &[f32], rows: usize, out: &mut [f32]) {
     matmul(
@@ -204,7 +198,7 @@ fn add_bias(x: &mut [f32], bias: &[f32]) {
 }
 
 /// Elementwise kernels of the passes, each compiled portable and with AVX2 and called with
-/// `fast` (from [`avx2`]) to pick one; no multiply-add is fused in either, so both give the
+/// `fast` (from [`common::cpu::avx2`]) to pick one; no multiply-add is fused in either, so both give the
 /// same bits.
 mod elementwise {
     use super::{sigmoid, silu_slope};
@@ -313,29 +307,6 @@ mod elementwise {
     }
 }
 
-#[cfg(test)]
-thread_local! {
-    /// Set by the tests to run the portable kernels on this thread's calls.
-    static PORTABLE: std::cell::Cell<bool> = const { std::cell::Cell::new(false) };
-}
-
-/// Whether the AVX2 builds of the elementwise kernels run here (decided on the calling
-/// thread, before the work is spread).
-fn avx2() -> bool {
-    #[cfg(test)]
-    if PORTABLE.with(|p| p.get()) {
-        return false;
-    }
-    #[cfg(target_arch = "x86_64")]
-    {
-        std::is_x86_feature_detected!("avx2")
-    }
-    #[cfg(not(target_arch = "x86_64"))]
-    {
-        false
-    }
-}
-
 /// The per-frame constants of the per-Gaussian MLP's passes.
 struct MlpPass<'a> {
     model: &'a InferModel,
@@ -381,7 +352,7 @@ impl<'a> MlpPass<'a> {
             ],
             d0: b.d0(),
             scale: [lx, lx, lx, lo, ls, ls, ls, lr, lr, lr, lr, lsh, lsh, lsh],
-            fast: avx2(),
+            fast: common::cpu::avx2(),
         }
     }
 
@@ -624,7 +595,7 @@ impl InferModel {
         let logw = inputs.log_w_hat(eps);
         let mut weights = vec![0.0f32; n * TOP_K];
         let mut delta = vec![0.0f32; n * TOP_K];
-        let fast = avx2();
+        let fast = common::cpu::avx2();
         weights
             .par_chunks_mut(CHUNK * TOP_K)
             .zip(delta.par_chunks_mut(CHUNK * TOP_K))
@@ -693,7 +664,7 @@ impl InferModel {
         let x = inputs.skin_input();
         let (h1, h2) = (self.skin_in.d_out, self.skin_mid.d_out);
         let lw = self.bounds.lambda_w;
-        let fast = avx2();
+        let fast = common::cpu::avx2();
         let parts: Vec<SkinGrads> = (0..n.div_ceil(CHUNK))
             .into_par_iter()
             .map(|c| {
@@ -801,16 +772,14 @@ mod tests {
         let film: Vec<f32> = (0..4 * h).map(|_| r.range(-0.5, 0.5)).collect();
         let g_out: Vec<f32> = (0..n * RAW_DIM).map(|_| r.range(-1.0, 1.0)).collect();
         let g_rho: Vec<f32> = (0..n).map(|_| r.range(-1.0, 1.0)).collect();
-        let run = |portable: bool| {
-            PORTABLE.with(|p| p.set(portable));
+        let run = || {
             let fwd = infer.mlp_forward(&prep, &film).expect("forward");
             let g = infer
                 .mlp_backward(&prep, &asset, &fwd, &g_out, &g_rho)
                 .expect("backward");
-            PORTABLE.with(|p| p.set(false));
             (fwd.bounded, fwd.rho, g)
         };
-        let (a, b) = (run(true), run(false));
+        let (a, b) = (common::cpu::portable(run), run());
         assert!(a.0 == b.0 && a.1 == b.1, "forwards differ");
         assert!(a.2 == b.2, "gradients differ");
         assert!(a.2.gauss_mid.weight.iter().any(|&v| v != 0.0));
@@ -823,6 +792,6 @@ mod tests {
             elementwise::silu_back(fast, &g, &x, &s, &mut gx);
             (s, a, gx)
         };
-        assert!(silu_both(false) == silu_both(avx2()));
+        assert!(silu_both(false) == silu_both(common::cpu::avx2()));
     }
 }

@@ -648,13 +648,13 @@ fn ssim_with_grad(a: &[f32], b: &[f64], w: usize, h: usize) -> (f64, Vec<f64>) {
         c2,
         scale,
     };
-    let fast = avx2();
+    let fast = common::cpu::avx2();
     let parts: Vec<BandPartials> = (0..bands)
         .into_par_iter()
         .map(|k| {
             #[cfg(target_arch = "x86_64")]
             if fast {
-                // SAFETY: the CPU supports AVX2 (`avx2`), the only requirement of the AVX2
+                // SAFETY: the CPU supports AVX2 (`common::cpu::avx2`), the only requirement of the AVX2
                 // build of the portable pass.
                 return unsafe { band_moments_avx2(&ctx, band(k)) };
             }
@@ -694,28 +694,6 @@ struct SsimCtx<'a> {
     c1: f64,
     c2: f64,
     scale: f64,
-}
-
-#[cfg(test)]
-thread_local! {
-    /// Set by the tests to run the portable passes on this thread's calls.
-    static PORTABLE: std::cell::Cell<bool> = const { std::cell::Cell::new(false) };
-}
-
-/// Whether the AVX2 builds of the SSIM passes run here (decided on the calling thread).
-fn avx2() -> bool {
-    #[cfg(test)]
-    if PORTABLE.with(|p| p.get()) {
-        return false;
-    }
-    #[cfg(target_arch = "x86_64")]
-    {
-        std::is_x86_feature_detected!("avx2")
-    }
-    #[cfg(not(target_arch = "x86_64"))]
-    {
-        false
-    }
 }
 
 /// Pass 1 of [`ssim_with_grad`] on the output rows `rows_range`: the five moments, then the
@@ -852,7 +830,7 @@ unsafe fn band_adjoint_avx2<'p>(
 
 #[cfg(test)]
 mod tests {
-    use super::{ssim_with_grad, PORTABLE};
+    use super::ssim_with_grad;
 
     /// The portable and the AVX2 builds of the SSIM passes give the same bits (nothing is
     /// fused; on a CPU without AVX2 both runs are portable).
@@ -862,13 +840,8 @@ mod tests {
         let mut r = common::SplitMix64::scrambled(8);
         let a: Vec<f32> = (0..w * h * 3).map(|_| r.next_f32()).collect();
         let b: Vec<f64> = (0..w * h * 3).map(|_| r.next_f64()).collect();
-        let run = |portable: bool| {
-            PORTABLE.with(|p| p.set(portable));
-            let out = ssim_with_grad(&a, &b, w, h);
-            PORTABLE.with(|p| p.set(false));
-            out
-        };
-        let (p, f) = (run(true), run(false));
+        let run = || ssim_with_grad(&a, &b, w, h);
+        let (p, f) = (common::cpu::portable(run), run());
         assert!(p.0 == f.0 && p.1 == f.1);
     }
 }

@@ -155,6 +155,19 @@ impl RegularInputs {
     }
 }
 
+/// Errors unless `boundary` (when given) covers the graph's `n` nodes.
+pub(crate) fn check_boundary(boundary: Option<&BoundaryInfo>, n: usize) -> Result<()> {
+    if let Some(b) = boundary {
+        if b.len() != n || b.weight.len() != n {
+            return Err(TrainError::Invalid(format!(
+                "regularisers: boundary info for {} Gaussians, expected {n}",
+                b.len()
+            )));
+        }
+    }
+    Ok(())
+}
+
 fn check_rows(what: &str, t: &Tensor<2>, n: usize, cols: Option<usize>) -> Result<()> {
     let [r, c] = t.dims();
     if r != n || cols.is_some_and(|k| k != c) {
@@ -280,14 +293,7 @@ pub fn regularisers(
     if let Some(t) = &inputs.skin_delta {
         check_rows("skin_delta", t, n, None)?;
     }
-    if let Some(b) = boundary {
-        if b.len() != n || b.weight.len() != n {
-            return Err(TrainError::Invalid(format!(
-                "regularisers: boundary info for {} Gaussians, expected {n}",
-                b.len()
-            )));
-        }
-    }
+    check_boundary(boundary, n)?;
 
     let device = dx.device();
     let fopt = (&device, dx.dtype());

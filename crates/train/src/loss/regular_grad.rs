@@ -2,7 +2,7 @@
 //! training step uses: the same terms, conditions and order as the burn tensor functions,
 //! which stay the reference (`tests/loss_regular.rs` compares the two, values and gradients).
 //! Differentiating the tensor versions with burn's autodiff cost about 7 ms of a training
-//! step; these passes take well under one (BENCHMARKS, "A training step").
+//! step; these passes take about 2 (BENCHMARKS, "A training step in plain Rust").
 //!
 //! Sums run over fixed blocks in order and edge gradients are scattered in edge order, so
 //! values and gradients are the same bits for any thread count.
@@ -13,7 +13,7 @@
 use rayon::prelude::*;
 
 use crate::loss::graph::{BoundaryInfo, GarmentGraph};
-use crate::loss::regular::RegularWeights;
+use crate::loss::regular::{check_boundary, RegularWeights};
 use crate::{Result, TrainError};
 
 /// Rows (or edges) per parallel block of a sum.
@@ -40,8 +40,8 @@ pub struct PlainInputs<'a> {
     pub skin_delta: Option<(&'a [f32], usize)>,
 }
 
-/// The regularisers' values and their gradients with respect to the inputs that have one
-/// (zeros where no computed term reads an input).
+/// The regularisers' values and their gradients with respect to every input given: the
+/// input's length, zeros where no computed term reads it; empty for an input not given.
 #[derive(Clone, Debug, PartialEq)]
 pub struct PlainRegular {
     /// The weighted total.
@@ -51,19 +51,19 @@ pub struct PlainRegular {
     pub terms: Vec<(&'static str, f64)>,
     /// d total / d dx `[N, 3]`.
     pub dx: Vec<f32>,
-    /// d total / d d_log_scale `[N, 3]` (empty without it).
+    /// d total / d d_log_scale `[N, 3]`.
     pub d_log_scale: Vec<f32>,
-    /// d total / d d_sh `[N, C]` (empty without it).
+    /// d total / d d_sh `[N, C]`.
     pub d_sh: Vec<f32>,
-    /// d total / d gain `[N]` (empty without it).
+    /// d total / d gain `[N]`.
     pub gain: Vec<f32>,
-    /// d total / d dx_prev `[N, 3]` (empty without the temporal term).
+    /// d total / d dx_prev `[N, 3]`.
     pub dx_prev: Vec<f32>,
-    /// d total / d dx_prev2 `[N, 3]` (empty without it).
+    /// d total / d dx_prev2 `[N, 3]`.
     pub dx_prev2: Vec<f32>,
-    /// d total / d gain_prev `[N]` (empty without the shading temporal term).
+    /// d total / d gain_prev `[N]`.
     pub gain_prev: Vec<f32>,
-    /// d total / d skin_delta `[N, J]` (empty without it).
+    /// d total / d skin_delta `[N, J]`.
     pub skin_delta: Vec<f32>,
 }
 
@@ -88,6 +88,16 @@ fn check(what: &str, v: &[f32], rows: usize, cols: usize) -> Result<()> {
         )));
     }
     Ok(())
+}
+
+/// The gradient of an input: `g` when a term computed it, zeros of the input's length when
+/// none did, empty for an input not given.
+fn given(g: Vec<f32>, input: Option<&[f32]>) -> Vec<f32> {
+    match input {
+        Some(v) if g.is_empty() => vec![0.0; v.len()],
+        Some(_) => g,
+        None => Vec::new(),
+    }
 }
 
 /// Huber of `x` with threshold `delta`, and its derivative.
@@ -134,14 +144,7 @@ pub fn regularisers_with_grads(
     if let Some((v, c)) = inputs.skin_delta {
         check("skin_delta", v, n, c)?;
     }
-    if let Some(b) = boundary {
-        if b.len() != n || b.weight.len() != n {
-            return Err(TrainError::Invalid(format!(
-                "regularisers: boundary info for {} Gaussians, expected {n}",
-                b.len()
-            )));
-        }
-    }
+    check_boundary(boundary, n)?;
     let dx = inputs.dx;
     let h = graph.spacing as f64;
     let inv_h2 = 1.0 / (h * h);
@@ -395,12 +398,12 @@ pub fn regularisers_with_grads(
         total,
         terms: terms.into_iter().map(|(k, _, v)| (k, v)).collect(),
         dx: g_dx.into_iter().map(|v| v as f32).collect(),
-        d_log_scale: g_scale,
-        d_sh: g_sh,
-        gain: g_gain,
-        dx_prev: g_prev,
-        dx_prev2: g_prev2,
-        gain_prev: g_gain_prev,
-        skin_delta: g_skin,
+        d_log_scale: given(g_scale, inputs.d_log_scale),
+        d_sh: given(g_sh, inputs.d_sh.map(|(v, _)| v)),
+        gain: given(g_gain, inputs.gain),
+        dx_prev: given(g_prev, inputs.dx_prev),
+        dx_prev2: given(g_prev2, inputs.dx_prev2),
+        gain_prev: given(g_gain_prev, inputs.gain_prev),
+        skin_delta: given(g_skin, inputs.skin_delta.map(|(v, _)| v)),
     })
 }

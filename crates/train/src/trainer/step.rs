@@ -334,15 +334,7 @@ pub fn sample_loss(
     for (n, v) in &reg.terms {
         report.terms.push((n.to_string(), *v));
     }
-    let or_zeros = |g: &[f32], len: usize| -> Vec<f32> {
-        if g.is_empty() {
-            vec![0.0; len]
-        } else {
-            g.to_vec()
-        }
-    };
-    let (g_dx, g_scale) = (reg.dx.clone(), or_zeros(&reg.d_log_scale, n * 3));
-    let (g_sh, g_gain) = (or_zeros(&reg.d_sh, n * 3), or_zeros(&reg.gain, n));
+    let (g_dx, g_scale, g_sh, g_gain) = (&reg.dx, &reg.d_log_scale, &reg.d_sh, &reg.gain);
     // Every output's gradient: the image's (through the rasterizer) plus the regularisers'.
     let mut g_out = vec![0.0f32; n * RAW_DIM];
     for (i, row) in g_out.chunks_exact_mut(RAW_DIM).enumerate() {
@@ -372,18 +364,13 @@ pub fn sample_loss(
     g_films[..width].copy_from_slice(&mg.film);
     // The temporal terms' gradients through the frames t-1 and t-2 (their own FiLM vectors).
     if let Some(earlier) = prev {
-        let grads = [(&reg.dx_prev, &reg.gain_prev), (&reg.dx_prev2, &Vec::new())];
+        let grads = [(&reg.dx_prev, Some(&reg.gain_prev)), (&reg.dx_prev2, None)];
         for (k, (fwd_k, (g_dx_prev, g_gain_prev))) in earlier.iter().zip(grads).enumerate() {
-            if g_dx_prev.is_empty() && g_gain_prev.is_empty() {
-                continue;
-            }
             let mut g_prev = vec![0.0f32; n * RAW_DIM];
             for (i, row) in g_prev.chunks_exact_mut(RAW_DIM).enumerate() {
-                if !g_dx_prev.is_empty() {
-                    row[..3].copy_from_slice(&g_dx_prev[i * 3..i * 3 + 3]);
-                }
-                if !g_gain_prev.is_empty() {
-                    row[RAW_DIM - 1] = g_gain_prev[i];
+                row[..3].copy_from_slice(&g_dx_prev[i * 3..i * 3 + 3]);
+                if let Some(gg) = g_gain_prev {
+                    row[RAW_DIM - 1] = gg[i];
                 }
             }
             let gp = infer
@@ -394,7 +381,7 @@ pub fn sample_loss(
         }
     }
     let mut sur = (films * tensor2(g_films, width, device)).sum()
-        + dense_surrogate(&model.gauss_in, pad_rows(mg.gauss_in, model), device)
+        + dense_surrogate(&model.gauss_in, mg.gauss_in, device)
         + dense_surrogate(&model.gauss_mid, mg.gauss_mid, device)
         + dense_surrogate(&model.gauss_head, mg.gauss_head, device);
     if let Some(sf) = &skin {
@@ -404,9 +391,8 @@ pub fn sample_loss(
             slots: TOP_K,
         };
         let gw = skin_slot_grads(anim, pose, &table, &residual, &g)?;
-        let g_delta = or_zeros(&reg.skin_delta, n * TOP_K);
         let sg = infer
-            .skin_backward(&subject.features, sf, &gw, &g_delta)
+            .skin_backward(&subject.features, sf, &gw, &reg.skin_delta)
             .map_err(TrainError::Invalid)?;
         sur = sur
             + dense_surrogate(&model.skin_in, sg.skin_in, device)
@@ -414,14 +400,6 @@ pub fn sample_loss(
             + dense_surrogate(&model.skin_out, sg.skin_out, device);
     }
     Ok((sur, report))
-}
-
-/// The first layer's gradient over its asset rows, extended by the zero rows of the local
-/// features z (which are zero, so their weights get no gradient).
-fn pad_rows(mut g: DenseGrad, model: &GarmentDynamics) -> DenseGrad {
-    let [rows, cols] = model.gauss_in.weight.dims();
-    g.weight.resize(rows * cols, 0.0);
-    g
 }
 
 /// What the module currently does (diagnostics, not losses).
